@@ -1,0 +1,39 @@
+"""Fixed-step integrators."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ._jit import jit
+
+__all__ = ['make_rk4', 'rk4_step']
+
+
+def make_rk4(f: Callable) -> Callable:
+    """A compiled classical Runge-Kutta step ``step(t, x, u, h, p)`` for x_dot = f(t, x, u, p).
+
+    ``f`` must itself be compiled with :func:`uwv_dynamics._jit.jit`; it is bound at compile
+    time, so a call costs no more than the four evaluations of f. The input u is held over
+    [t, t + h].
+    """
+
+    @jit
+    def step(t: float, x: np.ndarray, u: np.ndarray, h: float, p) -> np.ndarray:
+        k1 = f(t, x, u, p)
+        k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u, p)
+        k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u, p)
+        k4 = f(t + h, x + h * k3, u, p)
+        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    return step
+
+
+def rk4_step(f: Callable, t: float, x: np.ndarray, u: np.ndarray, h: float, p) -> np.ndarray:
+    """One RK4 step of a plain Python right-hand side (uncompiled; for analysis and tests)."""
+    k1 = np.asarray(f(t, x, u, p))
+    k2 = np.asarray(f(t + 0.5 * h, x + 0.5 * h * k1, u, p))
+    k3 = np.asarray(f(t + 0.5 * h, x + 0.5 * h * k2, u, p))
+    k4 = np.asarray(f(t + h, x + h * k3, u, p))
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)

@@ -1,0 +1,53 @@
+"""Reading ROS 2 params files without ROS.
+
+A file under ``params/`` is a valid ROS 2 params file: top-level keys are node names (or the
+wildcard ``/**``), each holding ``ros__parameters``. :func:`load_params_file` merges the
+``ros__parameters`` of every section (wildcard first, then named nodes, in file order) into
+one nested mapping, which the dataclasses of the core validate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+__all__ = ['load_params_file', 'merge']
+
+
+def merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    """Recursive dict merge; values of ``extra`` win."""
+    out = dict(base)
+    for k, v in extra.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = merge(dict(out[k]), v)
+        else:
+            out[k] = v
+    return out
+
+
+def load_params_file(path: str | Path) -> dict[str, Any]:
+    """The merged ``ros__parameters`` of a ROS 2 params file, as nested dicts."""
+    p = Path(path)
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f'{p}: params file not found') from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{p}: not valid YAML ({exc})') from None
+    if not isinstance(doc, Mapping) or not doc:
+        raise ConfigError(f'{p}: expected a ROS 2 params file (node name -> ros__parameters)')
+    sections = sorted(doc.items(), key=lambda kv: kv[0] != '/**')
+    out: dict[str, Any] = {}
+    for node, body in sections:
+        if not isinstance(body, Mapping) or set(body) != {'ros__parameters'}:
+            raise ConfigError(f'{p}: section {node!r} must hold exactly one key, ros__parameters')
+        params = body['ros__parameters']
+        if not isinstance(params, Mapping):
+            raise ConfigError(f'{p}: {node}.ros__parameters must be a mapping')
+        out = merge(out, params)
+    return out

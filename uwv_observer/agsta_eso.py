@@ -1,0 +1,323 @@
+"""Adaptive generalized super-twisting extended state observer (AGSTA-ESO).
+
+Paper Sec. 3.1. With zeta1 = eta, zeta2 = eta_dot and the regular form of Eq. (9):
+
+    sigma = zeta2 + Lambda zeta1                                     (11)
+    sigma_dot = F(zeta) + G(zeta) tau_eta + chi,  chi_dot = h(t)       (12)-(13)
+    F = F_bar + Lambda zeta2
+
+    sigma_hat_dot = F + G tau_eta - K1 Phi1(sigma_tilde) + chi_hat     (14)
+    chi_hat_dot   = -K2 Phi2(sigma_tilde),  sigma_tilde = sigma_hat - sigma
+    phi1 = mu1 |s|^(1/2) sgn(s) + mu2 s
+    phi2 = 1/2 mu1^2 sgn(s) + 3/2 mu1 mu2 |s|^(1/2) sgn(s) + mu2^2 s
+
+Gains, real-sliding adaptation of Remark 2:
+
+    k1_dot = 0 if |sigma_tilde_i| < delta_i, else omega_i sqrt(varsigma_i / 2)   (47)
+    k2 = 2 eps k1 + beta + 4 eps^2                                                (48)
+
+Choices where the paper is ambiguous (docs/paper_choices.md):
+
+* Eq. (14) writes the time derivatives of the *errors* sigma_tilde and chi_tilde on the left;
+  from Eq. (17) they are the observer's internal states sigma_hat and chi_hat.
+* The paper's mu is two things. The GSTA shape constants of Phi1/Phi2 are ``mu1`` and ``mu2``
+  here. The "mu" of Tables 2 and 4 (0.1, "the main parameter to modify the value of k1") is
+  the adaptation rate of Eq. (47), called ``omega`` here as in Eq. (15).
+* d_hat = chi_hat estimates d = M_eta^-1 d_bar, an acceleration [m/s^2, rad/s^2]; the force
+  published is M_eta d_hat.
+
+Integration: the observer runs at the control period dt but integrates its own states with
+explicit Euler on ``n_sub`` sub-steps (1 ms by default), so that the |s|^(1/2) and sgn terms
+stay stable. Over the sub-steps the measured sigma and the model term F + G tau_eta are
+interpolated linearly between the previous and the current measurement (each sub-step takes
+its mid-point); the body wrench applied over the interval is held.
+"""
+
+# ruff: noqa: N802, N803, N806
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from uwv_dynamics._jit import jit
+from uwv_dynamics.errors import ConfigError, DimensionError
+from uwv_dynamics.kinematics import J
+from uwv_dynamics.model import ModelArrays, earth_fixed_form
+from uwv_dynamics.small import mm, mv
+from uwv_dynamics.validation import as_float, as_vector, check_keys
+
+__all__ = [
+    'EsoGains',
+    'ObserverGains',
+    'eso_integrate',
+    'GstaEso',
+    'AgstaEso',
+    'ObserverOutput',
+]
+
+_GAIN_KEYS = ('Lambda', 'mu1', 'mu2', 'omega', 'varsigma', 'epsilon', 'beta', 'delta', 'k1_init')
+
+
+class EsoGains(NamedTuple):
+    """Per-DOF observer constants as arrays, the form the compiled kernel takes."""
+
+    Lambda: np.ndarray
+    mu1: np.ndarray
+    mu2: np.ndarray
+    omega: np.ndarray
+    varsigma: np.ndarray
+    epsilon: np.ndarray
+    beta: np.ndarray
+    delta: np.ndarray
+    k1_init: np.ndarray
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    """Validated AGSTA-ESO constants (one group of ``observer.*`` in ``params/gains.yaml``)."""
+
+    gains: EsoGains
+    substep: float  # integration sub-step [s]
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str, n: int = 6) -> ObserverGains:
+        check_keys(d, _GAIN_KEYS, ('substep',), where)
+        strict = {'Lambda', 'omega', 'varsigma', 'epsilon', 'beta', 'delta'}
+        arrays = {}
+        for k in _GAIN_KEYS:
+            arrays[k] = as_vector(d[k], n, f'{where}.{k}', minimum=0.0, strict_min=k in strict)
+        substep = as_float(d.get('substep', 0.001), f'{where}.substep', minimum=0.0, strict_min=True)
+        return cls(EsoGains(**arrays), substep)
+
+    def k2(self, k1: np.ndarray) -> np.ndarray:
+        """Eq. (48)."""
+        g = self.gains
+        return 2.0 * g.epsilon * k1 + g.beta + 4.0 * g.epsilon**2
+
+
+@jit
+def eso_integrate(
+    sig_hat: np.ndarray,
+    chi_hat: np.ndarray,
+    k1: np.ndarray,
+    sigma_prev: np.ndarray,
+    sigma_now: np.ndarray,
+    a_prev: np.ndarray,
+    a_now: np.ndarray,
+    dt: float,
+    n_sub: int,
+    g: EsoGains,
+):
+    """Integrate Eqs. (14), (47), (48) over one measurement interval of length dt.
+
+    ``a`` is the known model term F + G tau_eta of Eq. (14) (for a plain sigma_dot = u + d
+    system, a = u). Returns new (sig_hat, chi_hat, k1, k2) as copies.
+    """
+    sh = sig_hat.copy()
+    ch = chi_hat.copy()
+    kk = k1.copy()
+    h = dt / n_sub
+    n = sh.size
+    rate = g.omega * np.sqrt(0.5 * g.varsigma)
+    for j in range(n_sub):
+        s = (j + 0.5) / n_sub
+        for i in range(n):
+            sigma = sigma_prev[i] + s * (sigma_now[i] - sigma_prev[i])
+            a = a_prev[i] + s * (a_now[i] - a_prev[i])
+            st = sh[i] - sigma
+            sg = 1.0 if st > 0.0 else (-1.0 if st < 0.0 else 0.0)
+            r = math.sqrt(abs(st))
+            mu1 = g.mu1[i]
+            mu2 = g.mu2[i]
+            phi1 = mu1 * r * sg + mu2 * st
+            phi2 = 0.5 * mu1 * mu1 * sg + 1.5 * mu1 * mu2 * r * sg + mu2 * mu2 * st
+            eps = g.epsilon[i]
+            k2 = 2.0 * eps * kk[i] + g.beta[i] + 4.0 * eps * eps  # (48)
+            sh[i] += h * (a - kk[i] * phi1 + ch[i])  # (14)
+            ch[i] += h * (-k2 * phi2)  # (14)
+            if abs(st) >= g.delta[i]:  # (47)
+                kk[i] += h * rate[i]
+    k2_out = 2.0 * g.epsilon * kk + g.beta + 4.0 * g.epsilon * g.epsilon
+    return sh, ch, kk, k2_out
+
+
+class GstaEso:
+    """The AGSTA-ESO on a plain system sigma_dot = a(t) + d(t), n channels.
+
+    ``update(sigma, a, dt)`` takes the measurement at the end of the interval and the known
+    input over it (a at the start and at the end), and returns chi_hat = d_hat.
+    """
+
+    def __init__(self, gains: ObserverGains, n: int | None = None) -> None:
+        self.gains = gains
+        self.n = gains.gains.Lambda.size if n is None else n
+        self.reset()
+
+    def reset(self) -> None:
+        self._started = False
+        self.sigma_hat = np.zeros(self.n)
+        self.chi_hat = np.zeros(self.n)
+        self.k1 = self.gains.gains.k1_init.astype(float).copy()
+        self.k2 = self.gains.k2(self.k1)
+        self._sigma_prev = np.zeros(self.n)
+        self._a_prev = np.zeros(self.n)
+
+    def n_sub(self, dt: float) -> int:
+        return max(1, int(round(dt / self.gains.substep)))
+
+    def update(self, sigma: np.ndarray, a_prev: np.ndarray, a_now: np.ndarray, dt: float) -> np.ndarray:
+        sigma = np.ascontiguousarray(sigma, dtype=float)
+        if not self._started:
+            self.sigma_hat = sigma.copy()
+            self._sigma_prev = sigma.copy()
+            self._started = True
+            return self.chi_hat.copy()
+        self.sigma_hat, self.chi_hat, self.k1, self.k2 = eso_integrate(
+            self.sigma_hat,
+            self.chi_hat,
+            self.k1,
+            self._sigma_prev,
+            sigma,
+            np.ascontiguousarray(a_prev, dtype=float),
+            np.ascontiguousarray(a_now, dtype=float),
+            float(dt),
+            self.n_sub(dt),
+            self.gains.gains,
+        )
+        self._sigma_prev = sigma
+        return self.chi_hat.copy()
+
+
+class ObserverOutput(NamedTuple):
+    d_hat: np.ndarray  # (6,) chi_hat, earth-fixed acceleration [m/s^2, rad/s^2]
+    force: np.ndarray  # (6,) M_eta d_hat, earth-fixed generalized force [N, N m]
+    k1: np.ndarray  # (6,)
+    k2: np.ndarray  # (6,)
+
+
+@jit
+def _vehicle_terms(eta: np.ndarray, nu: np.ndarray, Lambda: np.ndarray, p: ModelArrays):
+    """sigma (11), F = F_bar + Lambda eta_dot (12), J M^-1 (G tau_eta = J M^-1 tau), M_eta.
+
+    F_bar and G as in :func:`uwv_dynamics.model.regular_form`, sharing one earth-fixed form.
+    """
+    Jm = J(eta)
+    eta_dot = mv(Jm, nu)
+    M_eta, C_eta, D_eta, g_eta = earth_fixed_form(eta, nu, p)
+    JMi = mm(Jm, p.M_inv)
+    G = mm(JMi, Jm.T.copy())
+    F_bar = -mv(G, mv(C_eta + D_eta, eta_dot) + g_eta)
+    sigma = eta_dot + Lambda * eta
+    F = F_bar + Lambda * eta_dot
+    return sigma, F, JMi, M_eta
+
+
+@jit
+def _unwrap_like(eta: np.ndarray, eta_ref: np.ndarray) -> np.ndarray:
+    """eta with its angles shifted by multiples of 2 pi to lie within pi of eta_ref."""
+    out = eta.copy()
+    for i in range(3, 6):
+        d = out[i] - eta_ref[i]
+        out[i] -= 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
+    return out
+
+
+# Rows of the observer's state buffer S (6 columns each).
+_ETA_PREV, _F_PREV, _SIGMA_PREV, _SIG_HAT, _CHI_HAT, _K1, _K2, _FORCE = range(8)
+
+
+@jit
+def agsta_eso_update(
+    eta: np.ndarray,
+    nu: np.ndarray,
+    tau_applied: np.ndarray,
+    dt: float,
+    n_sub: int,
+    started: bool,
+    S: np.ndarray,
+    JMi_prev: np.ndarray,
+    g: EsoGains,
+    p: ModelArrays,
+) -> None:
+    """One observer update in one compiled call; updates the state buffer S in place.
+
+    S rows: previous (unwrapped) eta, previous F, previous sigma, sigma_hat, chi_hat, k1, k2,
+    and the output force M_eta chi_hat. JMi_prev is the previous J M^-1.
+    """
+    if started:
+        eta = _unwrap_like(eta, S[_ETA_PREV])
+    sigma, F, JMi, M_eta = _vehicle_terms(eta, nu, g.Lambda, p)
+    if not started:
+        S[_SIG_HAT] = sigma
+    else:
+        a_prev = S[_F_PREV] + mv(JMi_prev, tau_applied)
+        a_now = F + mv(JMi, tau_applied)
+        sh, ch, kk, k2 = eso_integrate(
+            S[_SIG_HAT], S[_CHI_HAT], S[_K1], S[_SIGMA_PREV], sigma, a_prev, a_now, dt, n_sub, g
+        )
+        S[_SIG_HAT] = sh
+        S[_CHI_HAT] = ch
+        S[_K1] = kk
+    S[_K2] = 2.0 * g.epsilon * S[_K1] + g.beta + 4.0 * g.epsilon * g.epsilon
+    S[_ETA_PREV] = eta
+    S[_F_PREV] = F
+    S[_SIGMA_PREV] = sigma
+    S[_FORCE] = mv(M_eta, S[_CHI_HAT])
+    JMi_prev[:, :] = JMi
+
+
+class AgstaEso:
+    """The AGSTA-ESO of paper Eq. (14) on the vehicle's regular form (9), six DOF.
+
+    Each ``update`` takes the measurement at t_k and the body wrench applied over
+    [t_{k-1}, t_k) (the allocator's output at t_{k-1}) and returns the estimate for t_k.
+    ``G tau_eta`` is formed as J(eta) M^-1 tau with the body wrench held, so no J^-T of an
+    older attitude is needed. Angles enter sigma unwrapped (continuous through +-pi). At the
+    first update sigma_hat starts at the measured sigma and chi_hat at zero.
+    """
+
+    def __init__(self, gains: ObserverGains, model: ModelArrays) -> None:
+        self.gains = gains
+        self.model = model
+        self.reset()
+
+    def reset(self) -> None:
+        self._started = False
+        self._S = np.zeros((8, 6))
+        self._S[_K1] = self.gains.gains.k1_init
+        self._S[_K2] = self.gains.k2(self._S[_K1])
+        self._JMi_prev = np.zeros((6, 6))
+
+    @property
+    def k1(self) -> np.ndarray:
+        return self._S[_K1].copy()
+
+    @property
+    def k2(self) -> np.ndarray:
+        return self._S[_K2].copy()
+
+    @property
+    def d_hat(self) -> np.ndarray:
+        return self._S[_CHI_HAT].copy()
+
+    @property
+    def sigma_hat(self) -> np.ndarray:
+        return self._S[_SIG_HAT].copy()
+
+    def n_sub(self, dt: float) -> int:
+        return max(1, int(round(dt / self.gains.substep)))
+
+    def update(self, eta: np.ndarray, nu: np.ndarray, tau_applied: np.ndarray, dt: float) -> ObserverOutput:
+        if eta.shape != (6,) or nu.shape != (6,) or tau_applied.shape != (6,):
+            raise DimensionError('AgstaEso.update: eta, nu and tau must each have shape (6,)')
+        agsta_eso_update(
+            eta, nu, tau_applied, dt, self.n_sub(dt), self._started,
+            self._S, self._JMi_prev, self.gains.gains, self.model,
+        )
+        self._started = True
+        S = self._S
+        return ObserverOutput(S[_CHI_HAT].copy(), S[_FORCE].copy(), S[_K1].copy(), S[_K2].copy())

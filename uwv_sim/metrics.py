@@ -1,0 +1,69 @@
+"""Tracking metrics of paper Sec. 5.3.
+
+RMSE (Eq. 81): sqrt(1/T_f integral_0^T_f e(t)^2 dt), here over uniformly spaced samples, so
+the mean of e_k^2; yaw in degrees. INT (Eq. 82): integral_{t1}^{t2} |tau(t)| dt with
+t1 = 3 s, t2 = 50 s, for the controller's earth-fixed output tau_eta (z and psi). The control
+input is piecewise constant (held over each period), so the integral is exact for the samples:
+sum |tau_k| (t_{k+1} - t_k), each interval clipped to [t1, t2].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ['T1', 'T2', 'rmse', 'integral_abs', 'wrap_error', 'tracking_metrics']
+
+T1 = 3.0  # [s] Eq. (82)
+T2 = 50.0  # [s]
+
+
+def wrap_error(e: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi]."""
+    w = np.mod(np.asarray(e) + np.pi, 2.0 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def rmse(e: np.ndarray) -> float:
+    """Eq. (81) on uniformly spaced samples."""
+    e = np.asarray(e, dtype=float)
+    if e.size == 0:
+        return math.nan
+    return float(np.sqrt(np.mean(e**2)))
+
+
+def integral_abs(t: np.ndarray, u: np.ndarray, t1: float = T1, t2: float = T2, period: float | None = None) -> float:
+    """Eq. (82) for a zero-order-held signal u_k on [t_k, t_{k+1}).
+
+    The last sample is held for ``period`` (default: the median sample spacing).
+    """
+    t = np.asarray(t, dtype=float)
+    u = np.abs(np.asarray(u, dtype=float))
+    if t.size == 0:
+        return math.nan
+    if period is None:
+        period = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    t_end = np.append(t[1:], t[-1] + period)
+    lo = np.clip(t, t1, t2)
+    hi = np.clip(t_end, t1, t2)
+    return float(np.sum(u * np.maximum(hi - lo, 0.0)))
+
+
+def tracking_metrics(
+    t: np.ndarray,
+    eta: np.ndarray,
+    eta_d: np.ndarray,
+    tau_eta: np.ndarray,
+    t1: float = T1,
+    t2: float = T2,
+) -> dict[str, float]:
+    """RMSE_z [m], RMSE_psi [deg], INT_z [N s], INT_psi [N m s] of one run."""
+    e_z = eta[:, 2] - eta_d[:, 2]
+    e_psi = wrap_error(eta[:, 5] - eta_d[:, 5])
+    return {
+        'rmse_z_m': rmse(e_z),
+        'rmse_psi_deg': math.degrees(rmse(e_psi)),
+        'int_z': integral_abs(t, tau_eta[:, 2], t1, t2),
+        'int_psi': integral_abs(t, tau_eta[:, 5], t1, t2),
+    }

@@ -1,0 +1,157 @@
+"""The simulated plant: true vehicle dynamics, thrusters, the hanging load, sensor noise.
+
+State x = [eta (6), nu (6)]. Over one control period the thruster command is held; the plant
+advances ``n_sub`` RK4 sub-steps of length h. The produced thrust follows the thruster model
+(dead band, limits, first-order lag) and is held within each sub-step; the wrench on the body
+is B f plus the hanging block's weight, R(Theta)^T [0, 0, w (1 - c(z))] with c(z) the fraction
+of the block resting on the floor (a linear ramp of width ``contact_width`` centred on the
+touch-down depth).
+"""
+
+# ruff: noqa: N802, N803, N806
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uwv_dynamics._jit import jit
+from uwv_dynamics.integrators import make_rk4
+from uwv_dynamics.kinematics import wrap_angle
+from uwv_dynamics.model import ModelArrays, VehicleParams, state_derivative
+from uwv_dynamics.small import mv
+from uwv_thrusters.allocation import ThrusterConfig
+from uwv_thrusters.thruster_model import thrust_lag_step, thrust_setpoint
+
+from .scenarios import LoadConfig, NoiseConfig
+
+__all__ = ['Plant', 'SensorNoise', 'load_force', 'plant_advance']
+
+
+@jit
+def load_force(x: np.ndarray, load: np.ndarray) -> np.ndarray:
+    """Body wrench of the hanging block; ``load`` = [weight, touch depth, contact width]."""
+    tau = np.zeros(6)
+    w = load[0]
+    if w == 0.0:
+        return tau
+    c = (x[2] - load[1]) / load[2] + 0.5
+    F = w * (1.0 - min(max(c, 0.0), 1.0))
+    # R(Theta)^T [0, 0, F]: the third row of R (Fossen Eq. 2.18) times F.
+    cth = math.cos(x[4])
+    tau[0] = -math.sin(x[4]) * F
+    tau[1] = cth * math.sin(x[3]) * F
+    tau[2] = cth * math.cos(x[3]) * F
+    return tau
+
+
+@jit
+def _plant_rhs(t: float, x: np.ndarray, tau: np.ndarray, p) -> np.ndarray:
+    model, load = p
+    return state_derivative(x, tau + load_force(x, load), model)
+
+
+_plant_rk4 = make_rk4(_plant_rhs)
+
+
+@jit
+def plant_advance(
+    x: np.ndarray,
+    f: np.ndarray,
+    f_cmd: np.ndarray,
+    n_sub: int,
+    h: float,
+    model: ModelArrays,
+    B: np.ndarray,
+    f_min: np.ndarray,
+    f_max: np.ndarray,
+    dead_band: float,
+    time_constant: float,
+    load: np.ndarray,
+):
+    """Advance (x, thrust f) over n_sub sub-steps of h with the command f_cmd held."""
+    s = thrust_setpoint(f_cmd, f_min, f_max, dead_band)
+    p = (model, load)
+    for _ in range(n_sub):
+        tau = mv(B, f)
+        x = _plant_rk4(0.0, x, tau, h, p)
+        f = thrust_lag_step(f, s, h, time_constant)
+    return x, f
+
+
+class Plant:
+    """The true vehicle with its thrusters and load; ``advance(command, T)`` integrates."""
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        thrusters: ThrusterConfig,
+        load: LoadConfig,
+        plant_step: float,
+        eta0: np.ndarray,
+        nu0: np.ndarray,
+    ) -> None:
+        self.vehicle = vehicle
+        self.thrusters = thrusters
+        self.load = load
+        self.plant_step = plant_step
+        self._load = load.as_array()
+        self._B = np.ascontiguousarray(thrusters.matrix)
+        self.x = np.concatenate([eta0, nu0]).astype(float)
+        self.thrust = np.zeros(thrusters.count)
+
+    @property
+    def eta(self) -> np.ndarray:
+        return self.x[:6]
+
+    @property
+    def nu(self) -> np.ndarray:
+        return self.x[6:]
+
+    def advance(self, command: np.ndarray, period: float) -> None:
+        n_sub = max(1, int(round(period / self.plant_step)))
+        c = self.thrusters
+        self.x, self.thrust = plant_advance(
+            self.x,
+            self.thrust,
+            np.ascontiguousarray(command, dtype=float),
+            n_sub,
+            period / n_sub,
+            self.vehicle.arrays,
+            self._B,
+            c.force_min,
+            c.force_max,
+            c.dead_band,
+            c.time_constant,
+            self._load,
+        )
+
+    def hanging_weight(self) -> float:
+        """The block's weight currently carried by the vehicle [N]."""
+        w, z_touch, width = self._load
+        c = min(max((self.x[2] - z_touch) / width + 0.5, 0.0), 1.0)
+        return float(w * (1.0 - c))
+
+
+@jit
+def _measure(x: np.ndarray, std: np.ndarray, z: np.ndarray):
+    y = x + std * z
+    eta = y[:6].copy()
+    for i in range(3, 6):
+        eta[i] = wrap_angle(eta[i])
+    return eta, y[6:].copy()
+
+
+class SensorNoise:
+    """Seeded Gaussian noise; ``measure(x)`` returns measured (eta, nu), angles wrapped.
+
+    One draw of 12 standard normals per call, in call order, so the same seed gives the same
+    measurements in the in-process runner and in the simulator node.
+    """
+
+    def __init__(self, config: NoiseConfig, seed: int) -> None:
+        self.std = config.std
+        self.rng = np.random.default_rng(seed)
+
+    def measure(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _measure(x, self.std, self.rng.standard_normal(12))

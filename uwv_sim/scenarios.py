@@ -1,0 +1,284 @@
+"""Scenarios and run cases, loaded from the ROS 2 params files in ``params/``.
+
+A *scenario* file (``params/nominal.yaml``, ``parametric.yaml``, ``load_drop.yaml``) holds the
+groups ``scenario`` (name, duration, periods, seed, initial state), ``noise``, ``plant``
+(perturbations of the true plant only), ``load`` (the hanging block of scenario 3) and
+``trajectory``. A *case* adds the vehicle (``params/vehicle.yaml``), the gains
+(``params/gains.yaml``) and the controller name. The same files feed the ROS nodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uwv_control.controllers import CONTROLLERS, Controller, make_controller
+from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.model import VehicleParams
+from uwv_dynamics.paramfile import load_params_file
+from uwv_dynamics.validation import (
+    as_bool,
+    as_float,
+    as_int,
+    as_str,
+    as_vector,
+    check_keys,
+    sub_mapping,
+)
+from uwv_observer.agsta_eso import AgstaEso, ObserverGains
+from uwv_thrusters.allocation import ThrusterConfig
+
+from .trajectory import Trajectory
+
+__all__ = [
+    'PARAMS_DIR',
+    'SCENARIOS',
+    'NoiseConfig',
+    'PlantPerturbation',
+    'LoadConfig',
+    'Scenario',
+    'Case',
+    'scenario_path',
+    'load_case',
+    'observer_set_for',
+]
+
+PARAMS_DIR = Path(__file__).resolve().parent.parent / 'params'
+SCENARIOS = ('nominal', 'parametric', 'load_drop')
+
+
+def observer_set_for(controller: str) -> str:
+    """Which observer gain set a run uses: Table 2 (abs) for BS/ABS, Table 4 for NLPD/ANLPD."""
+    return 'abs' if controller in ('bs', 'abs') else 'anlpd'
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Zero-mean Gaussian sensor noise on the measured eta and nu, per DOF standard deviation."""
+
+    eta_std: np.ndarray  # [m, rad]
+    nu_std: np.ndarray  # [m/s, rad/s]
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str = 'noise') -> NoiseConfig:
+        check_keys(d, (), ('eta_std', 'nu_std'), where)
+        return cls(
+            as_vector(d.get('eta_std', [0.0] * 6), 6, f'{where}.eta_std', minimum=0.0),
+            as_vector(d.get('nu_std', [0.0] * 6), 6, f'{where}.nu_std', minimum=0.0),
+        )
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.concatenate([self.eta_std, self.nu_std])
+
+
+@dataclass(frozen=True)
+class PlantPerturbation:
+    """How the true plant differs from the nominal vehicle (scenario 2)."""
+
+    net_buoyancy_scale: float = 1.0
+    damping_linear_scale: np.ndarray = field(default_factory=lambda: np.ones(6))
+    damping_quadratic_scale: np.ndarray = field(default_factory=lambda: np.ones(6))
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str = 'plant') -> PlantPerturbation:
+        keys = ('net_buoyancy_scale', 'damping_linear_scale', 'damping_quadratic_scale')
+        check_keys(d, (), keys, where)
+        return cls(
+            as_float(d.get('net_buoyancy_scale', 1.0), f'{where}.net_buoyancy_scale', minimum=0.0),
+            as_vector(d.get('damping_linear_scale', [1.0] * 6), 6, f'{where}.damping_linear_scale', minimum=0.0),
+            as_vector(
+                d.get('damping_quadratic_scale', [1.0] * 6), 6, f'{where}.damping_quadratic_scale', minimum=0.0
+            ),
+        )
+
+    def apply(self, v: VehicleParams) -> VehicleParams:
+        """The true plant: net buoyancy B - W scaled, damping scaled per DOF."""
+        return v.replaced(
+            buoyancy=v.weight + self.net_buoyancy_scale * v.net_buoyancy,
+            damping_linear=v.damping_linear * self.damping_linear_scale,
+            damping_quadratic=v.damping_quadratic * self.damping_quadratic_scale,
+        )
+
+
+@dataclass(frozen=True)
+class LoadConfig:
+    """A block hanging below the vehicle on a line; it rests on the floor when the vehicle is
+    deeper than floor_depth - line_length, and its weight then vanishes (scenario 3).
+
+    The weight is taken off over ``contact_width`` around the touch-down depth (the line goes
+    slack as the block settles), so the force is continuous in depth.
+    """
+
+    enabled: bool = False
+    submerged_weight: float = 0.0  # [N]
+    line_length: float = 0.2  # [m]
+    floor_depth: float = 0.5  # [m]
+    contact_width: float = 0.01  # [m]
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str = 'load') -> LoadConfig:
+        keys = ('enabled', 'submerged_weight', 'line_length', 'floor_depth', 'contact_width')
+        check_keys(d, (), keys, where)
+        return cls(
+            as_bool(d.get('enabled', False), f'{where}.enabled'),
+            as_float(d.get('submerged_weight', 0.0), f'{where}.submerged_weight', minimum=0.0),
+            as_float(d.get('line_length', 0.2), f'{where}.line_length', minimum=0.0),
+            as_float(d.get('floor_depth', 0.5), f'{where}.floor_depth'),
+            as_float(d.get('contact_width', 0.01), f'{where}.contact_width', minimum=0.0, strict_min=True),
+        )
+
+    @property
+    def touch_depth(self) -> float:
+        return self.floor_depth - self.line_length
+
+    def as_array(self) -> np.ndarray:
+        """[weight, touch depth, width] for the compiled plant (weight 0 when disabled)."""
+        w = self.submerged_weight if self.enabled else 0.0
+        return np.array([w, self.touch_depth, self.contact_width])
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration: float
+    control_period: float
+    plant_step: float
+    seed: int
+    initial_eta: np.ndarray
+    initial_nu: np.ndarray
+    noise: NoiseConfig
+    plant: PlantPerturbation
+    load: LoadConfig
+    trajectory: Trajectory
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods in the run."""
+        return int(round(self.duration / self.control_period))
+
+    @property
+    def substeps(self) -> int:
+        """Plant integration sub-steps per control period."""
+        return int(round(self.control_period / self.plant_step))
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str = '') -> Scenario:
+        check_keys(d, ('scenario', 'trajectory'), ('noise', 'plant', 'load'), where)
+        s = sub_mapping(d, 'scenario', where)
+        w = 'scenario'
+        keys = ('name', 'duration', 'control_period', 'plant_step', 'seed', 'initial_eta', 'initial_nu')
+        check_keys(s, keys[:2], keys[2:], w)
+        T = as_float(s.get('control_period', 0.01), f'{w}.control_period', minimum=0.0, strict_min=True)
+        h = as_float(s.get('plant_step', 0.001), f'{w}.plant_step', minimum=0.0, strict_min=True)
+        n = T / h
+        if h > T or abs(n - round(n)) > 1e-9 * n:
+            raise ConfigError(
+                f'{w}.plant_step: expected a whole fraction of control_period ({T:g} s), got {h:g} s'
+            )
+        eta0 = as_vector(s.get('initial_eta', [0.0] * 6), 6, f'{w}.initial_eta')
+        return cls(
+            name=as_str(s['name'], f'{w}.name'),
+            duration=as_float(s['duration'], f'{w}.duration', minimum=0.0, strict_min=True),
+            control_period=T,
+            plant_step=h,
+            seed=as_int(s.get('seed', 0), f'{w}.seed', minimum=0),
+            initial_eta=eta0,
+            initial_nu=as_vector(s.get('initial_nu', [0.0] * 6), 6, f'{w}.initial_nu'),
+            noise=NoiseConfig.from_mapping(sub_mapping(d, 'noise', where)),
+            plant=PlantPerturbation.from_mapping(sub_mapping(d, 'plant', where)),
+            load=LoadConfig.from_mapping(sub_mapping(d, 'load', where)),
+            trajectory=Trajectory.from_mapping(sub_mapping(d, 'trajectory', where), eta0),
+        )
+
+
+def scenario_path(scenario: str | Path, params_dir: Path = PARAMS_DIR) -> Path:
+    """``nominal`` -> params/nominal.yaml; a path is taken as it is."""
+    p = Path(scenario)
+    if p.suffix in ('.yaml', '.yml') or p.exists():
+        return p
+    if str(scenario) not in SCENARIOS and not (params_dir / f'{scenario}.yaml').exists():
+        raise ConfigError(f'scenario: unknown scenario {scenario!r}; expected one of {", ".join(SCENARIOS)} or a params file')
+    return params_dir / f'{scenario}.yaml'
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything one closed-loop run needs."""
+
+    controller_name: str
+    nominal: VehicleParams
+    plant_vehicle: VehicleParams
+    thrusters: ThrusterConfig
+    gains: Mapping[str, Any]
+    observer_gains: ObserverGains
+    scenario: Scenario
+
+    def make_controller(self) -> Controller:
+        return make_controller(self.controller_name, self.gains['controller'], self.nominal.arrays)
+
+    def make_observer(self) -> AgstaEso:
+        return AgstaEso(self.observer_gains, self.nominal.arrays)
+
+    def with_seed(self, seed: int) -> Case:
+        from dataclasses import replace
+
+        return replace(self, scenario=replace(self.scenario, seed=seed))
+
+
+def load_case(
+    scenario: str | Path = 'nominal',
+    controller: str = 'anlpd',
+    params_dir: Path = PARAMS_DIR,
+    *,
+    duration: float | None = None,
+    seed: int | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Case:
+    """Load and validate a case: scenario file + vehicle.yaml + gains.yaml + controller name.
+
+    ``overrides`` is a nested mapping merged over the three files (for sweeps and tests).
+    """
+    from uwv_dynamics.paramfile import merge
+
+    if controller not in CONTROLLERS:
+        raise ConfigError(f'controller: unknown controller {controller!r}; expected one of {", ".join(CONTROLLERS)}')
+    vehicle_doc = load_params_file(params_dir / 'vehicle.yaml')
+    gains_doc = load_params_file(params_dir / 'gains.yaml')
+    scen_doc = load_params_file(scenario_path(scenario, params_dir))
+    doc = merge(merge(vehicle_doc, gains_doc), scen_doc)
+    if overrides:
+        doc = merge(doc, overrides)
+    vehicle_keys = ('vehicle', 'thrusters')
+    gain_keys = ('controller', 'observer')
+    check_keys(doc, vehicle_keys + gain_keys + ('scenario', 'trajectory'), ('noise', 'plant', 'load'), '')
+    nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
+    thrusters = ThrusterConfig.from_mapping(sub_mapping(doc, 'thrusters', ''))
+    obs = sub_mapping(doc, 'observer', '')
+    check_keys(obs, ('abs', 'anlpd'), (), 'observer')
+    oset = observer_set_for(controller)
+    observer_gains = ObserverGains.from_mapping(sub_mapping(obs, oset, 'observer'), f'observer.{oset}')
+    scen = Scenario.from_mapping({k: doc[k] for k in doc if k not in vehicle_keys + gain_keys})
+    if duration is not None or seed is not None:
+        from dataclasses import replace
+
+        scen = replace(
+            scen,
+            duration=scen.duration if duration is None else as_float(duration, 'duration', minimum=0.0, strict_min=True),
+            seed=scen.seed if seed is None else as_int(seed, 'seed', minimum=0),
+        )
+    case = Case(
+        controller_name=controller,
+        nominal=nominal,
+        plant_vehicle=scen.plant.apply(nominal),
+        thrusters=thrusters,
+        gains={'controller': sub_mapping(doc, 'controller', '')},
+        observer_gains=observer_gains,
+        scenario=scen,
+    )
+    case.make_controller()  # validates the controller group now, with its key names
+    return case
