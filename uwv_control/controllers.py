@@ -16,7 +16,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uwv_dynamics.errors import ConfigError
-from uwv_dynamics.model import ModelArrays
 from uwv_dynamics.validation import as_float, as_vector, check_keys
 
 from .laws import backstepping_law, nonlinear_pd_law
@@ -59,8 +58,9 @@ class Controller:
     name = ''
     uses_disturbance = False
 
-    def __init__(self, model: ModelArrays, mask: np.ndarray, lam: float, K0: float) -> None:
-        self.model = model
+    def __init__(self, model: np.ndarray, mask: np.ndarray, lam: float, K0: float) -> None:
+        self.model = np.ascontiguousarray(model, dtype=float)  # VehicleParams.packed
+        self._out = np.zeros((2, 6))
         self.mask = np.ascontiguousarray(mask, dtype=float)
         self.lam = lam
         self.K0 = K0
@@ -102,21 +102,20 @@ class BacksteppingGains:
 class Backstepping(Controller):
     """BS (Eq. 64) or, with ``adaptive=True``, ABS (Eqs. 49-50)."""
 
-    def __init__(self, gains: BacksteppingGains, model: ModelArrays, mask: np.ndarray, adaptive: bool):
+    def __init__(self, gains: BacksteppingGains, model: np.ndarray, mask: np.ndarray, adaptive: bool):
         self.gains = gains
+        self._G = np.ascontiguousarray(np.vstack([gains.Gamma, gains.Upsilon]))
         self.uses_disturbance = adaptive
         self.name = 'abs' if adaptive else 'bs'
         super().__init__(model, mask, gains.lam, gains.K_hat0)
 
     def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
-        g = self.gains
         dh = d_hat if self.uses_disturbance else _ZERO6
         K = self.K_hat if self.uses_disturbance else 0.0
-        tau_eta, tau, n2 = backstepping_law(
-            eta, nu, eta_d, deta_d, ddeta_d, g.Gamma, g.Upsilon, dh, K, self.mask, self.model
-        )
+        out = self._out
+        n2 = backstepping_law(eta, nu, eta_d, deta_d, ddeta_d, self._G, dh, K, self.mask, self.model, out)
         self._adapt(n2, dt)
-        return ControlOutput(tau_eta, tau)
+        return ControlOutput(out[0].copy(), out[1].copy())
 
 
 @dataclass(frozen=True)
@@ -151,29 +150,26 @@ class NonlinearPDGains:
 class NonlinearPD(Controller):
     """NLPD (Eq. 80) or, with ``adaptive=True``, ANLPD (Eqs. 66-67, 70-71)."""
 
-    def __init__(self, gains: NonlinearPDGains, model: ModelArrays, mask: np.ndarray, adaptive: bool):
+    def __init__(self, gains: NonlinearPDGains, model: np.ndarray, mask: np.ndarray, adaptive: bool):
         self.gains = gains
+        self._G = np.ascontiguousarray(np.vstack([gains.b_p, gains.d_p, gains.mu_p, gains.b_d, gains.d_d, gains.mu_d]))
         self.uses_disturbance = adaptive
         self.name = 'anlpd' if adaptive else 'nlpd'
         super().__init__(model, mask, gains.lam, gains.K_hat0)
 
     def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
-        g = self.gains
         dh = d_hat if self.uses_disturbance else _ZERO6
         K = self.K_hat if self.uses_disturbance else 0.0
-        tau_eta, tau, n2 = nonlinear_pd_law(
-            eta, nu, eta_d, deta_d, ddeta_d,
-            g.b_p, g.d_p, g.mu_p, g.b_d, g.d_d, g.mu_d,
-            dh, K, self.mask, self.model,
-        )
+        out = self._out
+        n2 = nonlinear_pd_law(eta, nu, eta_d, deta_d, ddeta_d, self._G, dh, K, self.mask, self.model, out)
         self._adapt(n2, dt)
-        return ControlOutput(tau_eta, tau)
+        return ControlOutput(out[0].copy(), out[1].copy())
 
 
-def make_controller(name: str, gains: Mapping[str, Any], model: ModelArrays, where: str = 'controller') -> Controller:
+def make_controller(name: str, gains: Mapping[str, Any], model: np.ndarray, where: str = 'controller') -> Controller:
     """Build a controller from the ``controller`` group of ``params/gains.yaml``.
 
-    The group holds ``controlled_dofs`` and one sub-group per law (``bs``, ``abs``, ``nlpd``,
+    ``model`` is the packed nominal model, ``VehicleParams.packed``. The group holds ``controlled_dofs`` and one sub-group per law (``bs``, ``abs``, ``nlpd``,
     ``anlpd``); only the chosen law's sub-group is read and validated.
     """
     if name not in CONTROLLERS:

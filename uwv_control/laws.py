@@ -17,7 +17,7 @@ import numpy as np
 
 from uwv_dynamics._jit import jit
 from uwv_dynamics.kinematics import J, wrap_angle
-from uwv_dynamics.model import ModelArrays, earth_fixed_form
+from uwv_dynamics.model import earth_fixed_form, unpack_model
 from uwv_dynamics.small import mtv, mv
 
 __all__ = ['tracking_error', 'backstepping_law', 'nlpd_gain', 'nonlinear_pd_law']
@@ -44,20 +44,24 @@ def backstepping_law(
     eta_d: np.ndarray,
     deta_d: np.ndarray,
     ddeta_d: np.ndarray,
-    Gamma: np.ndarray,
-    Upsilon: np.ndarray,
+    gains: np.ndarray,
     d_hat: np.ndarray,
     K_hat: float,
     mask: np.ndarray,
-    p: ModelArrays,
-):
+    P: np.ndarray,
+    out: np.ndarray,
+) -> float:
     """BS, paper Eq. (64), and ABS, Eq. (49) (ABS when d_hat and K_hat are used).
 
     tau_eta = G^-1 [eta_d_ddot - e1 - F_bar + Gamma (Gamma e1 - e2) - Upsilon e2
                     - d_hat - K_hat Sign(e2)]
     with e2 = e1_dot + Gamma e1, G^-1 = M_eta and -G^-1 F_bar = C_eta eta_dot + D_eta eta_dot
-    + g_eta. Returns (tau_eta, tau, ||e2||) with the norm over the controlled DOF (for Eq. 50).
+    + g_eta. ``gains`` rows: Gamma, Upsilon; ``P`` the packed nominal model. Writes tau_eta to
+    out[0] and tau to out[1]; returns ||e2|| over the controlled DOF (for Eq. 50).
     """
+    p = unpack_model(P)
+    Gamma = gains[0]
+    Upsilon = gains[1]
     Jm = J(eta)
     eta_dot = mv(Jm, nu)
     e1 = tracking_error(eta, eta_d)
@@ -70,7 +74,9 @@ def backstepping_law(
     M_eta, C_eta, D_eta, g_eta = earth_fixed_form(eta, nu, p)
     tau_eta = mv(M_eta, v) + mv(C_eta + D_eta, eta_dot) + g_eta
     tau_eta = tau_eta * mask
-    return tau_eta, mtv(Jm, tau_eta), math.sqrt(n2)
+    out[0] = tau_eta
+    out[1] = mtv(Jm, tau_eta)
+    return math.sqrt(n2)
 
 
 @jit
@@ -89,25 +95,25 @@ def nonlinear_pd_law(
     eta_d: np.ndarray,
     deta_d: np.ndarray,
     ddeta_d: np.ndarray,
-    b_p: np.ndarray,
-    d_p: np.ndarray,
-    mu_p: np.ndarray,
-    b_d: np.ndarray,
-    d_d: np.ndarray,
-    mu_d: np.ndarray,
+    gains: np.ndarray,
     d_hat: np.ndarray,
     K_hat: float,
     mask: np.ndarray,
-    p: ModelArrays,
-):
+    P: np.ndarray,
+    out: np.ndarray,
+) -> float:
     """NLPD, paper Eq. (80), and ANLPD, Eq. (66) (ANLPD when d_hat and K_hat are used).
 
     tau_eta = M_eta eta_d_ddot + C_eta(nu, eta) eta_d_dot + D_eta(nu, eta) eta_d_dot + g_eta
               - K_p(e) e - K_d(e_dot) e_dot - M_eta d_hat - K_hat Sign(e_dot)
     The damping feed-forward multiplies eta_d_dot: Eqs. (65), (66) and (80) print
     "D_zeta zeta1_d" (a position), a typo for the velocity (docs/paper_choices.md).
-    Returns (tau_eta, tau, ||e_dot||) with the norm over the controlled DOF (for Eq. 67).
+    ``gains`` rows: b_p, d_p, mu_p, b_d, d_d, mu_d; ``P`` the packed nominal model. Writes
+    tau_eta to out[0] and tau to out[1]; returns ||e_dot|| over the controlled DOF (Eq. 67).
     """
+    p = unpack_model(P)
+    b_p, d_p, mu_p = gains[0], gains[1], gains[2]
+    b_d, d_d, mu_d = gains[3], gains[4], gains[5]
     Jm = J(eta)
     eta_dot = mv(Jm, nu)
     e = tracking_error(eta, eta_d)
@@ -121,4 +127,6 @@ def nonlinear_pd_law(
         tau_eta[i] -= kp * e[i] + kd * e_dot[i] + K_hat * _sgn(e_dot[i])
         n2 += mask[i] * e_dot[i] * e_dot[i]
     tau_eta = tau_eta * mask
-    return tau_eta, mtv(Jm, tau_eta), math.sqrt(n2)
+    out[0] = tau_eta
+    out[1] = mtv(Jm, tau_eta)
+    return math.sqrt(n2)

@@ -8,9 +8,14 @@ No ``fastmath``: results are bit-for-bit repeatable, which the lockstep equivale
 
 from numba import njit
 
-__all__ = ['jit']
+__all__ = ['jit', 'jit_inline']
 
 
 def jit(func):
     """Compile ``func`` with numba (nopython, cached on disk)."""
     return njit(cache=True, nogil=True)(func)
+
+
+def jit_inline(func):
+    """Like :func:`jit`, and inlined into compiled callers (for small hot helpers)."""
+    return njit(cache=True, nogil=True, inline='always')(func)

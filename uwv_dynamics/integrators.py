@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit_inline
 
 __all__ = ['make_rk4', 'rk4_step']
 
@@ -19,13 +19,23 @@ def make_rk4(f: Callable) -> Callable:
     [t, t + h].
     """
 
-    @jit
+    @jit_inline
     def step(t: float, x: np.ndarray, u: np.ndarray, h: float, p) -> np.ndarray:
+        n = x.size
+        xt = np.empty(n)
         k1 = f(t, x, u, p)
-        k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u, p)
-        k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u, p)
-        k4 = f(t + h, x + h * k3, u, p)
-        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * h * k1[i]
+        k2 = f(t + 0.5 * h, xt, u, p)
+        for i in range(n):
+            xt[i] = x[i] + 0.5 * h * k2[i]
+        k3 = f(t + 0.5 * h, xt, u, p)
+        for i in range(n):
+            xt[i] = x[i] + h * k3[i]
+        k4 = f(t + h, xt, u, p)
+        for i in range(n):
+            xt[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        return xt
 
     return step
 

@@ -28,6 +28,7 @@ __all__ = [
     'J_inv',
     'J_dot',
     'eta_rate',
+    'eta_rate_trig',
     'wrap_angle',
 ]
 
@@ -77,7 +78,7 @@ def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 @jit
-def _check_theta(cth: float) -> None:
+def check_theta(cth: float) -> None:
     if abs(cth) < COS_THETA_MIN:
         raise SingularityError(
             'J(eta): pitch theta is within 0.06 deg of +-90 deg, where the zyx Euler '
@@ -89,7 +90,7 @@ def _check_theta(cth: float) -> None:
 def t_zyx(phi: float, theta: float) -> np.ndarray:
     """T_Theta(Theta): Euler-angle rates from body rates (Fossen Eq. 2.29)."""
     cth = math.cos(theta)
-    _check_theta(cth)
+    check_theta(cth)
     cphi, sphi = math.cos(phi), math.sin(phi)
     tth = math.tan(theta)
     T = np.zeros((3, 3))
@@ -156,20 +157,24 @@ def J_dot(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
 
 
 @jit
-def eta_rate(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """eta_dot = J(eta) nu (paper Eq. 1), written out so that no matrix is formed."""
-    phi, theta, psi = eta[3], eta[4], eta[5]
-    cth = math.cos(theta)
-    _check_theta(cth)
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    sth = math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
+def eta_rate_trig(cphi, sphi, cth, sth, cpsi, spsi, nu: np.ndarray, out: np.ndarray) -> None:
+    """out[:6] = J(eta) nu from the sines and cosines of (phi, theta, psi); no matrix formed."""
     u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
-    out = np.empty(6)
     out[0] = cpsi * cth * u + (-spsi * cphi + cpsi * sth * sphi) * v + (spsi * sphi + cpsi * cphi * sth) * w
     out[1] = spsi * cth * u + (cpsi * cphi + sphi * sth * spsi) * v + (-cpsi * sphi + sth * spsi * cphi) * w
     out[2] = -sth * u + cth * sphi * v + cth * cphi * w
     out[3] = p + (sphi * q + cphi * r) * sth / cth
     out[4] = cphi * q - sphi * r
     out[5] = (sphi * q + cphi * r) / cth
+
+
+@jit
+def eta_rate(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """eta_dot = J(eta) nu (paper Eq. 1)."""
+    cth = math.cos(eta[4])
+    check_theta(cth)
+    out = np.empty(6)
+    eta_rate_trig(
+        math.cos(eta[3]), math.sin(eta[3]), cth, math.sin(eta[4]), math.cos(eta[5]), math.sin(eta[5]), nu, out
+    )
     return out

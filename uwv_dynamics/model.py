@@ -30,15 +30,17 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .errors import ConfigError
-from .kinematics import J, J_dot, J_inv, eta_rate, skew
+from .kinematics import J, J_dot, J_inv, check_theta, eta_rate_trig, skew
 from .small import cross, mm, mtv, mv
 from .validation import as_float, as_matrix, as_vector, check_keys
 
 __all__ = [
     'VehicleParams',
     'ModelArrays',
+    'pack_model',
+    'unpack_model',
     'coriolis',
     'coriolis_force',
     'damping',
@@ -62,6 +64,31 @@ class ModelArrays(NamedTuple):
     B: float  # buoyancy [N]
     r_g: np.ndarray  # (3,) centre of gravity in body frame [m]
     r_b: np.ndarray  # (3,) centre of buoyancy in body frame [m]
+
+
+# Layout of the packed model vector (one float64 array; cheap to hand to compiled code).
+_PACK = (('M', 36), ('M_inv', 36), ('D_lin', 6), ('D_quad', 6), ('W', 1), ('B', 1), ('r_g', 3), ('r_b', 3))
+MODEL_SIZE = sum(n for _, n in _PACK)
+
+
+def pack_model(a: ModelArrays) -> np.ndarray:
+    """ModelArrays -> one contiguous float64 vector (see :func:`unpack_model`)."""
+    return np.concatenate([np.asarray(getattr(a, k), dtype=float).reshape(-1) for k, _ in _PACK])
+
+
+@jit_inline
+def unpack_model(P: np.ndarray) -> ModelArrays:
+    """The packed vector as ModelArrays of views (inside compiled code: no copy)."""
+    return ModelArrays(
+        P[0:36].reshape((6, 6)),
+        P[36:72].reshape((6, 6)),
+        P[72:78],
+        P[78:84],
+        P[84],
+        P[85],
+        P[86:89],
+        P[89:92],
+    )
 
 
 _VEHICLE_KEYS = (
@@ -95,6 +122,7 @@ class VehicleParams:
     damping_linear: np.ndarray  # (6,)
     damping_quadratic: np.ndarray  # (6,)
     arrays: ModelArrays = field(init=False, repr=False, compare=False)
+    packed: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         w = 'vehicle'
@@ -132,6 +160,7 @@ class VehicleParams:
             r_b=np.asarray(self.r_b, dtype=float).copy(),
         )
         object.__setattr__(self, 'arrays', arrays)
+        object.__setattr__(self, 'packed', pack_model(arrays))
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -253,41 +282,60 @@ def damping(D_lin: np.ndarray, D_quad: np.ndarray, nu: np.ndarray) -> np.ndarray
 
 
 @jit
-def restoring(eta: np.ndarray, W: float, B: float, r_g: np.ndarray, r_b: np.ndarray) -> np.ndarray:
-    """g(eta), gravity and buoyancy in the body frame (Fossen Eq. 4.6)."""
-    phi, theta = eta[3], eta[4]
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
+def restoring_trig(cphi, sphi, cth, sth, W: float, B: float, r_g: np.ndarray, r_b: np.ndarray, g: np.ndarray) -> None:
+    """g[:] = g(eta) from the sines and cosines of phi and theta (Fossen Eq. 4.6)."""
     xg, yg, zg = r_g[0], r_g[1], r_g[2]
     xb, yb, zb = r_b[0], r_b[1], r_b[2]
-    g = np.empty(6)
     g[0] = (W - B) * sth
     g[1] = -(W - B) * cth * sphi
     g[2] = -(W - B) * cth * cphi
     g[3] = -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi
     g[4] = (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi
     g[5] = -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth
+
+
+@jit
+def restoring(eta: np.ndarray, W: float, B: float, r_g: np.ndarray, r_b: np.ndarray) -> np.ndarray:
+    """g(eta), gravity and buoyancy in the body frame (Fossen Eq. 4.6)."""
+    g = np.empty(6)
+    restoring_trig(math.cos(eta[3]), math.sin(eta[3]), math.cos(eta[4]), math.sin(eta[4]), W, B, r_g, r_b, g)
     return g
+
+
+@jit
+def _acceleration(nu: np.ndarray, tau: np.ndarray, g: np.ndarray, p: ModelArrays, out: np.ndarray) -> None:
+    """out[:6] = M^-1 (tau - C(nu) nu - D(nu) nu - g); ``g`` is overwritten."""
+    cf = coriolis_force(p.M, nu)
+    for i in range(6):
+        g[i] = tau[i] - cf[i] - (p.D_lin[i] + p.D_quad[i] * abs(nu[i])) * nu[i] - g[i]
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += p.M_inv[i, j] * g[j]
+        out[i] = s
 
 
 @jit
 def body_acceleration(eta: np.ndarray, nu: np.ndarray, tau: np.ndarray, p: ModelArrays) -> np.ndarray:
     """nu_dot = M^-1 (tau - C(nu) nu - D(nu) nu - g(eta)), paper Eq. (2)."""
-    cf = coriolis_force(p.M, nu)
     g = restoring(eta, p.W, p.B, p.r_g, p.r_b)
-    for i in range(6):
-        cf[i] = tau[i] - cf[i] - (p.D_lin[i] + p.D_quad[i] * abs(nu[i])) * nu[i] - g[i]
-    return mv(p.M_inv, cf)
+    out = np.empty(6)
+    _acceleration(nu, tau, g, p, out)
+    return out
 
 
 @jit
 def state_derivative(x: np.ndarray, tau: np.ndarray, p: ModelArrays) -> np.ndarray:
     """x_dot for x = [eta, nu]: [J(eta) nu, nu_dot] (paper Eqs. 1-2)."""
-    eta = x[:6]
+    cth = math.cos(x[4])
+    check_theta(cth)
+    cphi, sphi, sth = math.cos(x[3]), math.sin(x[3]), math.sin(x[4])
     nu = x[6:12]
     xd = np.empty(12)
-    xd[:6] = eta_rate(eta, nu)
-    xd[6:] = body_acceleration(eta, nu, tau, p)
+    eta_rate_trig(cphi, sphi, cth, sth, math.cos(x[5]), math.sin(x[5]), nu, xd)
+    g = np.empty(6)
+    restoring_trig(cphi, sphi, cth, sth, p.W, p.B, p.r_g, p.r_b, g)
+    _acceleration(nu, tau, g, p, xd[6:])
     return xd
 
 

@@ -43,10 +43,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uwv_dynamics._jit import jit
+from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.errors import ConfigError, DimensionError
 from uwv_dynamics.kinematics import J
-from uwv_dynamics.model import ModelArrays, earth_fixed_form
+from uwv_dynamics.model import ModelArrays, earth_fixed_form, unpack_model
 from uwv_dynamics.small import mm, mv
 from uwv_dynamics.validation import as_float, as_vector, check_keys
 
@@ -76,6 +76,12 @@ class EsoGains(NamedTuple):
     k1_init: np.ndarray
 
 
+@jit_inline
+def unpack_gains(G: np.ndarray) -> EsoGains:
+    """A (9, n) array, rows in EsoGains field order, as EsoGains of row views."""
+    return EsoGains(G[0], G[1], G[2], G[3], G[4], G[5], G[6], G[7], G[8])
+
+
 @dataclass(frozen=True)
 class ObserverGains:
     """Validated AGSTA-ESO constants (one group of ``observer.*`` in ``params/gains.yaml``)."""
@@ -92,6 +98,11 @@ class ObserverGains:
             arrays[k] = as_vector(d[k], n, f'{where}.{k}', minimum=0.0, strict_min=k in strict)
         substep = as_float(d.get('substep', 0.001), f'{where}.substep', minimum=0.0, strict_min=True)
         return cls(EsoGains(**arrays), substep)
+
+    @property
+    def packed(self) -> np.ndarray:
+        """(9, n) array, rows in EsoGains field order (for the compiled update)."""
+        return np.ascontiguousarray(np.vstack(self.gains))
 
     def k2(self, k1: np.ndarray) -> np.ndarray:
         """Eq. (48)."""
@@ -240,14 +251,17 @@ def agsta_eso_update(
     started: bool,
     S: np.ndarray,
     JMi_prev: np.ndarray,
-    g: EsoGains,
-    p: ModelArrays,
+    G: np.ndarray,
+    P: np.ndarray,
 ) -> None:
     """One observer update in one compiled call; updates the state buffer S in place.
 
     S rows: previous (unwrapped) eta, previous F, previous sigma, sigma_hat, chi_hat, k1, k2,
-    and the output force M_eta chi_hat. JMi_prev is the previous J M^-1.
+    and the output force M_eta chi_hat. JMi_prev is the previous J M^-1. G is the packed
+    gains (:attr:`ObserverGains.packed`), P the packed nominal model (``VehicleParams.packed``).
     """
+    g = unpack_gains(G)
+    p = unpack_model(P)
     if started:
         eta = _unwrap_like(eta, S[_ETA_PREV])
     sigma, F, JMi, M_eta = _vehicle_terms(eta, nu, g.Lambda, p)
@@ -280,9 +294,11 @@ class AgstaEso:
     first update sigma_hat starts at the measured sigma and chi_hat at zero.
     """
 
-    def __init__(self, gains: ObserverGains, model: ModelArrays) -> None:
+    def __init__(self, gains: ObserverGains, model: np.ndarray) -> None:
+        """``model`` is the packed nominal model, ``VehicleParams.packed``."""
         self.gains = gains
-        self.model = model
+        self.model = np.ascontiguousarray(model, dtype=float)
+        self._G = gains.packed
         self.reset()
 
     def reset(self) -> None:
@@ -316,7 +332,7 @@ class AgstaEso:
             raise DimensionError('AgstaEso.update: eta, nu and tau must each have shape (6,)')
         agsta_eso_update(
             eta, nu, tau_applied, dt, self.n_sub(dt), self._started,
-            self._S, self._JMi_prev, self.gains.gains, self.model,
+            self._S, self._JMi_prev, self._G, self.model,
         )
         self._started = True
         S = self._S

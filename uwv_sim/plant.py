@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from uwv_dynamics._jit import jit
+from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.integrators import make_rk4
 from uwv_dynamics.kinematics import wrap_angle
-from uwv_dynamics.model import ModelArrays, VehicleParams, state_derivative
+from uwv_dynamics.model import VehicleParams, state_derivative, unpack_model
 from uwv_dynamics.small import mv
 from uwv_thrusters.allocation import ThrusterConfig
 from uwv_thrusters.thruster_model import thrust_lag_step, thrust_setpoint
@@ -45,9 +45,11 @@ def load_force(x: np.ndarray, load: np.ndarray) -> np.ndarray:
     return tau
 
 
-@jit
+@jit_inline
 def _plant_rhs(t: float, x: np.ndarray, tau: np.ndarray, p) -> np.ndarray:
     model, load = p
+    if load[0] == 0.0:
+        return state_derivative(x, tau, model)
     return state_derivative(x, tau + load_force(x, load), model)
 
 
@@ -61,7 +63,7 @@ def plant_advance(
     f_cmd: np.ndarray,
     n_sub: int,
     h: float,
-    model: ModelArrays,
+    P: np.ndarray,
     B: np.ndarray,
     f_min: np.ndarray,
     f_max: np.ndarray,
@@ -69,14 +71,16 @@ def plant_advance(
     time_constant: float,
     load: np.ndarray,
 ):
-    """Advance (x, thrust f) over n_sub sub-steps of h with the command f_cmd held."""
+    """Advance (x, thrust f) in place over n_sub sub-steps of h with the command f_cmd held.
+
+    ``P`` is the packed true-plant model (``VehicleParams.packed``).
+    """
     s = thrust_setpoint(f_cmd, f_min, f_max, dead_band)
-    p = (model, load)
+    p = (unpack_model(P), load)
     for _ in range(n_sub):
         tau = mv(B, f)
-        x = _plant_rk4(0.0, x, tau, h, p)
-        f = thrust_lag_step(f, s, h, time_constant)
-    return x, f
+        x[:] = _plant_rk4(0.0, x, tau, h, p)
+        f[:] = thrust_lag_step(f, s, h, time_constant)
 
 
 class Plant:
@@ -111,13 +115,13 @@ class Plant:
     def advance(self, command: np.ndarray, period: float) -> None:
         n_sub = max(1, int(round(period / self.plant_step)))
         c = self.thrusters
-        self.x, self.thrust = plant_advance(
+        plant_advance(
             self.x,
             self.thrust,
             np.ascontiguousarray(command, dtype=float),
             n_sub,
             period / n_sub,
-            self.vehicle.arrays,
+            self.vehicle.packed,
             self._B,
             c.force_min,
             c.force_max,
@@ -145,13 +149,23 @@ def _measure(x: np.ndarray, std: np.ndarray, z: np.ndarray):
 class SensorNoise:
     """Seeded Gaussian noise; ``measure(x)`` returns measured (eta, nu), angles wrapped.
 
-    One draw of 12 standard normals per call, in call order, so the same seed gives the same
-    measurements in the in-process runner and in the simulator node.
+    Call k uses standard normals 12 k ... 12 k + 11 of ``default_rng(seed)``, so the same seed
+    gives the same measurements in the in-process runner and in the simulator node. The
+    normals are drawn in chunks (the same stream as drawing 12 at a time).
     """
+
+    CHUNK = 512
 
     def __init__(self, config: NoiseConfig, seed: int) -> None:
         self.std = config.std
         self.rng = np.random.default_rng(seed)
+        self._z = np.empty((0, 12))
+        self._i = 0
 
     def measure(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return _measure(x, self.std, self.rng.standard_normal(12))
+        if self._i >= self._z.shape[0]:
+            self._z = self.rng.standard_normal((self.CHUNK, 12))
+            self._i = 0
+        z = self._z[self._i]
+        self._i += 1
+        return _measure(x, self.std, z)

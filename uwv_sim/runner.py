@@ -100,7 +100,7 @@ def run_case(case: Case) -> SimResult:
     tau_applied = np.zeros(6)
     start = time.perf_counter()
     for k in range(N):
-        x = plant.x
+        x = plant.x.copy()
         rec['x_true'][k] = x
         rec['f_thrust'][k] = plant.thrust
         eta_m, nu_m = noise.measure(x)

@@ -219,10 +219,10 @@ class Case:
     scenario: Scenario
 
     def make_controller(self) -> Controller:
-        return make_controller(self.controller_name, self.gains['controller'], self.nominal.arrays)
+        return make_controller(self.controller_name, self.gains['controller'], self.nominal.packed)
 
     def make_observer(self) -> AgstaEso:
-        return AgstaEso(self.observer_gains, self.nominal.arrays)
+        return AgstaEso(self.observer_gains, self.nominal.packed)
 
     def with_seed(self, seed: int) -> Case:
         from dataclasses import replace

@@ -229,6 +229,24 @@ def box_qp(H: np.ndarray, H_inv: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: 
     return f, it
 
 
+@jit
+def _allocate_into(
+    H: np.ndarray,
+    H_inv: np.ndarray,
+    B: np.ndarray,
+    tau: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    max_iter: int,
+    f_out: np.ndarray,
+    w_out: np.ndarray,
+) -> int:
+    f, it = box_qp(H, H_inv, mtv(B, tau), lb, ub, max_iter)
+    f_out[:] = f
+    w_out[:] = mv(B, f)
+    return it
+
+
 class Allocator:
     """Maps a desired body wrench to thruster forces within each thruster's limits."""
 
@@ -247,8 +265,11 @@ class Allocator:
 
     def allocate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces f (n,) [N] and the wrench they produce, B f (6,) [N, N m]."""
-        tau = np.ascontiguousarray(tau, dtype=float)
+        if tau.dtype != np.float64 or tau.shape != (6,):
+            tau = np.ascontiguousarray(tau, dtype=float)
         if tau.shape != (6,):
             raise DimensionError(f'tau: expected shape (6,), got {tau.shape}')
-        f, _ = box_qp(self._H, self._H_inv, mtv(self._B, tau), self._lb, self._ub, self._max_iter)
-        return f, self._B.dot(f)
+        f = np.empty(self.config.count)
+        w = np.empty(6)
+        _allocate_into(self._H, self._H_inv, self._B, tau, self._lb, self._ub, self._max_iter, f, w)
+        return f, w
