@@ -9,9 +9,10 @@ Allocation solves, as one bounded problem,
     minimise  1/2 ||B f - tau||^2 + 1/2 lambda ||f||^2   subject to  f_min <= f <= f_max
 
 with a primal active-set method for box-constrained convex quadratic programs (Nocedal &
-Wright 2006, Sec. 16.5). lambda (``regularization``) is tiny: it only picks the minimum-norm
-solution where B is rank deficient (layout Option A). When no limit is active and B is square
-and regular, the result is the exact inverse B^-1 tau.
+Wright 2006, Sec. 16.5). lambda (``regularization``) is used only where B^T B is singular
+(a rank-deficient layout such as Option A); it then picks the minimum-norm solution. With B of
+full column rank lambda = 0, so when no limit is active the result is the exact B^+ tau
+(B^-1 tau for the square Option B).
 """
 
 # ruff: noqa: N802, N803, N806
@@ -255,7 +256,9 @@ class Allocator:
         self._B = np.ascontiguousarray(config.matrix)
         self._lb = np.ascontiguousarray(config.force_min, dtype=float)
         self._ub = np.ascontiguousarray(config.force_max, dtype=float)
-        self._H = self._B.T @ self._B + float(config.regularization) * np.eye(config.count)
+        H = self._B.T @ self._B
+        full_rank = np.linalg.matrix_rank(self._B) == config.count
+        self._H = H if full_rank else H + float(config.regularization) * np.eye(config.count)
         self._H_inv = np.linalg.inv(self._H)
         self._max_iter = 10 * config.count
 

@@ -1,0 +1,71 @@
+"""Vehicle parameters: every bad value raises ConfigError naming the key."""
+
+import math
+
+import pytest
+
+from test.conftest import PARAMS
+from uwv_dynamics import ConfigError, VehicleParams, load_params_file
+
+
+def base():
+    return dict(load_params_file(PARAMS / 'vehicle.yaml')['vehicle'])
+
+
+@pytest.mark.parametrize(
+    'key, value, match',
+    [
+        ('added_mass', [13.0, 23.0, 37.0, 0.45, 0.80], r'vehicle\.added_mass: expected 6 numbers, got 5'),
+        ('mass', -28.0, r'vehicle\.mass: expected a number > 0'),
+        ('mass', 'heavy', r'vehicle\.mass: expected a finite number'),
+        ('inertia', [0.7, 0.0, 0.0, 0.0, -1.3, 0.0, 0.0, 0.0, 1.2], r'vehicle\.inertia: expected a positive definite'),
+        ('inertia', [0.7, 0.1, 0.0, 0.0, 1.3, 0.0, 0.0, 0.0, 1.2], r'vehicle\.inertia: expected a symmetric'),
+        ('damping_linear', [12.0, 17.0, math.nan, 0.26, 0.61, 0.72], r'vehicle\.damping_linear: expected finite'),
+        ('damping_quadratic', [124.0, 169.0, -206.0, 2.6, 6.1, 7.2], r'vehicle\.damping_quadratic: expected every entry >= 0'),
+        ('r_b', [0.0, -0.03], r'vehicle\.r_b: expected 3 numbers'),
+        ('buoyancy', True, r'vehicle\.buoyancy: expected a finite number'),
+        ('bouyancy', 285.7, r'vehicle\.bouyancy: unknown parameter'),
+    ],
+)
+def test_bad_vehicle_parameter_names_the_key(key, value, match):
+    d = base()
+    d[key] = value
+    with pytest.raises(ConfigError, match=match):
+        VehicleParams.from_mapping(d)
+
+
+def test_missing_key_is_named():
+    d = base()
+    del d['added_mass']
+    with pytest.raises(ConfigError, match=r'vehicle\.added_mass: missing required parameter'):
+        VehicleParams.from_mapping(d)
+
+
+def test_negative_added_mass_that_would_break_spd_is_rejected():
+    """M = M_RB + M_A is positive definite for valid parts; a negative added mass (the sign
+    error vehicle_params.md warns of) is rejected before it can break that."""
+    d = base()
+    d['added_mass'] = [13.0, 23.0, -70.0, 0.45, 0.80, 0.60]
+    with pytest.raises(ConfigError, match=r'vehicle\.added_mass: expected every entry >= 0'):
+        VehicleParams.from_mapping(d)
+
+
+def test_non_spd_mass_matrix_is_rejected():
+    """The whole-M check, reached by building the dataclass with an indefinite tensor."""
+    import numpy as np
+
+    v = VehicleParams.from_mapping(base())
+    with pytest.raises(ConfigError, match=r'vehicle\.inertia: expected a positive definite'):
+        v.replaced(inertia=np.diag([0.7, 1.3, -1.2]))
+
+
+def test_params_file_must_be_ros_params(tmp_path):
+    p = tmp_path / 'x.yaml'
+    p.write_text('vehicle:\n  mass: 1.0\n')
+    with pytest.raises(ConfigError, match='ros__parameters'):
+        load_params_file(p)
+    p.write_text(':\n - [')
+    with pytest.raises(ConfigError, match='not valid YAML'):
+        load_params_file(p)
+    with pytest.raises(ConfigError, match='not found'):
+        load_params_file(tmp_path / 'missing.yaml')

@@ -1,0 +1,80 @@
+"""Reference trajectories (C2 quintics) and the paper's metrics (Eqs. 81-82)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from uwv_dynamics import ConfigError
+from uwv_sim import integral_abs, rmse
+from uwv_sim.metrics import tracking_metrics
+from uwv_sim.trajectory import Trajectory, Waypoints
+
+
+def nominal_traj():
+    return Trajectory.from_mapping(
+        {'z': {'times': [0.0, 2.0, 12.0, 32.0, 38.0], 'values': [0.0, 0.0, 0.3, 0.3, 0.2]},
+         'psi': {'times': [0.0, 2.0, 12.0, 32.0, 38.0], 'values': [0.0, 0.0, 1.047, 1.047, -1.047]}},
+        np.array([1.0, 2.0, 0.0, 0.0, 0.0, 0.0]),
+    )
+
+
+def test_waypoints_and_holds():
+    tr = nominal_traj()
+    for t, z in [(0.0, 0.0), (2.0, 0.0), (12.0, 0.3), (20.0, 0.3), (32.0, 0.3), (38.0, 0.2), (60.0, 0.2)]:
+        p, v, a = tr.at(t)
+        assert p[2] == pytest.approx(z, abs=1e-12)
+        assert v[2] == pytest.approx(0.0, abs=1e-12)
+        assert a[2] == pytest.approx(0.0, abs=1e-12)
+    p, _, _ = tr.at(30.0)
+    assert p[0] == 1.0 and p[1] == 2.0  # DOF without way-points hold the initial pose
+
+
+def test_derivatives_consistent_and_c2():
+    tr = nominal_traj()
+    t = np.linspace(0.0, 60.0, 60001)
+    p, v, a = tr.sample(t)
+    h = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(p[:, 2], h), v[:, 2], atol=2e-6)
+    # (the quintic has a jerk jump at segment ends: central differences err by h * jump / 2 there)
+    np.testing.assert_allclose(np.gradient(v[:, 5], h), a[:, 5], atol=2e-4)
+    # C2: no jumps in acceleration anywhere (largest step between samples is tiny)
+    assert np.abs(np.diff(a[:, 5])).max() < 1e-3
+    # peak velocity of a quintic: 1.875 * distance / duration
+    assert np.abs(v[:, 5]).max() == pytest.approx(1.875 * 2.094 / 6.0, rel=1e-3)
+
+
+def test_bad_waypoints():
+    with pytest.raises(ConfigError, match=r'trajectory\.z\.times: expected strictly increasing'):
+        Waypoints.from_mapping({'times': [0.0, 2.0, 2.0], 'values': [0.0, 1.0, 2.0]}, 'trajectory.z')
+    with pytest.raises(ConfigError, match=r'trajectory\.z\.values: expected 3 numbers'):
+        Waypoints.from_mapping({'times': [0.0, 1.0, 2.0], 'values': [0.0, 1.0]}, 'trajectory.z')
+    with pytest.raises(ConfigError, match=r'trajectory\.yaw: unknown parameter'):
+        Trajectory.from_mapping({'yaw': {'times': [0.0], 'values': [0.0]}}, np.zeros(6))
+
+
+def test_rmse_of_known_signals():
+    t = np.arange(0.0, 60.0, 0.01)
+    assert rmse(np.full(t.size, -0.02)) == pytest.approx(0.02, rel=1e-12)
+    amp = 0.05
+    assert rmse(amp * np.sin(2 * math.pi * 0.5 * t)) == pytest.approx(amp / math.sqrt(2), rel=1e-9)
+
+
+def test_integral_of_constant_input():
+    t = np.arange(0.0, 60.0, 0.01)
+    assert integral_abs(t, np.full(t.size, -11.6)) == pytest.approx(11.6 * 47.0, rel=1e-9)
+    # window is an option
+    assert integral_abs(t, np.full(t.size, 2.0), 10.0, 20.0) == pytest.approx(20.0, rel=1e-9)
+    # uneven sampling and an interval straddling t1
+    t2 = np.array([0.0, 2.5, 3.5, 49.0, 51.0])
+    assert integral_abs(t2, np.full(5, 1.0), period=1.0) == pytest.approx(47.0)
+
+
+def test_tracking_metrics_yaw_in_degrees_and_wrapped():
+    t = np.arange(0.0, 60.0, 0.01)
+    eta = np.zeros((t.size, 6))
+    ref = np.zeros((t.size, 6))
+    eta[:, 5] = math.radians(179.0)
+    ref[:, 5] = math.radians(-179.0)  # 2 deg apart across +-180
+    m = tracking_metrics(t, eta, ref, np.zeros((t.size, 6)))
+    assert m['rmse_psi_deg'] == pytest.approx(2.0, rel=1e-9)
