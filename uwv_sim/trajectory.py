@@ -48,6 +48,23 @@ class Waypoints:
             raise ConfigError(f'{where}.times: expected strictly increasing times, got {t.tolist()}')
         return cls(t, v)
 
+    def at(self, t: float) -> tuple[float, float, float]:
+        """Scalar (position, velocity, acceleration) at t (the nodes' per-step path)."""
+        times, values = self.times, self.values
+        if t <= times[0]:
+            return float(values[0]), 0.0, 0.0
+        for i in range(times.size - 1):
+            t0, t1 = times[i], times[i + 1]
+            if t < t1:
+                T = t1 - t0
+                r = (t - t0) / T
+                dv = values[i + 1] - values[i]
+                s = r * r * r * (10.0 - 15.0 * r + 6.0 * r * r)
+                ds = 30.0 * r * r * (1.0 - r) ** 2
+                dds = 60.0 * r * (1.0 - r) * (1.0 - 2.0 * r)
+                return float(values[i] + dv * s), float(dv * ds / T), float(dv * dds / T**2)
+        return float(values[-1]), 0.0, 0.0
+
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         pos = np.full(t.shape, self.values[0])
@@ -93,5 +110,11 @@ class Trajectory:
         return pos, vel, acc
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        p, v, a = self.sample(np.asarray([t]))
-        return p[0], v[0], a[0]
+        """(eta_d, eta_d_dot, eta_d_ddot) at one time t, each (6,)."""
+        pos = self.initial.copy()
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        for k, wp in self.waypoints.items():
+            i = DOF_NAMES.index(k)
+            pos[i], vel[i], acc[i] = wp.at(t)
+        return pos, vel, acc

@@ -130,3 +130,16 @@ def test_bad_observer_gains_name_the_key():
         ObserverGains.from_mapping(dict(GAINS, gain_typo=[1.0]), 'obs', n=1)
     with pytest.raises(ConfigError, match=r'obs\.delta'):
         ObserverGains.from_mapping(dict(GAINS, delta=[float('nan')]), 'obs', n=1)
+
+
+def test_force_to_disturbance_round_trip(vehicle, rng):
+    """The controller recovers d_hat from the published force M_eta d_hat (to 1e-12)."""
+    from uwv_dynamics import earth_fixed_form
+    from uwv_observer.agsta_eso import disturbance_from_force
+
+    for _ in range(20):
+        eta = rng.uniform(-1, 1, 6)
+        nu = rng.normal(0, 0.5, 6)
+        d = rng.normal(0, 0.2, 6)
+        force = earth_fixed_form(eta, nu, vehicle.arrays)[0] @ d
+        np.testing.assert_allclose(disturbance_from_force(eta, nu, force, vehicle.packed), d, rtol=0, atol=1e-12)

@@ -78,3 +78,14 @@ def test_tracking_metrics_yaw_in_degrees_and_wrapped():
     ref[:, 5] = math.radians(-179.0)  # 2 deg apart across +-180
     m = tracking_metrics(t, eta, ref, np.zeros((t.size, 6)))
     assert m['rmse_psi_deg'] == pytest.approx(2.0, rel=1e-9)
+
+
+def test_scalar_path_equals_vectorised():
+    tr = nominal_traj()
+    t = np.linspace(-1.0, 61.0, 2001)
+    P, V, A = tr.sample(t)
+    for k in range(0, t.size, 7):
+        p, v, a = tr.at(float(t[k]))
+        np.testing.assert_allclose(p, P[k], rtol=0, atol=1e-12)  # same formula, other rounding
+        np.testing.assert_allclose(v, V[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a, A[k], rtol=0, atol=1e-12)

@@ -1,0 +1,139 @@
+"""Message conversion: round trips through rclpy's own serialisation (no DDS needed)."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+
+from uwv_ros import cdr  # noqa: E402
+from uwv_ros import conversions as cv  # noqa: E402
+
+
+def rand_pose(rng):
+    eta = np.concatenate([rng.normal(0, 1, 3), rng.uniform(-3, 3, 1), rng.uniform(-1.4, 1.4, 1), rng.uniform(-3, 3, 1)])
+    return eta, rng.normal(0, 1, 6)
+
+
+def same_angles(a, b, tol):
+    d = (np.asarray(a) - np.asarray(b) + math.pi) % (2 * math.pi) - math.pi
+    assert np.abs(d).max() < tol
+
+
+def test_quaternion_round_trip(rng):
+    for _ in range(500):
+        eta, _ = rand_pose(rng)
+        q = cv.euler_to_quaternion(*eta[3:])
+        assert abs(np.linalg.norm(q) - 1.0) < 1e-15
+        same_angles(cv.quaternion_to_euler(*q), eta[3:], 1e-12)
+
+
+def test_odometry_fast_parser_matches_rclpy(rng):
+    from nav_msgs.msg import Odometry
+
+    for k in range(50):
+        eta, nu = rand_pose(rng)
+        msg = cv.odometry(k * 10_000_000 + 7, eta, nu)
+        msg.header.frame_id = 'f' * (k % 7)  # other string lengths shift the alignment
+        raw = serialize_message(msg)
+        ns, e1, n1 = cdr.odometry(raw)
+        ns2, e2, n2 = cv.from_odometry(deserialize_message(raw, Odometry))
+        assert ns == ns2 == k * 10_000_000 + 7
+        np.testing.assert_array_equal(e1, e2)
+        np.testing.assert_array_equal(n1, n2)
+        np.testing.assert_allclose(e1[:3], eta[:3], rtol=0, atol=0)
+        same_angles(e1[3:], eta[3:], 1e-12)
+
+
+def test_reference_wrench_joint_parsers_match_rclpy(rng):
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    for k in range(30):
+        p, v = rand_pose(rng)
+        a = rng.normal(0, 1, 6)
+        raw = serialize_message(cv.reference(k, p, v, a))
+        got = cdr.reference(raw)
+        ref = cv.from_reference(deserialize_message(raw, MultiDOFJointTrajectory))
+        for x, y in zip(got[1:], ref[1:]):
+            np.testing.assert_array_equal(x, y)
+        w = rng.normal(0, 10, 6)
+        raw = serialize_message(cv.wrench(k, w, 'base_link_frd'))
+        assert cdr.wrench_stamped(raw, 't')[0] == k
+        np.testing.assert_array_equal(cdr.wrench_stamped(raw, 't')[1], cv.from_wrench(deserialize_message(raw, WrenchStamped), 't')[1])
+        f = rng.normal(0, 10, 6)
+        js = cv.joint_efforts(k, [f'T{i}' * (i + 1) for i in range(6)], f)
+        js.position = [1.0, 2.0]
+        raw = serialize_message(js)
+        np.testing.assert_array_equal(cdr.joint_efforts(raw, 6, 't')[1], f)
+        np.testing.assert_array_equal(cv.from_joint_efforts(deserialize_message(raw, JointState), 6, 't')[1], f)
+
+
+@pytest.mark.parametrize('where', ['position', 'twist', 'quaternion'])
+def test_non_finite_or_bad_odometry_is_rejected(where):
+    msg = cv.odometry(0, np.zeros(6), np.zeros(6))
+    if where == 'position':
+        msg.pose.pose.position.z = float('nan')
+    elif where == 'twist':
+        msg.twist.twist.angular.z = float('inf')
+    else:
+        msg.pose.pose.orientation.w = 2.0
+    raw = serialize_message(msg)
+    with pytest.raises(cv.MessageError, match='/uwv/odom'):
+        cdr.odometry(raw)
+    with pytest.raises(cv.MessageError, match='/uwv/odom'):
+        cv.from_odometry(msg)
+
+
+def test_truncated_message_is_rejected():
+    raw = serialize_message(cv.odometry(0, np.zeros(6), np.zeros(6)))
+    with pytest.raises(cv.MessageError, match='truncated'):
+        cdr.odometry(raw[:100])
+
+
+def test_writers_produce_what_rclpy_reads(rng):
+    """Every fast writer's bytes deserialise with rclpy to the intended message."""
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    for k in range(20):
+        ns = k * 10_000_000 + 3
+        eta, nu = rand_pose(rng)
+        m = deserialize_message(cdr.write_odometry(ns, eta, nu), Odometry)
+        assert cv.time_to_ns(m.header.stamp) == ns and m.header.frame_id == 'world_ned'
+        assert m.child_frame_id == 'base_link_frd'
+        _, e2, n2 = cv.from_odometry(m)
+        np.testing.assert_array_equal(e2[:3], eta[:3])
+        same_angles(e2[3:], eta[3:], 1e-12)
+        np.testing.assert_array_equal(n2, nu)
+
+        w = rng.normal(0, 5, 6)
+        m = deserialize_message(cdr.write_wrench(ns, w, 'base_link_frd'), WrenchStamped)
+        np.testing.assert_array_equal(cv.from_wrench(m, 't')[1], w)
+
+        names = [f'T{i}' * (1 + (i + k) % 3) for i in range(6)]
+        m = deserialize_message(cdr.write_joint_efforts(ns, names, w), JointState)
+        assert list(m.name) == names
+        np.testing.assert_array_equal(np.asarray(m.effort), w)
+
+        assert cv.time_to_ns(deserialize_message(cdr.write_clock(ns), Clock).clock) == ns
+
+        p, v = rand_pose(rng)
+        a = rng.normal(0, 1, 6)
+        m = deserialize_message(cdr.write_reference(ns, p, v, a), MultiDOFJointTrajectory)
+        _, p2, v2, a2 = cv.from_reference(m)
+        np.testing.assert_array_equal(p2[:3], p[:3])
+        np.testing.assert_array_equal(v2, v)
+        np.testing.assert_array_equal(a2, a)
+
+        g = rng.uniform(0, 2, 12)
+        m = deserialize_message(cdr.write_gains(g), Float64MultiArray)
+        np.testing.assert_array_equal(np.asarray(m.data), g)
+        assert [d.label for d in m.layout.dim] == ['k1_k2', 'dof']

@@ -1,0 +1,112 @@
+"""``uwv-controller``: BS, ABS, NLPD or ANLPD (``controller:=...``) as a node.
+
+For step t_k it waits for ``/uwv/odom`` and ``/uwv/reference`` stamped t_k and, for the
+adaptive laws, ``/uwv/disturbance_estimate`` stamped t_k; then it publishes the body wrench
+on ``/uwv/wrench_cmd`` and the earth-fixed output tau_eta on ``/uwv/controller/tau_eta``
+(for the INT metric), both stamped t_k. The estimate arrives as the force M_eta d_hat and is
+turned back into d_hat with the nominal M_eta at the same measured state. If a later step's
+odometry is already waiting, a step missing an input goes ahead with the latest one known
+(realtime mode only ever needs this).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.parameter import Parameter
+
+from uwv_control.controllers import CONTROLLERS, make_controller
+from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.model import VehicleParams
+from uwv_observer.agsta_eso import disturbance_from_force
+from uwv_dynamics.validation import sub_mapping
+from uwv_ros import cdr
+from uwv_ros import conversions as cv
+from uwv_ros import graph
+from uwv_ros.node import UwvNode, run
+from uwv_ros.params import declare, declare_groups
+
+
+class ControllerNode(UwvNode):
+    NODE_NAME = graph.CONTROLLER
+
+    def __init__(self) -> None:
+        super().__init__(graph.CONTROLLER)
+        name = declare(self, 'controller', Parameter.Type.STRING, 'bs | abs | nlpd | anlpd', 'anlpd')
+        if name not in CONTROLLERS:
+            raise ConfigError(f'controller: unknown controller {name!r}; expected one of {", ".join(CONTROLLERS)}')
+        doc = declare_groups(self, ('vehicle', 'controller'))
+        self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
+        self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
+        self.pub_cmd = self.graph_publisher('/uwv/wrench_cmd')
+        self.pub_tau_eta = self.graph_publisher('/uwv/controller/tau_eta')
+        self.graph_subscription('/uwv/odom', self.on_odom, raw=True)
+        self.graph_subscription('/uwv/reference', self.on_ref, raw=True)
+        if self.law.uses_disturbance:
+            self.graph_subscription('/uwv/disturbance_estimate', self.on_dist, raw=True)
+        self.odom: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.ref: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.dist: dict[int, np.ndarray] = {}
+        self.latest_ref = None
+        self.latest_dist = np.zeros(6)
+        self.prev_ns: int | None = None
+        self.rejected = 0
+
+    def _reject(self, exc: Exception) -> None:
+        self.rejected += 1
+        self.get_logger().warning(f'rejected: {exc}')
+
+    def on_odom(self, msg) -> None:
+        try:
+            ns, eta, nu = cdr.odometry(msg)
+        except cv.MessageError as exc:
+            return self._reject(exc)
+        if self.prev_ns is None or ns > self.prev_ns:
+            self.odom[ns] = (eta, nu)
+            self.process()
+
+    def on_ref(self, msg) -> None:
+        try:
+            ns, p, v, a = cdr.reference(msg)
+        except cv.MessageError as exc:
+            return self._reject(exc)
+        self.ref[ns] = (p, v, a)
+        self.latest_ref = (p, v, a)
+        self.process()
+
+    def on_dist(self, msg) -> None:
+        try:
+            ns, f = cdr.wrench_stamped(msg, '/uwv/disturbance_estimate')
+        except cv.MessageError as exc:
+            return self._reject(exc)
+        self.dist[ns] = f
+        self.latest_dist = f
+        self.process()
+
+    def process(self) -> None:
+        while self.odom:
+            ns = min(self.odom)
+            need_d = self.law.uses_disturbance
+            complete = ns in self.ref and (not need_d or ns in self.dist)
+            if not complete and not (len(self.odom) > 1 and self.latest_ref is not None):
+                return
+            eta, nu = self.odom.pop(ns)
+            p, v, a = self.ref.pop(ns, self.latest_ref)
+            d_hat = np.zeros(6)
+            if need_d:
+                force = self.dist.pop(ns, self.latest_dist)
+                d_hat = disturbance_from_force(eta, nu, force, self.nominal.packed)
+            out = self.law.step(eta, nu, p, v, a, d_hat, 0.01 if self.prev_ns is None else (ns - self.prev_ns) * 1e-9)
+            self.pub_cmd.publish(cdr.write_wrench(ns, out.tau, cv.BODY))
+            self.pub_tau_eta.publish(cdr.write_wrench(ns, out.tau_eta, cv.WORLD))
+            self.prev_ns = ns
+            for d in (self.ref, self.dist):
+                for old in [s for s in d if s < ns]:
+                    del d[old]
+
+
+def main(args=None) -> None:
+    run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,105 @@
+"""``uwv-observer``: the AGSTA-ESO as a node.
+
+Inputs: ``/uwv/odom`` (measured eta, nu at t_k) and ``/uwv/wrench_allocated`` (the body wrench
+the thrusters were commanded at t_{k-1}, applied over [t_{k-1}, t_k)). One-step rule: the
+estimate for t_k is computed when odom(t_k) and wrench_allocated(t_{k-1}) have both arrived
+(at the first step only the odometry). If odometry for a later step arrives first (realtime
+mode with a late or lost wrench), the older step goes ahead with the latest wrench known.
+
+Outputs for t_k: ``/uwv/disturbance_estimate`` (M_eta d_hat, earth-fixed, [N, N m]) and
+``/uwv/observer/gains`` (data = k1[6] + k2[6]). The gain set follows ``controller``: Table 2
+for bs/abs, Table 4 for nlpd/anlpd.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.parameter import Parameter
+
+from uwv_control.controllers import CONTROLLERS
+from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.model import VehicleParams
+from uwv_dynamics.validation import check_keys, sub_mapping
+from uwv_observer.agsta_eso import AgstaEso, ObserverGains
+from uwv_ros import cdr
+from uwv_ros import conversions as cv
+from uwv_ros import graph
+from uwv_ros.node import UwvNode, run
+from uwv_ros.params import declare, declare_groups
+from uwv_sim.scenarios import observer_set_for
+
+
+class ObserverNode(UwvNode):
+    NODE_NAME = graph.OBSERVER
+
+    def __init__(self) -> None:
+        super().__init__(graph.OBSERVER)
+        ctrl = declare(self, 'controller', Parameter.Type.STRING, 'bs | abs | nlpd | anlpd (selects the gain set)', 'anlpd')
+        if ctrl not in CONTROLLERS:
+            raise ConfigError(f'controller: unknown controller {ctrl!r}; expected one of {", ".join(CONTROLLERS)}')
+        doc = declare_groups(self, ('vehicle', 'observer'))
+        nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
+        obs = sub_mapping(doc, 'observer', '')
+        check_keys(obs, ('abs', 'anlpd'), (), 'observer')
+        gset = observer_set_for(ctrl)
+        self.observer = AgstaEso(ObserverGains.from_mapping(obs[gset], f'observer.{gset}'), nominal.packed)
+        self.pub_d = self.graph_publisher('/uwv/disturbance_estimate')
+        self.pub_gains = self.graph_publisher('/uwv/observer/gains')
+        self.graph_subscription('/uwv/odom', self.on_odom, raw=True)
+        self.graph_subscription('/uwv/wrench_allocated', self.on_wrench, raw=True)
+        self.odom: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.wrench: dict[int, np.ndarray] = {}
+        self.prev_ns: int | None = None
+        self.latest_wrench = np.zeros(6)
+        self.rejected = 0
+
+    def on_odom(self, msg) -> None:
+        try:
+            ns, eta, nu = cdr.odometry(msg)
+        except cv.MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected: {exc}')
+            return
+        if self.prev_ns is not None and ns <= self.prev_ns:
+            return
+        self.odom[ns] = (eta, nu)
+        self.process()
+
+    def on_wrench(self, msg) -> None:
+        try:
+            ns, w = cdr.wrench_stamped(msg, '/uwv/wrench_allocated')
+        except cv.MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected: {exc}')
+            return
+        self.wrench[ns] = w
+        self.latest_wrench = w
+        self.process()
+
+    def process(self) -> None:
+        while self.odom:
+            ns = min(self.odom)
+            if self.prev_ns is None:
+                tau, dt = np.zeros(6), 0.01
+            elif self.prev_ns in self.wrench:
+                tau, dt = self.wrench[self.prev_ns], (ns - self.prev_ns) * 1e-9
+            elif len(self.odom) > 1:  # a newer measurement is waiting: go on with what we have
+                tau, dt = self.latest_wrench, (ns - self.prev_ns) * 1e-9
+                self.get_logger().warning(f'wrench for {self.prev_ns * 1e-9:.3f} s missing; used the latest')
+            else:
+                return
+            eta, nu = self.odom.pop(ns)
+            out = self.observer.update(eta, nu, tau, dt)
+            self.pub_d.publish(cdr.write_wrench(ns, out.force, cv.WORLD))
+            self.pub_gains.publish(cdr.write_gains(np.concatenate([out.k1, out.k2])))
+            for old in [s for s in self.wrench if s < ns - 10 * 10_000_000]:
+                del self.wrench[old]
+            self.prev_ns = ns
+
+
+def main(args=None) -> None:
+    run(ObserverNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,377 @@
+"""Fast parsing of the serialised (CDR) messages on the hot path, straight to numpy.
+
+rclpy's deserialisation builds nested Python objects (about 100 us for an Odometry); the
+nodes subscribe with ``raw=True`` and read the few fields they need here (a few us). The
+layout is XCDR1 (the ROS 2 default): a 4-byte encapsulation header, then each primitive
+aligned to its size relative to the end of that header; strings and sequences carry a
+uint32 length. Tests compare every parser with rclpy's own deserialisation.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from functools import lru_cache
+
+import numpy as np
+
+from .conversions import MessageError, euler_to_quaternion, quaternion_to_euler
+
+
+class CdrReader:
+    __slots__ = ('buf', 'pos', 'end')
+
+    def __init__(self, buf: bytes) -> None:
+        if len(buf) < 4:
+            raise MessageError('message shorter than its CDR header')
+        if buf[1] not in (0, 1):
+            raise MessageError('unknown CDR encapsulation')
+        self.buf = buf
+        self.pos = 4
+        self.end = '<' if buf[1] == 1 else '>'
+
+    def align(self, n: int) -> None:
+        r = (self.pos - 4) % n
+        if r:
+            self.pos += n - r
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from(self.end + 'I', self.buf, self.pos)
+        self.pos += 4
+        return v
+
+    def i32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from(self.end + 'i', self.buf, self.pos)
+        self.pos += 4
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        s = self.buf[self.pos:self.pos + n - 1].decode()
+        self.pos += n
+        return s
+
+    def doubles(self, n: int) -> tuple:
+        if n == 0:  # an empty sequence has no element to align
+            return ()
+        self.align(8)
+        v = struct.unpack_from(f'{self.end}{n}d', self.buf, self.pos)
+        self.pos += 8 * n
+        return v
+
+    def stamp_ns(self) -> int:
+        sec = self.i32()
+        nsec = self.u32()
+        return sec * 1_000_000_000 + nsec
+
+    def header(self) -> int:
+        ns = self.stamp_ns()
+        self.string()
+        return ns
+
+
+def _finite(v, topic: str, what: str) -> np.ndarray:
+    """v as a float array; MessageError naming the first non-finite entry."""
+    if not all(map(math.isfinite, v)):
+        i = next(k for k, x in enumerate(v) if not math.isfinite(x))
+        raise MessageError(f'{topic}: non-finite {what}[{i}] = {v[i]}')
+    return np.asarray(v, dtype=float)
+
+
+_U32 = struct.Struct('<I')
+_D7 = struct.Struct('<7d')
+_D6 = struct.Struct('<6d')
+
+
+def _a4(p: int) -> int:
+    return p + (-(p - 4)) % 4
+
+
+def _a8(p: int) -> int:
+    return p + (-(p - 4)) % 8
+
+
+def _skip_string(buf: bytes, p: int) -> int:
+    p = _a4(p)
+    return p + 4 + _U32.unpack_from(buf, p)[0]
+
+
+def odometry(raw: bytes, topic: str = '/uwv/odom') -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp ns, eta, nu) of a serialised nav_msgs/Odometry (little-endian CDR)."""
+    if len(raw) < 16 or raw[1] != 1:
+        return _odometry_slow(raw, topic)
+    try:
+        sec, nsec = _STAMP.unpack_from(raw, 4)
+        p = _skip_string(raw, 12)  # header.frame_id
+        p = _a8(_skip_string(raw, p))  # child_frame_id
+        pose = _D7.unpack_from(raw, p)
+        tw = _D6.unpack_from(raw, p + 56 + 288)
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    return _odometry_values(sec * 1_000_000_000 + nsec, pose, tw, topic)
+
+
+def _odometry_slow(raw: bytes, topic: str):
+    try:
+        r = CdrReader(raw)
+        ns = r.header()
+        r.string()  # child_frame_id
+        pose = r.doubles(7)
+        r.doubles(36)
+        tw = r.doubles(6)
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    return _odometry_values(ns, pose, tw, topic)
+
+
+def _odometry_values(ns: int, pose, tw, topic: str):
+    _finite(pose, topic, 'pose')
+    q = pose[3:7]
+    norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) ** 0.5
+    if abs(norm - 1.0) > 1e-6:
+        raise MessageError(f'{topic}: orientation quaternion is not unit (|q| = {norm:.6g})')
+    eta = np.empty(6)
+    eta[:3] = pose[:3]
+    eta[3:] = quaternion_to_euler(*q)
+    return ns, eta, _finite(tw, topic, 'twist')
+
+
+def wrench_stamped(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
+    try:
+        r = CdrReader(raw)
+        ns = r.header()
+        w = r.doubles(6)
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    return ns, _finite(w, topic, 'wrench')
+
+
+def joint_efforts(raw: bytes, n: int, topic: str) -> tuple[int, np.ndarray]:
+    try:
+        r = CdrReader(raw)
+        ns = r.header()
+        for _ in range(r.u32()):  # names
+            r.string()
+        for _ in range(2):  # position, velocity
+            r.doubles(r.u32())
+        m = r.u32()
+        effort = r.doubles(m)
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    if len(effort) != n:
+        raise MessageError(f'{topic}: expected {n} efforts, got {len(effort)}')
+    return ns, _finite(effort, topic, 'effort')
+
+
+def reference(raw: bytes, topic: str = '/uwv/reference'):
+    """(stamp ns, eta_d, eta_d_dot, eta_d_ddot) of a one-point MultiDOFJointTrajectory."""
+    if len(raw) < 16 or raw[1] != 1:
+        raise MessageError(f'{topic}: expected a little-endian CDR message')
+    try:
+        sec, nsec = _STAMP.unpack_from(raw, 4)
+        p = _a4(_skip_string(raw, 12))
+        (names,) = _U32.unpack_from(raw, p)
+        p += 4
+        for _ in range(names):
+            p = _skip_string(raw, p)
+        p = _a4(p)
+        n_points, n_tr = struct.unpack_from('<II', raw, p)
+        if n_points != 1 or n_tr != 1:
+            raise MessageError(f'{topic}: expected one point with one transform')
+        p = _a8(p + 8)
+        tr = _D7.unpack_from(raw, p)
+        p = _a4(p + 56)
+        if _U32.unpack_from(raw, p)[0] != 1:
+            raise MessageError(f'{topic}: expected one velocity')
+        p = _a8(p + 4)
+        vel = _D6.unpack_from(raw, p)
+        p = _a4(p + 48)
+        if _U32.unpack_from(raw, p)[0] != 1:
+            raise MessageError(f'{topic}: expected one acceleration')
+        p = _a8(p + 4)
+        acc = _D6.unpack_from(raw, p)
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    _finite(tr, topic, 'transform')
+    eta_d = np.empty(6)
+    eta_d[:3] = tr[:3]
+    eta_d[3:] = quaternion_to_euler(*tr[3:7])
+    return sec * 1_000_000_000 + nsec, eta_d, _finite(vel, topic, 'velocities'), _finite(acc, topic, 'accelerations')
+
+
+# ---------------------------------------------------------------------------------------
+# Writing: the nodes publish the serialised bytes (rclpy's publish accepts them), which
+# skips rclpy's Python-to-C message conversion. Each message type with its constant strings
+# is laid out once (:class:`_Writer` records where the stamp and the double blocks go) and
+# then filled with struct.pack_into. Padding bytes are zero.
+# ---------------------------------------------------------------------------------------
+
+_HDR = b'\x00\x01\x00\x00'  # CDR little-endian encapsulation
+
+
+class _Writer:
+    """Builds a layout: the bytes, the stamp offsets and the (offset, count) of double blocks."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray(_HDR)
+        self.stamps: list[int] = []
+        self.blocks: list[tuple[int, int]] = []
+
+    def align(self, a: int) -> None:
+        r = (len(self.buf) - 4) % a
+        if r:
+            self.buf += b'\x00' * (a - r)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack('<I', v)
+
+    def stamp(self) -> None:
+        self.align(4)
+        self.stamps.append(len(self.buf))
+        self.buf += b'\x00' * 8
+
+    def string(self, s: str) -> None:
+        b = s.encode() + b'\x00'
+        self.u32(len(b))
+        self.buf += b
+
+    def doubles(self, n: int) -> None:
+        if n:
+            self.align(8)
+            self.blocks.append((len(self.buf), n))
+            self.buf += b'\x00' * (8 * n)
+
+    def seq_doubles(self, n: int) -> None:
+        self.u32(n)
+        self.doubles(n)
+
+
+class _Layout:
+    __slots__ = ('template', 'stamps', 'blocks')
+
+    def __init__(self, w: _Writer) -> None:
+        self.template = bytes(w.buf)
+        self.stamps = list(w.stamps)
+        self.blocks = [(off, struct.Struct(f'<{n}d')) for off, n in w.blocks]
+
+    def fill(self, ns: int, *blocks) -> bytes:
+        buf = bytearray(self.template)
+        _STAMP.pack_into(buf, self.stamps[0], ns // 1_000_000_000, ns % 1_000_000_000)
+        for (off, st), values in zip(self.blocks, blocks):
+            if values:  # an empty tuple leaves the block at zero (covariances)
+                st.pack_into(buf, off, *values)
+        return bytes(buf)
+
+
+_STAMP = struct.Struct('<iI')
+
+
+@lru_cache(maxsize=None)
+def _odometry_layout(frame: str, child: str) -> _Layout:
+    w = _Writer()
+    w.stamp()
+    w.string(frame)
+    w.string(child)
+    w.doubles(7)  # pose: position, orientation
+    w.doubles(36)  # pose covariance (zeros)
+    w.doubles(6)  # twist
+    w.doubles(36)  # twist covariance (zeros)
+    return _Layout(w)
+
+
+@lru_cache(maxsize=None)
+def _wrench_layout(frame: str) -> _Layout:
+    w = _Writer()
+    w.stamp()
+    w.string(frame)
+    w.doubles(6)
+    return _Layout(w)
+
+
+@lru_cache(maxsize=None)
+def _joint_layout(frame: str, names: tuple[str, ...]) -> _Layout:
+    w = _Writer()
+    w.stamp()
+    w.string(frame)
+    w.u32(len(names))
+    for n in names:
+        w.string(n)
+    w.seq_doubles(0)  # position
+    w.seq_doubles(0)  # velocity
+    w.seq_doubles(len(names))  # effort
+    return _Layout(w)
+
+
+@lru_cache(maxsize=None)
+def _reference_layout(frame: str, joint: str) -> _Layout:
+    w = _Writer()
+    w.stamp()
+    w.string(frame)
+    w.u32(1)
+    w.string(joint)
+    w.u32(1)  # points
+    w.u32(1)  # transforms
+    w.doubles(7)
+    w.u32(1)  # velocities
+    w.doubles(6)
+    w.u32(1)  # accelerations
+    w.doubles(6)
+    w.stamp()  # time_from_start (zero)
+    return _Layout(w)
+
+
+@lru_cache(maxsize=None)
+def _gains_layout(labels: tuple[tuple[str, int, int], ...], n: int) -> tuple[bytes, int, struct.Struct]:
+    w = _Writer()
+    w.u32(len(labels))
+    for label, size, stride in labels:
+        w.string(label)
+        w.u32(size)
+        w.u32(stride)
+    w.u32(0)  # data_offset
+    w.seq_doubles(n)
+    off, count = w.blocks[0]
+    return bytes(w.buf), off, struct.Struct(f'<{count}d')
+
+
+def _floats(v) -> tuple:
+    return tuple(map(float, v))
+
+
+def write_odometry(ns: int, eta, nu, frame: str = 'world_ned', child: str = 'base_link_frd') -> bytes:
+    """Serialised nav_msgs/Odometry: pose (eta as position + zyx quaternion), twist nu."""
+    q = euler_to_quaternion(float(eta[3]), float(eta[4]), float(eta[5]))
+    pose = (float(eta[0]), float(eta[1]), float(eta[2]), *q)
+    return _odometry_layout(frame, child).fill(ns, pose, (), _floats(nu))
+
+
+def write_wrench(ns: int, values, frame: str) -> bytes:
+    return _wrench_layout(frame).fill(ns, _floats(values))
+
+
+def write_joint_efforts(ns: int, names, efforts, frame: str = 'base_link_frd') -> bytes:
+    layout = _joint_layout(frame, tuple(names))
+    return layout.fill(ns, _floats(efforts))
+
+
+def write_clock(ns: int) -> bytes:
+    return _HDR + _STAMP.pack(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def write_reference(ns: int, eta_d, deta_d, ddeta_d, frame: str = 'world_ned', joint: str = 'base_link_frd') -> bytes:
+    """Serialised one-point trajectory_msgs/MultiDOFJointTrajectory (see conversions.reference)."""
+    q = euler_to_quaternion(float(eta_d[3]), float(eta_d[4]), float(eta_d[5]))
+    tr = (float(eta_d[0]), float(eta_d[1]), float(eta_d[2]), *q)
+    return _reference_layout(frame, joint).fill(ns, tr, _floats(deta_d), _floats(ddeta_d))
+
+
+def write_gains(values, labels=(('k1_k2', 2, 12), ('dof', 6, 6))) -> bytes:
+    """Serialised std_msgs/Float64MultiArray with the given layout dims."""
+    values = _floats(values)
+    template, off, st = _gains_layout(tuple(labels), len(values))
+    buf = bytearray(template)
+    st.pack_into(buf, off, *values)
+    return bytes(buf)

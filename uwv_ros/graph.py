@@ -1,0 +1,65 @@
+"""The node graph of DESIGN.md section 3: topic names, types, who publishes and who listens."""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+NS = '/uwv'
+
+# Node names (all in namespace /uwv).
+SIM, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER = (
+    'uwv_sim', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator', 'uwv_recorder'
+)
+NODES = (SIM, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)
+
+# topic -> (ROS type name, publisher node, subscriber nodes)
+TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    '/clock': ('rosgraph_msgs/msg/Clock', SIM, (TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
+    '/uwv/odom': ('nav_msgs/msg/Odometry', SIM, (OBSERVER, CONTROLLER, RECORDER)),
+    '/uwv/ground_truth/odom': ('nav_msgs/msg/Odometry', SIM, (RECORDER,)),
+    '/uwv/thrusters/state': ('sensor_msgs/msg/JointState', SIM, (RECORDER,)),
+    '/uwv/reference': ('trajectory_msgs/msg/MultiDOFJointTrajectory', TRAJECTORY, (CONTROLLER, RECORDER)),
+    '/uwv/disturbance_estimate': ('geometry_msgs/msg/WrenchStamped', OBSERVER, (CONTROLLER, RECORDER)),
+    '/uwv/observer/gains': ('std_msgs/msg/Float64MultiArray', OBSERVER, (RECORDER,)),
+    '/uwv/wrench_cmd': ('geometry_msgs/msg/WrenchStamped', CONTROLLER, (ALLOCATOR, RECORDER)),
+    '/uwv/thrusters/cmd': ('sensor_msgs/msg/JointState', ALLOCATOR, (SIM, RECORDER)),
+    '/uwv/wrench_allocated': ('geometry_msgs/msg/WrenchStamped', ALLOCATOR, (OBSERVER, RECORDER)),
+    # Added topics (DESIGN.md allows them): the controller's earth-fixed output (for INT),
+    # and run control.
+    '/uwv/controller/tau_eta': ('geometry_msgs/msg/WrenchStamped', CONTROLLER, (RECORDER,)),
+    '/uwv/sim/status': ('std_msgs/msg/String', SIM, (TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
+}
+READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
+
+# Reliable; 100 deep, so a recorder up to 100 steps behind loses nothing (a deeper history
+# makes every publish slower in Fast DDS: about 8 us at 100, 18 us at 1000, 30 us at 2000).
+DATA_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Latched: a late joiner still gets the last value.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def qos_for(topic: str) -> QoSProfile:
+    return LATCHED_QOS if topic in ('/uwv/sim/status', READY_TOPIC) else DATA_QOS
+
+
+def msg_class(type_name: str):
+    """'nav_msgs/msg/Odometry' -> the Python class."""
+    import importlib
+
+    pkg, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def published_by(node: str) -> list[str]:
+    return [t for t, (_, pub, _) in TOPICS.items() if pub == node]
+
+
+def subscribers_of(topic: str, with_recorder: bool = True) -> tuple[str, ...]:
+    subs = TOPICS[topic][2]
+    return subs if with_recorder else tuple(s for s in subs if s != RECORDER)

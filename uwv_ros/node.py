@@ -1,0 +1,195 @@
+"""Base class and main loop of every uwv node.
+
+* Start barrier: a node announces itself on ``/uwv/ready`` (latched) once each of its
+  publishers has its expected subscribers and each subscription has a publisher; the simulator
+  starts stepping only when every node has announced, so no message is lost at start-up.
+* End of run: the simulator publishes ``done`` on ``/uwv/sim/status`` (latched); every node
+  then finishes its work and exits with code 0.
+* Faults: ``fail()`` logs one line and ends the node with a non-zero code; the watchdog of the
+  simulator turns a silent input into such a failure.
+* Signals: SIGINT and SIGTERM end the loop cleanly (the recorder closes its bag).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
+
+from uwv_dynamics.errors import ConfigError
+
+from . import graph
+from .params import declare
+
+
+class UwvNode(Node):
+    """A node of the graph: typed parameters, the ready protocol, clean failure."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name, namespace='uwv')
+        self.node_name = name
+        self.finished = False
+        self.exit_code = 0
+        self.done_received = False
+        self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
+                                     'wait for the recorder before starting (no lost messages)', True)
+        self._graph_pubs: dict[str, object] = {}
+        self._graph_subs: list[str] = []
+        self._announced = False
+        self._last_sim_check = 0.0
+        self._ready_pub = self.create_publisher(String, graph.READY_TOPIC, graph.LATCHED_QOS)
+        self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
+
+    # -- graph endpoints -----------------------------------------------------------------
+    def graph_publisher(self, topic: str):
+        type_name = graph.TOPICS[topic][0]
+        pub = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
+        self._graph_pubs[topic] = pub
+        return pub
+
+    def graph_subscription(self, topic: str, callback, raw: bool = False):
+        type_name = graph.TOPICS[topic][0]
+        self._graph_subs.append(topic)
+        return self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
+
+    def endpoints_matched(self) -> bool:
+        for topic, pub in self._graph_pubs.items():
+            if pub.get_subscription_count() < len(graph.subscribers_of(topic, self.with_recorder)):
+                return False
+        return all(self.count_publishers(t) >= 1 for t in self._graph_subs if t != '/uwv/sim/status')
+
+    def unmatched(self) -> list[str]:
+        out = [t for t, p in self._graph_pubs.items()
+               if p.get_subscription_count() < len(graph.subscribers_of(t, self.with_recorder))]
+        return out + [t for t in self._graph_subs if t != '/uwv/sim/status' and self.count_publishers(t) < 1]
+
+    # -- run control ---------------------------------------------------------------------
+    def _on_status(self, msg: String) -> None:
+        if msg.data.startswith('done'):
+            self.done_received = True
+            self.on_done()
+
+    def on_done(self) -> None:
+        """The simulator finished the run; by default, finish too."""
+        self.finish()
+
+    def finish(self, code: int = 0) -> None:
+        self.exit_code = code
+        self.finished = True
+
+    def fail(self, message: str, code: int = 3) -> None:
+        """Log one line and end the node with a non-zero exit code."""
+        self.get_logger().error(message)
+        print(f'{self.node_name}: {message}', file=sys.stderr, flush=True)
+        self.finish(code)
+
+    def tick(self) -> None:
+        """Called by the main loop between callbacks."""
+        if not self._announced and self.endpoints_matched():
+            self._announced = True
+            self._ready_pub.publish(String(data=self.node_name))
+        # The simulator gone without a 'done' we saw (it was stopped, or 'done' was lost):
+        # nothing more will come, so end instead of waiting for ever.
+        if self.node_name != graph.SIM and self._announced and not self.finished:
+            now = time.monotonic()
+            if now - self._last_sim_check > 0.5:
+                self._last_sim_check = now
+                if self.count_publishers('/clock') == 0:
+                    self.get_logger().warning('the simulator is gone; ending')
+                    self.on_done()
+
+    def close(self) -> None:
+        """Called once before the node is destroyed (flush files, wait for acks)."""
+        for pub in self._graph_pubs.values():
+            try:
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=0.2))
+            except Exception:  # noqa: BLE001 - best effort at exit
+                pass
+
+
+def check_finite(name: str, values: np.ndarray) -> None:
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f'{name} is not finite')
+
+
+def _executor(kind: str):
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
+def run(node_factory, args=None) -> None:
+    """Main loop shared by every node: init, spin, clean exit with the node's exit code.
+
+    The executor is ``events`` (rclpy.experimental.EventsExecutor, faster) unless
+    ``UWV_EXECUTOR=single``. The process ends with ``os._exit`` after the node has closed,
+    which sidesteps a rare hang in rclpy's shutdown of the events executor.
+    """
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+
+    def on_signal(signum, _frame):
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    code = 0
+    name = getattr(node_factory, 'NODE_NAME', 'uwv')
+    prof = None
+    if os.environ.get('UWV_PROFILE'):  # developer aid: UWV_PROFILE=DIR writes DIR/<node>.prof
+        import cProfile
+
+        prof = cProfile.Profile()
+        prof.enable()
+    try:
+        node = node_factory()
+        name = node.node_name
+        executor = _executor(os.environ.get('UWV_EXECUTOR', 'events'))
+        executor.add_node(node)
+        while not stop and not node.finished:
+            executor.spin_once(timeout_sec=0.05)
+            node.tick()
+        code = node.exit_code
+        if stop and not node.finished:
+            node.get_logger().info(f'stopped by signal {stop[0]}')
+    except ConfigError as exc:
+        print(f'{name}: {exc}', file=sys.stderr, flush=True)
+        code = 2
+    except Exception as exc:  # noqa: BLE001 - one line, and the run script names the node
+        import traceback
+
+        traceback.print_exc()
+        print(f'{name}: crashed: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except Exception as exc:  # noqa: BLE001
+                print(f'{name}: error while closing: {exc}', file=sys.stderr, flush=True)
+                code = code or 1
+        if prof is not None:
+            prof.disable()
+            out = os.path.join(os.environ['UWV_PROFILE'], f'{name}.prof')
+            os.makedirs(os.environ['UWV_PROFILE'], exist_ok=True)
+            prof.dump_stats(out)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
+def wall() -> float:
+    return time.monotonic()

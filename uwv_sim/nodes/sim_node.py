@@ -1,0 +1,196 @@
+"""``uwv-sim``: the plant simulator node.
+
+It integrates the scenario's true plant (thrusters, hanging load, sensor noise) and publishes
+``/clock``, ``/uwv/odom`` (measured), ``/uwv/ground_truth/odom`` and ``/uwv/thrusters/state``.
+
+Lockstep (``mode:=lockstep``, the default): step k publishes t_k, then waits for the
+``/uwv/thrusters/cmd`` stamped t_k, applies it over [t_k, t_k+1) and publishes step k+1. A
+command that does not come within ``timeout`` seconds (wall clock) ends the run with an
+error naming the topic.
+
+Realtime (``mode:=realtime``): a wall-clock timer advances the plant every control period,
+holding the latest command, as a vehicle does. At the end it reports the delay from each
+odometry stamp to the arrival of the matching command (p50, p99, misses).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.model import VehicleParams
+from uwv_ros import cdr
+from uwv_ros import graph
+from uwv_ros.node import UwvNode, run
+from uwv_ros.params import declare, declare_groups
+from uwv_sim.plant import Plant, SensorNoise
+from uwv_sim.scenarios import Scenario
+from uwv_thrusters.allocation import ThrusterConfig
+
+
+class SimNode(UwvNode):
+    NODE_NAME = graph.SIM
+
+    def __init__(self) -> None:
+        super().__init__(graph.SIM)
+        self.mode = declare(self, 'mode', Parameter.Type.STRING, 'lockstep | realtime', 'lockstep')
+        if self.mode not in ('lockstep', 'realtime'):
+            raise ConfigError(f"mode: expected lockstep or realtime, got {self.mode!r}")
+        self.timeout = declare(self, 'timeout', Parameter.Type.DOUBLE,
+                               'wall seconds to wait for a thruster command before failing', 5.0)
+        self.start_timeout = declare(self, 'start_timeout', Parameter.Type.DOUBLE,
+                                     'wall seconds to wait for every node to be ready', 60.0)
+        if self.timeout <= 0.0 or self.start_timeout <= 0.0:
+            raise ConfigError('timeout, start_timeout: expected numbers > 0')
+        doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'trajectory'))
+        nominal = VehicleParams.from_mapping(doc.get('vehicle', {}))
+        self.thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
+        sc = Scenario.from_mapping({k: doc[k] for k in ('scenario', 'trajectory', 'noise', 'plant', 'load') if k in doc})
+        self.scenario = sc
+        self.plant = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu)
+        self.noise = SensorNoise(sc.noise, sc.seed)
+        self.period_ns = int(round(sc.control_period * 1e9))
+        self.steps = sc.steps
+
+        self.pub_clock = self.graph_publisher('/clock')
+        self.pub_odom = self.graph_publisher('/uwv/odom')
+        self.pub_truth = self.graph_publisher('/uwv/ground_truth/odom')
+        self.pub_thrust = self.graph_publisher('/uwv/thrusters/state')
+        self.pub_status = self.graph_publisher('/uwv/sim/status')
+        self.graph_subscription('/uwv/thrusters/cmd', self.on_cmd, raw=True)
+        self.ready: set[str] = set()
+        self.create_subscription(String, graph.READY_TOPIC, lambda m: self.ready.add(m.data), graph.LATCHED_QOS)
+
+        self.k = 0
+        self.state = 'starting'
+        self.t_start = time.monotonic()
+        self.t_wait = 0.0
+        self.latest_cmd = np.zeros(self.thrusters.count)
+        self.sent_wall: dict[int, float] = {}
+        self.delays: list[float] = []
+        self.rejected = 0
+        self.wall_run = 0.0
+
+    # -- stepping ------------------------------------------------------------------------
+    def stamp(self, k: int) -> int:
+        return k * self.period_ns
+
+    def publish_step(self) -> None:
+        ns = self.stamp(self.k)
+        x = self.plant.x.copy()
+        eta_m, nu_m = self.noise.measure(x)
+        # The measurement first (the observer is the longest path), then /clock (the
+        # trajectory node runs in parallel with the observer), then what only the recorder reads.
+        self.sent_wall[ns] = time.monotonic()
+        self.pub_odom.publish(cdr.write_odometry(ns, eta_m, nu_m))
+        self.pub_clock.publish(cdr.write_clock(ns))
+        self.pub_truth.publish(cdr.write_odometry(ns, x[:6], x[6:]))
+        self.pub_thrust.publish(cdr.write_joint_efforts(ns, self.thrusters.names, self.plant.thrust))
+        self.t_wait = time.monotonic()
+
+    def advance(self, command: np.ndarray) -> None:
+        self.plant.advance(command, self.scenario.control_period)
+        self.k += 1
+        if not np.all(np.isfinite(self.plant.x)):
+            self.fail(f'the plant state became non-finite at t = {self.k * self.scenario.control_period:.3f} s', 4)
+            return
+        if self.k >= self.steps:
+            self.end_run()
+        else:
+            self.publish_step()
+
+    def end_run(self) -> None:
+        self.wall_run = time.monotonic() - self.t_run0
+        summary = {'steps': self.steps, 'sim_time': self.steps * self.scenario.control_period,
+                   'wall_time': self.wall_run, 'realtime_factor': self.steps * self.scenario.control_period / self.wall_run,
+                   'mode': self.mode, 'rejected_commands': self.rejected}
+        d = np.array(self.delays) * 1e3
+        summary.update({'delay_p50_ms': float(np.percentile(d, 50)) if d.size else None,
+                        'delay_p99_ms': float(np.percentile(d, 99)) if d.size else None})
+        if self.mode == 'realtime':
+            summary.update({
+                'delay_p50_ms': float(np.percentile(d, 50)) if d.size else None,
+                'delay_p99_ms': float(np.percentile(d, 99)) if d.size else None,
+                'delay_max_ms': float(d.max()) if d.size else None,
+                'commands_missing': int(self.steps - d.size),
+            })
+        self.pub_status.publish(String(data='done ' + json.dumps(summary)))
+        print('uwv_sim: ' + json.dumps(summary), flush=True)
+        self.state = 'done'
+        self.finish(0)
+
+    def on_cmd(self, msg) -> None:
+        try:
+            ns, f = cdr.joint_efforts(msg, self.thrusters.count, '/uwv/thrusters/cmd')
+        except cv.MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected: {exc}')
+            return
+        if self.mode == 'realtime':
+            sent = self.sent_wall.pop(ns, None)
+            if sent is not None:
+                self.delays.append(time.monotonic() - sent)
+            self.latest_cmd = f
+            return
+        if self.state != 'running' or ns != self.stamp(self.k):
+            self.get_logger().warning(f'ignored a command stamped {ns * 1e-9:.3f} s (waiting for {self.stamp(self.k) * 1e-9:.3f} s)')
+            return
+        sent = self.sent_wall.pop(ns, None)
+        if sent is not None:
+            self.delays.append(time.monotonic() - sent)
+        self.advance(f)
+
+    # -- main-loop hook --------------------------------------------------------------------
+    def others(self) -> set[str]:
+        names = {graph.TRAJECTORY, graph.OBSERVER, graph.CONTROLLER, graph.ALLOCATOR}
+        return names | ({graph.RECORDER} if self.with_recorder else set())
+
+    def on_done(self) -> None:  # our own 'done' comes back on the latched topic: ignore
+        pass
+
+    def close(self) -> None:
+        # every node must have seen 'done' before the latched sample goes away with us
+        try:
+            import rclpy
+
+            self.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=3.0))
+        except Exception:  # noqa: BLE001
+            pass
+        super().close()
+
+    def tick(self) -> None:
+        super().tick()
+        now = time.monotonic()
+        if self.state == 'starting':
+            missing = self.others() - self.ready
+            if not missing and self.endpoints_matched():
+                self.get_logger().info(f'all nodes ready after {now - self.t_start:.2f} s; running {self.mode}')
+                self.state = 'running'
+                self.t_run0 = now
+                self.next_tick = now
+                self.publish_step()
+            elif now - self.t_start > self.start_timeout:
+                self.fail(f'nodes not ready after {self.start_timeout:g} s: '
+                          f'{", ".join(sorted(missing)) or "(own topics unmatched: " + ", ".join(self.unmatched()) + ")"}', 5)
+        elif self.state == 'running':
+            if self.mode == 'lockstep':
+                if now - self.t_wait > self.timeout:
+                    self.fail(f'no /uwv/thrusters/cmd stamped {self.stamp(self.k) * 1e-9:.3f} s within '
+                              f'{self.timeout:g} s: the topic went silent (is uwv_allocator, uwv_controller '
+                              f'or uwv_observer still running?)', 3)
+            elif now >= self.next_tick + self.scenario.control_period:
+                self.next_tick += self.scenario.control_period
+                self.advance(self.latest_cmd)
+
+
+def main(args=None) -> None:
+    run(SimNode, args)
+
+
+if __name__ == '__main__':
+    main()
