@@ -21,7 +21,7 @@ while [ $# -gt 0 ]; do
     --seed) extra+=(-p "scenario.seed:=$2"); shift 2;;
     --realtime) mode=realtime; shift;;
     --bag) bag="$2"; shift 2;;
-    --timeout) timeout="$2"; shift 2;;
+    --timeout) timeout="$(printf '%.3f' "$2")"; shift 2;;
     -h|--help) sed -n '2,14p' "$0"; exit 0;;
     --*) echo "run_scenario: unknown option $1" >&2; exit 2;;
     *) positional+=("$1"); shift;;
@@ -74,6 +74,7 @@ start uwv_controller uwv-controller
 start uwv_observer uwv-observer
 start uwv_trajectory uwv-trajectory
 start uwv_sim uwv-sim -p "mode:=$mode" -p "timeout:=$timeout"
+for n in "${!PID[@]}"; do echo "$n ${PID[$n]}"; done > "$logs/pids"
 
 failed=""; status=0
 declare -A RC=()
@@ -95,6 +96,7 @@ while [ ${#RC[@]} -lt ${#PID[@]} ]; do
 done
 [ -n "${guard:-}" ] && kill "$guard" 2>/dev/null || true
 wait 2>/dev/null || true
+for n in "${!PID[@]}"; do echo "$n ${RC[$n]:-none}"; done > "$logs/exit_codes"
 
 if [ $interrupted = 1 ]; then echo "run_scenario: stopped; bag $bag" >&2; exit 130; fi
 if [ -n "$failed" ]; then

@@ -42,6 +42,7 @@ class UwvNode(Node):
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
         self._graph_pubs: dict[str, object] = {}
+        self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: list[str] = []
         self._announced = False
         self._last_sim_check = 0.0
@@ -49,11 +50,16 @@ class UwvNode(Node):
         self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
 
     # -- graph endpoints -----------------------------------------------------------------
-    def graph_publisher(self, topic: str):
+    def graph_publisher(self, topic: str, skip: tuple[str, ...] = ()):
+        """A publisher of the graph; ``skip`` names subscribers not to wait for at start."""
         type_name = graph.TOPICS[topic][0]
         pub = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
         self._graph_pubs[topic] = pub
+        self._skip[topic] = skip
         return pub
+
+    def _expected(self, topic: str) -> int:
+        return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in self._skip.get(topic, ())])
 
     def graph_subscription(self, topic: str, callback, raw: bool = False):
         type_name = graph.TOPICS[topic][0]
@@ -62,13 +68,12 @@ class UwvNode(Node):
 
     def endpoints_matched(self) -> bool:
         for topic, pub in self._graph_pubs.items():
-            if pub.get_subscription_count() < len(graph.subscribers_of(topic, self.with_recorder)):
+            if pub.get_subscription_count() < self._expected(topic):
                 return False
         return all(self.count_publishers(t) >= 1 for t in self._graph_subs if t != '/uwv/sim/status')
 
     def unmatched(self) -> list[str]:
-        out = [t for t, p in self._graph_pubs.items()
-               if p.get_subscription_count() < len(graph.subscribers_of(t, self.with_recorder))]
+        out = [t for t, p in self._graph_pubs.items() if p.get_subscription_count() < self._expected(t)]
         return out + [t for t in self._graph_subs if t != '/uwv/sim/status' and self.count_publishers(t) < 1]
 
     # -- run control ---------------------------------------------------------------------

@@ -37,6 +37,11 @@ class ControllerNode(UwvNode):
         doc = declare_groups(self, ('vehicle', 'controller'))
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
+        # load the compiled kernels now, not in the first control cycle
+        z = np.zeros(6)
+        self.law.step(z, z, z, z, z, z, 0.01)
+        disturbance_from_force(z, z, z, self.nominal.packed)
+        self.law.reset()
         self.pub_cmd = self.graph_publisher('/uwv/wrench_cmd')
         self.pub_tau_eta = self.graph_publisher('/uwv/controller/tau_eta')
         self.graph_subscription('/uwv/odom', self.on_odom, raw=True)

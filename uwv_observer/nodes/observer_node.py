@@ -43,7 +43,13 @@ class ObserverNode(UwvNode):
         check_keys(obs, ('abs', 'anlpd'), (), 'observer')
         gset = observer_set_for(ctrl)
         self.observer = AgstaEso(ObserverGains.from_mapping(obs[gset], f'observer.{gset}'), nominal.packed)
-        self.pub_d = self.graph_publisher('/uwv/disturbance_estimate')
+        z = np.zeros(6)  # load the compiled kernels now, not in the first cycle
+        self.observer.update(z, z, z, 0.01)
+        self.observer.update(z, z, z, 0.01)
+        self.observer.reset()
+        # BS and NLPD do not read the estimate: do not wait for the controller to subscribe
+        skip = () if ctrl in ('abs', 'anlpd') else (graph.CONTROLLER,)
+        self.pub_d = self.graph_publisher('/uwv/disturbance_estimate', skip)
         self.pub_gains = self.graph_publisher('/uwv/observer/gains')
         self.graph_subscription('/uwv/odom', self.on_odom, raw=True)
         self.graph_subscription('/uwv/wrench_allocated', self.on_wrench, raw=True)

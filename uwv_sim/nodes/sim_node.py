@@ -54,6 +54,10 @@ class SimNode(UwvNode):
         self.scenario = sc
         self.plant = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu)
         self.noise = SensorNoise(sc.noise, sc.seed)
+        # load the compiled kernels now (on a throw-away plant and noise source)
+        warm = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu)
+        warm.advance(np.zeros(self.thrusters.count), sc.control_period)
+        SensorNoise(sc.noise, 0).measure(warm.x)
         self.period_ns = int(round(sc.control_period * 1e9))
         self.steps = sc.steps
 

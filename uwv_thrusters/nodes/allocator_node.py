@@ -8,6 +8,8 @@ For each ``/uwv/wrench_cmd`` it publishes the per-thruster forces on ``/uwv/thru
 from __future__ import annotations
 
 
+import numpy as np
+
 from uwv_dynamics.validation import sub_mapping
 from uwv_ros import cdr
 from uwv_ros import conversions as cv
@@ -25,6 +27,7 @@ class AllocatorNode(UwvNode):
         doc = declare_groups(self, ('thrusters',))
         self.config = ThrusterConfig.from_mapping(sub_mapping(doc, 'thrusters', ''))
         self.allocator = Allocator(self.config)
+        self.allocator.allocate(np.zeros(6))  # load the compiled kernels now
         self.pub_cmd = self.graph_publisher('/uwv/thrusters/cmd')
         self.pub_alloc = self.graph_publisher('/uwv/wrench_allocated')
         self.graph_subscription('/uwv/wrench_cmd', self.on_wrench, raw=True)

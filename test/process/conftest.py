@@ -1,0 +1,121 @@
+"""Fixtures for process tests: a free ROS domain per test, the run script, bag helpers.
+
+Every process these tests start runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
+ROS_DOMAIN_ID of its own (held with a lock file, so parallel test runs never share one);
+every process started is stopped by PID at the end.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / 'scripts' / 'run_scenario.sh'
+
+pytest.importorskip('rclpy')
+
+
+@pytest.fixture
+def ros_domain():
+    """A ROS_DOMAIN_ID in [120, 220) that no other uwv test holds, for this test only."""
+    for i in range(100):
+        dom = 120 + (os.getpid() + i) % 100
+        fh = open(f'/tmp/uwv-ros-domain-{dom}.lock', 'w')
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        try:
+            yield dom
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+            fh.close()
+        return
+    pytest.fail('no free ROS domain id')
+
+
+@pytest.fixture
+def ros_env(ros_domain):
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED='1')
+    return env
+
+
+class Run:
+    def __init__(self, proc: subprocess.Popen, bag: Path) -> None:
+        self.proc = proc
+        self.bag = bag
+        self.logs = Path(str(bag) + '.logs')
+        self.stdout = ''
+        self.stderr = ''
+
+    def wait(self, timeout: float = 240.0) -> int:
+        self.stdout, self.stderr = self.proc.communicate(timeout=timeout)
+        return self.proc.returncode
+
+    def pids(self) -> dict[str, int]:
+        f = self.logs / 'pids'
+        if not f.exists():
+            return {}
+        return {n: int(p) for n, p in (line.split() for line in f.read_text().splitlines() if line.strip())}
+
+    def exit_codes(self) -> dict[str, str]:
+        f = self.logs / 'exit_codes'
+        return dict(line.split() for line in f.read_text().splitlines() if line.strip())
+
+    def wait_running(self, timeout: float = 90.0) -> None:
+        """Until the simulator has started stepping."""
+        log = self.logs / 'uwv_sim.log'
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if log.exists() and 'all nodes ready' in log.read_text():
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f'run ended early: {self.proc.returncode}')
+            time.sleep(0.05)
+        raise AssertionError('the simulator never started')
+
+    def kill_all(self) -> None:
+        """Stop every process of the run that is still there (by PID)."""
+        for pid in list(self.pids().values()) + [self.proc.pid]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+@pytest.fixture
+def start_run(ros_env, tmp_path):
+    runs: list[Run] = []
+
+    def start(*args: str, bag: str = 'bag', env_extra: dict | None = None) -> Run:
+        path = tmp_path / bag
+        env = dict(ros_env, **(env_extra or {}))
+        proc = subprocess.Popen(['bash', str(SCRIPT), *args, '--bag', str(path)], cwd=ROOT, env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        r = Run(proc, path)
+        runs.append(r)
+        return r
+
+    yield start
+    for r in runs:
+        if r.proc.poll() is None:
+            r.proc.kill()
+        r.kill_all()
+
+
+def node_cmd(name: str, *ros_args: str) -> list[str]:
+    """The console script of a node with the project's params files."""
+    exe = Path(sys.executable).parent / name
+    return [str(exe), '--ros-args', '--params-file', str(ROOT / 'params/vehicle.yaml'), '--params-file',
+            str(ROOT / 'params/gains.yaml'), '--params-file', str(ROOT / 'params/nominal.yaml'),
+            '-p', 'use_sim_time:=true', *ros_args]

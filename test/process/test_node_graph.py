@@ -1,0 +1,241 @@
+"""Real processes over DDS: run_scenario.sh, the bag it writes, lockstep equivalence, faults.
+
+Marked ``process``: each test starts the six nodes (or one) as separate processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from test.process.conftest import ROOT, node_cmd
+from uwv_sim import load_case, run_case
+from uwv_sim.bagio import read_bag
+
+pytestmark = [pytest.mark.process, pytest.mark.ros]
+
+DESIGN_TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/uwv/odom': 'nav_msgs/msg/Odometry',
+    '/uwv/ground_truth/odom': 'nav_msgs/msg/Odometry',
+    '/uwv/reference': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    '/uwv/disturbance_estimate': 'geometry_msgs/msg/WrenchStamped',
+    '/uwv/observer/gains': 'std_msgs/msg/Float64MultiArray',
+    '/uwv/wrench_cmd': 'geometry_msgs/msg/WrenchStamped',
+    '/uwv/thrusters/cmd': 'sensor_msgs/msg/JointState',
+    '/uwv/wrench_allocated': 'geometry_msgs/msg/WrenchStamped',
+    '/uwv/thrusters/state': 'sensor_msgs/msg/JointState',
+}
+DURATION = 3.0
+
+
+def raw_messages(bag):
+    """topic -> list of (log time, raw bytes), and topic -> type."""
+    out, types = {}, {}
+    with AnyReader([bag]) as r:
+        for c in r.connections:
+            types[c.topic] = c.msgtype
+        for conn, t, data in r.messages():
+            out.setdefault(conn.topic, []).append((t, bytes(data)))
+    return out, types
+
+
+@pytest.fixture(scope='module')
+def two_runs(tmp_path_factory):
+    """Two lockstep runs of the same case and seed, on domains of their own."""
+    import fcntl
+
+    runs = []
+    for i in range(2):
+        bag = tmp_path_factory.mktemp(f'run{i}') / 'bag'
+        dom = None
+        for k in range(100):
+            cand = 120 + (os.getpid() + 37 + k) % 100
+            fh = open(f'/tmp/uwv-ros-domain-{cand}.lock', 'w')
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                dom = cand
+                break
+            except OSError:
+                fh.close()
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(dom))
+        t0 = time.monotonic()
+        out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'anlpd', '--duration',
+                              str(DURATION), '--seed', '7', '--bag', str(bag)], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=240)
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+        runs.append((out, bag, time.monotonic() - t0))
+    return runs
+
+
+def test_all_six_processes_exit_zero_and_metrics_printed(two_runs):
+    out, bag, _ = two_runs[0]
+    assert out.returncode == 0, out.stderr
+    codes = dict(line.split() for line in (bag.parent / 'bag.logs' / 'exit_codes').read_text().splitlines())
+    assert codes == {n: '0' for n in ('uwv_sim', 'uwv_trajectory', 'uwv_observer', 'uwv_controller',
+                                      'uwv_allocator', 'uwv_recorder')}
+    for key in ('RMSE_z', 'RMSE_psi', 'INT_z', 'INT_psi', str(bag)):
+        assert key in out.stdout
+    assert (bag / 'metadata.yaml').exists() and len(list(bag.glob('*.mcap'))) == 1
+
+
+def test_bag_has_every_design_topic_with_its_type(two_runs):
+    _, bag, _ = two_runs[0]
+    msgs, types = raw_messages(bag)
+    for topic, typ in DESIGN_TOPICS.items():
+        assert types.get(topic) == typ, topic
+        assert len(msgs.get(topic, [])) >= DURATION / 0.01, topic
+
+
+def test_clock_steps_10ms_without_gap_and_every_cmd_has_its_odom(two_runs):
+    _, bag, _ = two_runs[0]
+    run = read_bag(bag)
+    msgs, _ = raw_messages(bag)
+    from uwv_sim.nodes.recorder_node import cdr_stamp_ns
+
+    clock = np.array([cdr_stamp_ns(d) for _, d in msgs['/clock']])
+    steps = int(round(DURATION / 0.01))
+    np.testing.assert_array_equal(clock, np.arange(steps) * 10_000_000)
+    odom = {cdr_stamp_ns(d) for _, d in msgs['/uwv/odom']}
+    cmd = [cdr_stamp_ns(d) for _, d in msgs['/uwv/thrusters/cmd']]
+    assert len(cmd) == steps and all(s in odom for s in cmd)
+    assert run.t.size == steps
+
+
+def test_ros_run_equals_in_process_run(two_runs):
+    _, bag, _ = two_runs[0]
+    b = read_bag(bag)
+    r = run_case(load_case('nominal', 'anlpd', duration=DURATION, seed=7))
+    assert b.t.size == r.t.size
+    dz = np.abs(b.eta_true[:, 2] - r.eta_true[:, 2]).max()
+    dpsi = np.abs(b.eta_true[:, 5] - r.eta_true[:, 5]).max()
+    assert dz <= 1e-6 and dpsi <= 1e-6, (dz, dpsi)
+    for k, v in b.metrics().items():
+        assert v == pytest.approx(r.metrics()[k], rel=1e-6, abs=1e-12)
+
+
+def test_two_ros_runs_record_identical_data(two_runs):
+    (_, bag_a, _), (out_b, bag_b, _) = two_runs
+    assert out_b.returncode == 0, out_b.stderr
+    a, _ = raw_messages(bag_a)
+    b, _ = raw_messages(bag_b)
+    # /uwv/sim/status carries the run's wall time; every data topic must match byte for byte
+    for topic in DESIGN_TOPICS:
+        assert [d for _, d in a[topic]] == [d for _, d in b[topic]], topic
+
+
+def _one_line_error(proc_out: subprocess.CompletedProcess, name: str) -> str:
+    lines = [ln for ln in proc_out.stderr.splitlines() if ln.startswith(name)]
+    assert proc_out.returncode == 2, proc_out.stderr
+    assert 'Traceback' not in proc_out.stderr
+    assert len(lines) == 1, proc_out.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize('node, args, text', [
+    ('uwv-controller', ['-p', 'vehicle.mass:=28'], 'vehicle.mass: expected a double'),
+    ('uwv-controller', ['-p', 'controller.anlpd.b_p:=[20.0, 20.0]'], 'controller.anlpd.b_p: expected 6 numbers'),
+    ('uwv-controller', ['-p', 'controller:=pid'], "controller: unknown controller 'pid'"),
+    ('uwv-allocator', ['-p', 'thrusters.force_max:=[51.5]'], 'thrusters.force_max: expected 6 numbers'),
+    ('uwv-sim', ['-p', 'scenario.duration:=-1.0'], 'scenario.duration: expected a number > 0'),
+    ('uwv-observer', ['-p', 'observer.anlpd.mu2:=[5.0, 5.0, 5.0, 5.0, 5.0, .nan]'], 'observer.anlpd.mu2: expected finite'),
+])
+def test_bad_parameter_stops_the_node_with_one_line(ros_env, node, args, text):
+    out = subprocess.run(node_cmd(node, *args), env=ros_env, capture_output=True, text=True, timeout=120)
+    line = _one_line_error(out, node.replace('-', '_'))
+    assert text in line
+
+
+def test_unknown_controller_in_the_script(ros_env, tmp_path):
+    out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'pid', '--bag', str(tmp_path / 'b')],
+                         cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "unknown controller 'pid'" in out.stderr
+    assert not (tmp_path / 'b').exists()
+
+
+def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, ros_env):
+    """A rogue publisher floods /uwv/odom with NaN poses during a run."""
+    inject = (
+        'import time, numpy as np, rclpy\n'
+        'from uwv_ros import cdr, graph\n'
+        'from nav_msgs.msg import Odometry\n'
+        'rclpy.init(); n = rclpy.create_node("rogue")\n'
+        'p = n.create_publisher(Odometry, "/uwv/odom", graph.DATA_QOS)\n'
+        'eta = np.array([0.0, 0.0, float("nan"), 0.0, 0.0, 0.0])\n'
+        'end = time.monotonic() + 40\n'
+        'k = 0\n'
+        'while time.monotonic() < end:\n'
+        '    p.publish(cdr.write_odometry((k % 500) * 10_000_000, eta, np.zeros(6))); k += 1\n'
+        '    time.sleep(0.002)\n'
+    )
+    rogue = subprocess.Popen([os.sys.executable, '-c', inject], env=ros_env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        run = start_run('nominal', 'anlpd', '--duration', '5')
+        rc = run.wait()
+    finally:
+        rogue.kill()
+        rogue.wait()
+    assert rc == 0, run.stderr
+    for node in ('uwv_observer', 'uwv_controller'):
+        log = (run.logs / f'{node}.log').read_text()
+        assert 'rejected: /uwv/odom: non-finite pose[2] = nan' in log, node
+    b = read_bag(run.bag)
+    for name in ('x_true', 'tau', 'tau_eta', 'f_cmd', 'd_hat_force'):
+        assert np.all(np.isfinite(b.series[name])), name
+
+
+def test_killed_controller_stops_the_run_naming_it(start_run):
+    run = start_run('nominal', 'anlpd', '--duration', '60', '--timeout', '2')
+    run.wait_running()
+    time.sleep(1.0)
+    os.kill(run.pids()['uwv_controller'], signal.SIGKILL)
+    t0 = time.monotonic()
+    rc = run.wait(timeout=60)
+    assert rc != 0
+    assert 'uwv_controller died (killed by signal 9)' in run.stderr
+    assert time.monotonic() - t0 < 30
+    sim_log = (run.logs / 'uwv_sim.log').read_text()
+    # either the script stopped the sim first, or the sim timed out on the silent topic
+    assert 'stopped by signal' in sim_log or 'no /uwv/thrusters/cmd' in sim_log
+    b = read_bag(run.bag)  # readable up to that point
+    assert b.t.size > 50
+
+
+def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run):
+    run = start_run('nominal', 'anlpd', '--duration', '60')
+    run.wait_running()
+    time.sleep(1.0)
+    pids = run.pids()
+    assert len(pids) == 6
+    t0 = time.monotonic()
+    run.proc.send_signal(signal.SIGINT)
+    rc = run.wait(timeout=30)
+    elapsed = time.monotonic() - t0
+    assert elapsed < 5.0, elapsed
+    assert rc == 130
+    for name, pid in pids.items():
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    b = read_bag(run.bag)  # complete: metadata written, readable, indexed
+    assert (run.bag / 'metadata.yaml').exists()
+    assert b.t.size > 50
+
+
+def test_realtime_mode_reports_command_delay(start_run):
+    run = start_run('nominal', 'bs', '--duration', '3', '--realtime')
+    rc = run.wait()
+    assert rc == 0, run.stderr
+    line = next(ln for ln in (run.logs / 'uwv_sim.log').read_text().splitlines() if ln.startswith('uwv_sim: {'))
+    summary = json.loads(line.split(': ', 1)[1])
+    assert summary['mode'] == 'realtime'
+    assert 0.0 < summary['delay_p99_ms'] < 100.0
+    assert 0.8 < summary['realtime_factor'] < 1.2  # paced by the wall clock
