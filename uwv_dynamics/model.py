@@ -199,7 +199,8 @@ class VehicleParams:
     def rigid_body_mass(self) -> np.ndarray:
         """M_RB about the body origin (Fossen Eq. 3.44), inertia moved from the CG (Eq. 3.37)."""
         m = self.mass
-        S = np.asarray(skew(np.asarray(self.r_g, dtype=float)))
+        x, y, z = (float(v) for v in self.r_g)
+        S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])  # S(r_g), as kinematics.skew
         I_b = np.asarray(self.inertia, dtype=float).reshape(3, 3) - m * S @ S
         M_RB = np.zeros((6, 6))
         M_RB[:3, :3] = m * np.eye(3)

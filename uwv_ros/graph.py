@@ -31,10 +31,12 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
 }
 READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
 
-# Reliable; 100 deep, so a recorder up to 100 steps behind loses nothing (a deeper history
-# makes every publish slower in Fast DDS: about 8 us at 100, 18 us at 1000, 30 us at 2000).
+# Reliable and KEEP_ALL: a sample stays in the writer until every reader has it, so a
+# recorder that falls behind (it runs at low CPU priority) slows the publishers instead of
+# losing data, as a KEEP_LAST history would once it is more than its depth behind. (A deep
+# KEEP_LAST history also makes every publish slower in Fast DDS: ~8 us at 100, ~30 us at 2000.)
 DATA_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_ALL, depth=100, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 # Latched: a late joiner still gets the last value.
