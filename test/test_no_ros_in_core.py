@@ -10,7 +10,7 @@ CORE_MODULES = [
     'uwv_control', 'uwv_control.laws', 'uwv_control.controllers',
     'uwv_thrusters', 'uwv_thrusters.allocation', 'uwv_thrusters.thruster_model',
     'uwv_sim', 'uwv_sim.trajectory', 'uwv_sim.scenarios', 'uwv_sim.plant', 'uwv_sim.metrics',
-    'uwv_sim.runner', 'uwv_sim.batch', 'uwv_sim.paper_data',
+    'uwv_sim.runner', 'uwv_sim.batch', 'uwv_sim.paper_data', 'uwv_sim.cdr', 'uwv_sim.bagio',
 ]
 
 BLOCKED = ['rclpy', 'rosgraph_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs', 'sensor_msgs',

@@ -9,8 +9,6 @@ eta_d_dot and eta_d_ddot as Twist values whose angular parts are Euler-angle rat
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Transform, Twist, WrenchStamped
@@ -22,8 +20,7 @@ WORLD = 'world_ned'
 BODY = 'base_link_frd'
 
 
-class MessageError(ValueError):
-    """A message that must be rejected (non-finite value, wrong size)."""
+from uwv_sim.cdr import MessageError, euler_to_quaternion, quaternion_to_euler  # noqa: E402,F401
 
 
 def ns_to_time(ns: int) -> Time:
@@ -37,28 +34,6 @@ def _stamp(t: Time, ns: int) -> None:
 
 def time_to_ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of q_z(psi) q_y(theta) q_x(phi)."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
-
-
-def quaternion_to_euler(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
-    """zyx Euler angles (phi, theta, psi) of a unit quaternion."""
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    theta = math.asin(s)
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
 
 
 def _check(values: np.ndarray, topic: str, what: str) -> np.ndarray:

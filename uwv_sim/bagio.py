@@ -1,91 +1,196 @@
-"""Reading the recorder's bags without ROS (rosbags): time histories keyed by stamp.
+"""Reading uwv bags without ROS: time histories aligned on the control steps.
 
-:func:`read_bag` returns a :class:`BagRun`, one row per control step (the stamps of
-``/uwv/ground_truth/odom``), with the same field names as the in-process
-:class:`~uwv_sim.runner.SimResult` where they exist, so the same metrics apply to both.
+A bag is a rosbag2 folder (``metadata.yaml`` + one ``.mcap``) or a bare ``.mcap`` file. The
+MCAP file is read as a stream (the ``mcap`` library), so a bag whose recorder was killed
+(no index, no ``metadata.yaml``, last chunk lost) yields every message written before. The
+CDR bytes are parsed with :mod:`uwv_sim.cdr` (no ROS, no generic deserialisation), and each
+topic becomes an array with one row per step, aligned on the stamps of
+``/uwv/ground_truth/odom``; rows with no message are NaN.
+
+:func:`read_bag` never raises for a partial bag: :attr:`BagRun.problems` says what was
+missing or damaged, and :meth:`BagRun.metrics` computes what the data allow.
 """
 
 from __future__ import annotations
 
 import math
+import re
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from uwv_dynamics.errors import UWVError
 
-from .metrics import T1, T2, tracking_metrics
+from . import cdr
+from .metrics import T1, T2, integral_abs, rmse, wrap_error
 
-__all__ = ['BagError', 'BagRun', 'read_bag', 'TOPIC_FIELDS']
+__all__ = ['BagError', 'BagRun', 'read_bag', 'TOPICS']
+
+UNSTAMPED = {'/uwv/observer/gains'}  # no header: aligned by order
 
 
 class BagError(UWVError, RuntimeError):
-    """The folder is not a readable bag, or lacks what was asked for."""
+    """Not a bag at all, or nothing in it that the analysis can use."""
 
 
-def _euler(q) -> tuple[float, float, float]:
-    x, y, z, w = q.x, q.y, q.z, q.w
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
+# Bulk extraction: each function returns (stamp ns or None, tuple of floats) without checks;
+# read_bag converts and checks a whole topic at once (vectorised), which keeps a 60 s bag
+# (60,000 messages) well under a second. Quaternions come out as 4 numbers and are turned
+# into zyx Euler angles afterwards.
+_D = cdr._D6  # noqa: SLF001 - the same module family
+_D7 = cdr._D7  # noqa: SLF001
 
 
-def _odom(m):
-    p, q, t = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
-    return [p.x, p.y, p.z, *_euler(q), t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
+def _stamp(raw: bytes) -> int:
+    sec, nsec = cdr._STAMP.unpack_from(raw, 4)  # noqa: SLF001
+    return sec * 1_000_000_000 + nsec
 
 
-def _ref(m):
-    pt = m.points[0]
-    tr, v, a = pt.transforms[0], pt.velocities[0], pt.accelerations[0]
-    return [tr.translation.x, tr.translation.y, tr.translation.z, *_euler(tr.rotation),
-            v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z,
-            a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z]
+def _odom(raw: bytes, topic: str):
+    if raw[1] != 1:
+        ns, eta, nu = cdr.odometry(raw, topic)
+        return ns, (*eta[:3], *cdr.euler_to_quaternion(*eta[3:]), *nu)
+    p = cdr._a8(cdr._skip_string(raw, cdr._skip_string(raw, 12)))  # noqa: SLF001
+    return _stamp(raw), _D7.unpack_from(raw, p) + _D.unpack_from(raw, p + 56 + 288)
 
 
-def _wrench(m):
-    f, t = m.wrench.force, m.wrench.torque
-    return [f.x, f.y, f.z, t.x, t.y, t.z]
+def _ref(raw: bytes, topic: str):
+    ns, p, v, a = cdr.reference(raw, topic)
+    return ns, (*p[:3], *cdr.euler_to_quaternion(*p[3:]), *v, *a)
 
 
-def _efforts(m):
-    return list(m.effort)
+def _wrench(raw: bytes, topic: str):
+    if raw[1] != 1:
+        ns, w = cdr.wrench_stamped(raw, topic)
+        return ns, tuple(w)
+    return _stamp(raw), _D.unpack_from(raw, cdr._a8(cdr._skip_string(raw, 12)))  # noqa: SLF001
 
 
-def _gains(m):
-    return list(m.data)
+def _efforts(raw: bytes, topic: str):
+    ns, e = cdr.joint_efforts_any(raw, topic)
+    return ns, tuple(e)
 
 
-# topic -> (field name, decoder)
-TOPIC_FIELDS = {
-    '/uwv/ground_truth/odom': ('x_true', _odom),
-    '/uwv/odom': ('y_meas', _odom),
-    '/uwv/reference': ('ref', _ref),
-    '/uwv/controller/tau_eta': ('tau_eta', _wrench),
-    '/uwv/wrench_cmd': ('tau', _wrench),
-    '/uwv/wrench_allocated': ('tau_alloc', _wrench),
-    '/uwv/disturbance_estimate': ('d_hat_force', _wrench),
-    '/uwv/thrusters/cmd': ('f_cmd', _efforts),
-    '/uwv/thrusters/state': ('f_thrust', _efforts),
-    '/uwv/observer/gains': ('gains', _gains),
+def _gains(raw: bytes, topic: str):
+    return None, tuple(cdr.float64_multiarray(raw, topic))  # unstamped: the log time is used
+
+
+# topic -> (series name, extractor, index of a quaternion [x y z w] in the row or None)
+TOPICS: dict[str, tuple[str, Callable, int | None]] = {
+    '/uwv/ground_truth/odom': ('x_true', _odom, 3),
+    '/uwv/odom': ('y_meas', _odom, 3),
+    '/uwv/reference': ('ref', _ref, 3),
+    '/uwv/controller/tau_eta': ('tau_eta', _wrench, None),
+    '/uwv/wrench_cmd': ('tau', _wrench, None),
+    '/uwv/wrench_allocated': ('tau_alloc', _wrench, None),
+    '/uwv/disturbance_estimate': ('d_hat_force', _wrench, None),
+    '/uwv/thrusters/cmd': ('f_cmd', _efforts, None),
+    '/uwv/thrusters/state': ('f_thrust', _efforts, None),
+    '/uwv/observer/gains': ('gains', _gains, None),
 }
+
+
+def _blocks(topic: str, raw: bytes) -> list[tuple[int, int]] | None:
+    """(offset, count) of the double blocks of a little-endian message, from its strings."""
+    if raw[1] != 1:
+        return None
+    a4, a8, skip, u32 = cdr._a4, cdr._a8, cdr._skip_string, cdr._U32.unpack_from  # noqa: SLF001
+    kind = TOPICS[topic][1]
+    if kind is _odom:
+        p = a8(skip(raw, skip(raw, 12)))
+        return [(p, 7), (p + 56 + 288, 6)]
+    if kind is _wrench:
+        return [(a8(skip(raw, 12)), 6)]
+    if kind is _ref:
+        p = a4(skip(raw, 12))
+        (names,) = u32(raw, p)
+        p += 4
+        for _ in range(names):
+            p = skip(raw, p)
+        p = a8(a4(p) + 8)
+        b1 = (p, 7)
+        p = a8(a4(p + 56) + 4)
+        b2 = (p, 6)
+        p = a8(a4(p + 48) + 4)
+        return [b1, b2, (p, 6)]
+    if kind is _efforts:
+        p = a4(skip(raw, 12))
+        (names,) = u32(raw, p)
+        p += 4
+        for _ in range(names):
+            p = skip(raw, p)
+        for _ in range(2):
+            p = a4(p)
+            (n,) = u32(raw, p)
+            p = (a8(p + 4) + 8 * n) if n else p + 4
+        p = a4(p)
+        (m,) = u32(raw, p)
+        return [(a8(p + 4), m)]
+    return None
+
+
+def _bulk(topic: str, datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Decode the messages of the topic's common layout at once.
+
+    Returns (stamps, rows, indices of the messages left for one-by-one decoding)."""
+    first = datas[0]
+    blocks = _blocks(topic, first)
+    if not blocks:
+        return np.empty(0, np.int64), np.empty((0, 0)), list(range(len(datas)))
+    length = len(first)
+    const_end = blocks[0][0]  # frame strings and counts, which must match the first message
+    same = [k for k, d in enumerate(datas) if len(d) == length and d[12:const_end] == first[12:const_end]]
+    rest = sorted(set(range(len(datas))) - set(same))
+    buf = np.frombuffer(b''.join(datas[k] for k in same), dtype=np.uint8).reshape(len(same), length)
+    stamps = (buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
+              + buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64))
+    cols = [np.ascontiguousarray(buf[:, off:off + 8 * n]).view('<f8') for off, n in blocks]
+    return stamps, np.concatenate(cols, axis=1), rest
+
+
+def _euler_columns(arr: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """Replace the quaternion columns q..q+3 by zyx Euler angles; rows with a non-unit
+    quaternion are flagged bad."""
+    x, y, z, w = (arr[:, q + k] for k in range(4))
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    bad = np.abs(norm - 1.0) > 1e-6
+    phi = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    psi = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    out = np.concatenate([arr[:, :q], np.stack([phi, theta, psi], axis=1), arr[:, q + 4:]], axis=1)
+    return out, bad
 
 
 @dataclass
 class BagRun:
-    """A recorded run, aligned on the ground-truth stamps. Missing topics are None."""
+    """A recorded run aligned on the ground-truth stamps. Missing topics are absent."""
 
     path: Path
     t: np.ndarray
     series: dict[str, np.ndarray]
-    stamps: dict[str, np.ndarray]
     counts: dict[str, int]
-    types: dict[str, str] = field(default_factory=dict)
+    info: dict[str, str] = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+    rejected: int = 0
 
-    def get(self, name: str) -> np.ndarray | None:
-        return self.series.get(name)
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    @property
+    def scenario(self) -> str:
+        return self.info.get('scenario', '?')
+
+    @property
+    def controller(self) -> str:
+        return self.info.get('controller', '?')
+
+    def has(self, *names: str) -> bool:
+        return all(n in self.series for n in names)
 
     @property
     def eta_true(self) -> np.ndarray:
@@ -100,56 +205,143 @@ class BagRun:
         return self.series['tau_eta']
 
     def metrics(self, t1: float = T1, t2: float = T2) -> dict[str, float]:
-        for name in ('x_true', 'ref', 'tau_eta'):
-            if self.series.get(name) is None:
-                raise BagError(f'{self.path}: cannot compute the metrics without {name}')
-        return tracking_metrics(self.t, self.eta_true, self.eta_d, self.tau_eta, t1, t2)
+        """RMSE_z [m], RMSE_psi [deg] over the steps that have both the state and the reference;
+        INT_z [N s], INT_psi [N m s] over [t1, t2]. A metric whose topics are missing is NaN."""
+        out = {'rmse_z_m': math.nan, 'rmse_psi_deg': math.nan, 'int_z': math.nan, 'int_psi': math.nan}
+        if self.has('x_true', 'ref'):
+            ok = ~np.isnan(self.eta_d[:, 0])
+            e_z = self.eta_true[ok, 2] - self.eta_d[ok, 2]
+            e_psi = wrap_error(self.eta_true[ok, 5] - self.eta_d[ok, 5])
+            out['rmse_z_m'] = rmse(e_z)
+            out['rmse_psi_deg'] = math.degrees(rmse(e_psi))
+        if self.has('tau_eta'):
+            ok = ~np.isnan(self.tau_eta[:, 0])
+            period = float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.01
+            out['int_z'] = integral_abs(self.t[ok], self.tau_eta[ok, 2], t1, t2, period)
+            out['int_psi'] = integral_abs(self.t[ok], self.tau_eta[ok, 5], t1, t2, period)
+        return out
 
 
-def read_bag(path: str | Path, topics: list[str] | None = None) -> BagRun:
-    """Read a rosbag2 folder written by ``uwv-recorder`` (or any with the same topics)."""
-    from rosbags.highlevel import AnyReader
+def _info_from(path: Path, folder: Path | None) -> dict[str, str]:
+    info: dict[str, str] = {}
+    meta = folder / 'metadata.yaml' if folder else None
+    if meta and meta.exists():
+        try:
+            doc = yaml.safe_load(meta.read_text()) or {}
+            custom = (doc.get('rosbag2_bagfile_information') or {}).get('custom_data') or {}
+            for k in ('scenario', 'controller', 'seed'):
+                if f'uwv.{k}' in custom:
+                    info[k] = str(custom[f'uwv.{k}'])
+        except yaml.YAMLError:
+            pass
+    if 'scenario' not in info:  # bags/<scenario>_<controller>[_<time>]
+        m = re.match(r'(nominal|parametric|load_drop)_(bs|abs|nlpd|anlpd)(?:_|$)', (folder or path).name)
+        if m:
+            info.update(scenario=m.group(1), controller=m.group(2))
+    return info
+
+
+def _mcap_file(path: Path) -> tuple[Path, Path | None, list[str]]:
+    problems: list[str] = []
+    if path.is_file():
+        if path.suffix != '.mcap':
+            raise BagError(f'{path}: not a bag (expected a rosbag2 folder or an .mcap file)')
+        return path, None, problems
+    if not path.is_dir():
+        raise BagError(f'{path}: no such bag')
+    files = sorted(path.glob('*.mcap'))
+    if not files:
+        raise BagError(f'{path}: not a bag (no .mcap file in the folder)')
+    if not (path / 'metadata.yaml').exists():
+        problems.append('no metadata.yaml: the recorder did not close the bag (killed?); read the MCAP stream as far as it goes')
+    return files[0], path, problems
+
+
+def read_bag(path: str | Path) -> BagRun:
+    """Read a uwv bag folder or .mcap file; see the module docstring."""
+    from .mcapio import iter_messages
 
     path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such bag folder')
-    wanted = set(topics or TOPIC_FIELDS)
-    raw: dict[str, tuple[list[int], list[list[float]]]] = {}
-    types: dict[str, str] = {}
+    file, folder, problems = _mcap_file(path)
+    raw: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    counts: dict[str, int] = {}
+    rejected = 0
     try:
-        with AnyReader([path]) as reader:
-            conns = [c for c in reader.connections if c.topic in wanted and c.topic in TOPIC_FIELDS]
-            for c in conns:
-                types[c.topic] = c.msgtype
-            for conn, timestamp, data in reader.messages(connections=conns):
-                msg = reader.deserialize(data, conn.msgtype)
-                stamp = getattr(getattr(msg, 'header', None), 'stamp', None)
-                ns = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp is not None else timestamp
-                st, vals = raw.setdefault(conn.topic, ([], []))
-                st.append(ns)
-                vals.append(TOPIC_FIELDS[conn.topic][1](msg))
-    except UWVError:
-        raise
-    except Exception as exc:  # rosbags raises several types for a folder that is not a bag
-        raise BagError(f'{path}: not a readable rosbag2 folder ({type(exc).__name__}: {exc})') from None
+        messages, complete = iter_messages(file)
+    except (ValueError, OSError) as exc:
+        raise BagError(f'{path}: not a readable MCAP file ({exc})') from None
+    datas: dict[str, tuple[list[bytes], list[int]]] = {}
+    for topic, log_time, data in messages:
+        counts[topic] = counts.get(topic, 0) + 1
+        if topic in TOPICS:
+            d, lt = datas.setdefault(topic, ([], []))
+            d.append(data)
+            lt.append(log_time)
+    for topic, (msgs, log_times) in datas.items():
+        stamps, rows, rest = _bulk(topic, msgs)
+        extra_st, extra_rows = [], []
+        for k in rest:
+            try:
+                ns, row = TOPICS[topic][1](msgs[k], topic)
+            except (cdr.MessageError, struct.error, IndexError):
+                rejected += 1
+                continue
+            extra_st.append(log_times[k] if ns is None else ns)
+            extra_rows.append(row)
+        if extra_rows:
+            width = rows.shape[1] if rows.size else max(len(r) for r in extra_rows)
+            ok = [k for k, r in enumerate(extra_rows) if len(r) == width]
+            rejected += len(extra_rows) - len(ok)
+            add = np.asarray([extra_rows[k] for k in ok], dtype=float).reshape(len(ok), width)
+            stamps = np.concatenate([stamps, np.asarray([extra_st[k] for k in ok], dtype=np.int64)])
+            rows = add if rows.size == 0 else np.concatenate([rows, add])
+        if rows.size == 0:
+            continue
+        raw[topic] = (stamps, rows)
+    # vectorised checks: finite values, unit quaternions
+    for topic in list(raw):
+        stamps, arr = raw[topic]
+        bad = ~np.all(np.isfinite(arr), axis=1)
+        q = TOPICS[topic][2]
+        if q is not None:
+            arr, bad_q = _euler_columns(arr, q)
+            bad |= bad_q
+        rejected += int(bad.sum())
+        if np.all(bad):
+            del raw[topic]
+            continue
+        raw[topic] = (stamps[~bad], arr[~bad])
+    if not complete:
+        problems.append('the MCAP file ends inside a record (its writer was killed): kept every complete '
+                        'message before that point')
+    if not counts and complete:
+        raise BagError(f'{path}: empty bag (no messages)')
+    if rejected:
+        problems.append(f'{rejected} message(s) rejected (non-finite or malformed)')
+    missing = [t for t in TOPICS if t not in raw]
+    if missing:
+        problems.append('missing topics: ' + ', '.join(missing))
     if '/uwv/ground_truth/odom' not in raw:
-        raise BagError(f'{path}: no /uwv/ground_truth/odom messages; cannot build the time base')
+        raise BagError(f'{path}: no /uwv/ground_truth/odom messages, so no time base; '
+                       + ('; '.join(problems) if problems else 'nothing to analyse'))
     grid = np.asarray(raw['/uwv/ground_truth/odom'][0], dtype=np.int64)
+    grid = np.unique(grid)
     series: dict[str, np.ndarray] = {}
-    stamps: dict[str, np.ndarray] = {}
-    counts = {t: len(v[0]) for t, v in raw.items()}
-    for topic, (st, vals) in raw.items():
-        name = TOPIC_FIELDS[topic][0]
-        st_arr = np.asarray(st, dtype=np.int64)
-        arr = np.asarray(vals, dtype=float)
-        stamps[name] = st_arr
-        # align on the grid: row k holds the message stamped grid[k] (NaN where absent)
+    for topic, (st_arr, arr) in raw.items():
         out = np.full((grid.size, arr.shape[1]), np.nan)
-        idx = np.searchsorted(grid, st_arr)
-        ok = (idx < grid.size) & (grid[np.minimum(idx, grid.size - 1)] == st_arr)
+        if topic in UNSTAMPED:
+            # no stamp in the message: the observer publishes exactly one per step, in order,
+            # so the k-th message (by log time) belongs to step k
+            rows = arr[np.argsort(st_arr, kind='stable')][: grid.size]
+            out[: rows.shape[0]] = rows
+            series[TOPICS[topic][0]] = out
+            continue
+        idx = np.minimum(np.searchsorted(grid, st_arr), grid.size - 1)
+        ok = grid[idx] == st_arr
         out[idx[ok]] = arr[ok]
-        series[name] = out
-    return BagRun(path=path, t=grid * 1e-9, series=series, stamps=stamps, counts=counts, types=types)
+        series[TOPICS[topic][0]] = out
+    return BagRun(path=path, t=grid * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
+                  problems=problems, rejected=rejected)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -162,15 +354,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         run = read_bag(args[0])
-        m = run.metrics()
     except UWVError as exc:
         print(f'uwv: {exc}', file=sys.stderr)
         return 1
+    m = run.metrics()
     print(f'  RMSE_z   {m["rmse_z_m"]:.5f} m')
     print(f'  RMSE_psi {m["rmse_psi_deg"]:.4f} deg')
     print(f'  INT_z    {m["int_z"]:.1f} N s      (t in [3, 50] s)')
     print(f'  INT_psi  {m["int_psi"]:.1f} N m s')
     print(f'  bag      {run.path}  ({sum(run.counts.values())} messages, {run.t.size} steps)')
+    for p in run.problems:
+        print(f'  note: {p}')
     return 0
 
 

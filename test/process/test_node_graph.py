@@ -165,7 +165,7 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
     """A rogue publisher floods /uwv/odom with NaN poses during a run."""
     inject = (
         'import time, numpy as np, rclpy\n'
-        'from uwv_ros import cdr, graph\n'
+        'from uwv_sim import cdr, graph\n'
         'from nav_msgs.msg import Odometry\n'
         'rclpy.init(); n = rclpy.create_node("rogue")\n'
         'p = n.create_publisher(Odometry, "/uwv/odom", graph.DATA_QOS)\n'
@@ -239,3 +239,52 @@ def test_realtime_mode_reports_command_delay(start_run):
     assert summary['mode'] == 'realtime'
     assert 0.0 < summary['delay_p99_ms'] < 100.0
     assert 0.8 < summary['realtime_factor'] < 1.2  # paced by the wall clock
+
+
+# -- offline analysis of the recorded bags (issue 4) ------------------------------------
+
+
+def test_uwv_analyze_metrics_equal_in_process(two_runs):
+    _, bag, _ = two_runs[0]
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--json'], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    row = json.loads(out.stdout)[0]
+    assert row['scenario'] == 'nominal' and row['controller'] == 'anlpd'
+    ref = run_case(load_case('nominal', 'anlpd', duration=DURATION, seed=7)).metrics()
+    for k, v in ref.items():
+        assert row[k] == pytest.approx(v, rel=1e-6, abs=1e-12), k
+
+
+def test_figures_from_a_short_run(two_runs, tmp_path):
+    from uwv_sim.figures import axes_count
+
+    _, bag, _ = two_runs[0]
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--figures', str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    expected = {'tracking_nominal.png': 6, 'gains_anlpd.png': 4, 'disturbance_anlpd.png': 2}
+    from PIL import Image
+
+    for name, n in expected.items():
+        png = tmp_path / name
+        with Image.open(png) as im:
+            im.load()  # decodes
+            assert im.size[0] > 400 and im.size[1] > 200
+        assert axes_count(png) == n, name
+
+
+def test_recorder_killed_with_sigkill_bag_still_analysable(start_run):
+    run = start_run('nominal', 'abs', '--duration', '60', '--timeout', '2')
+    run.wait_running()
+    time.sleep(2.0)
+    os.kill(run.pids()['uwv_recorder'], signal.SIGKILL)
+    rc = run.wait(timeout=60)
+    assert rc != 0 and 'uwv_recorder died (killed by signal 9)' in run.stderr
+    assert not (run.bag / 'metadata.yaml').exists()
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(run.bag)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr  # something could be computed
+    assert 'did not close the bag' in out.stdout
+    b = read_bag(run.bag)
+    assert b.t.size > 100 and np.isfinite(b.metrics()['rmse_z_m'])

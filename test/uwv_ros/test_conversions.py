@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip('rclpy')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from uwv_ros import cdr  # noqa: E402
+from uwv_sim import cdr  # noqa: E402
 from uwv_ros import conversions as cv  # noqa: E402
 
 

@@ -19,7 +19,7 @@ from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
 from uwv_observer.agsta_eso import disturbance_from_force
 from uwv_dynamics.validation import sub_mapping
-from uwv_ros import cdr
+from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run

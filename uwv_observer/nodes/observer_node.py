@@ -21,7 +21,7 @@ from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.validation import check_keys, sub_mapping
 from uwv_observer.agsta_eso import AgstaEso, ObserverGains
-from uwv_ros import cdr
+from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run

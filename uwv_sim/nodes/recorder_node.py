@@ -49,7 +49,14 @@ class RecorderNode(UwvNode):
         if self.path.exists():
             raise ConfigError(f'output: {self.path} exists already; a bag is never overwritten')
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        # what the run was, for the analysis (metadata.yaml custom_data)
+        controller = declare(self, 'controller', Parameter.Type.STRING, 'controller of the run (bag label)', '?')
+        scenario = declare(self, 'scenario.name', Parameter.Type.STRING, 'scenario name (bag label)', '?')
+        seed = declare(self, 'scenario.seed', Parameter.Type.INTEGER, 'noise seed (bag label)', -1)
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_custom_data('uwv.scenario', scenario)
+        self.writer.set_custom_data('uwv.controller', controller)
+        self.writer.set_custom_data('uwv.seed', str(seed))
         self.writer.open()
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}

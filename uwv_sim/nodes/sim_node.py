@@ -24,7 +24,7 @@ from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
-from uwv_ros import cdr
+from uwv_sim import cdr
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_groups

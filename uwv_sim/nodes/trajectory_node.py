@@ -7,7 +7,7 @@ each control step gets exactly one reference stamped with its time.
 from __future__ import annotations
 
 from uwv_dynamics.validation import as_vector, sub_mapping
-from uwv_ros import cdr
+from uwv_sim import cdr
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_groups

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from uwv_dynamics.validation import sub_mapping
-from uwv_ros import cdr
+from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run

@@ -1,7 +1,9 @@
-"""Fast parsing of the serialised (CDR) messages on the hot path, straight to numpy.
+"""Serialised (CDR) ROS 2 messages of the uwv topics, read and written without ROS.
 
 rclpy's deserialisation builds nested Python objects (about 100 us for an Odometry); the
-nodes subscribe with ``raw=True`` and read the few fields they need here (a few us). The
+nodes subscribe with ``raw=True`` and read the few fields they need here (a few us), and the
+offline analysis reads recorded bags the same way. Plain Python (struct + numpy): no ROS
+import, so the core and ``uwv-analyze`` can use it. The
 layout is XCDR1 (the ROS 2 default): a 4-byte encapsulation header, then each primitive
 aligned to its size relative to the end of that header; strings and sequences carry a
 uint32 length. Tests compare every parser with rclpy's own deserialisation.
@@ -15,7 +17,33 @@ from functools import lru_cache
 
 import numpy as np
 
-from .conversions import MessageError, euler_to_quaternion, quaternion_to_euler
+from uwv_dynamics.errors import UWVError
+
+
+class MessageError(UWVError, ValueError):
+    """A message that must be rejected (non-finite value, wrong size, truncated)."""
+
+
+def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of q_z(psi) q_y(theta) q_x(phi)."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def quaternion_to_euler(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """zyx Euler angles (phi, theta, psi) of a unit quaternion."""
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    theta = math.asin(s)
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
 
 
 class CdrReader:
@@ -139,6 +167,14 @@ def _odometry_values(ns: int, pose, tw, topic: str):
 
 
 def wrench_stamped(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
+    """(stamp ns, [force, torque]) of a serialised geometry_msgs/WrenchStamped."""
+    if len(raw) >= 16 and raw[1] == 1:
+        try:
+            sec, nsec = _STAMP.unpack_from(raw, 4)
+            w = _D6.unpack_from(raw, _a8(_skip_string(raw, 12)))
+        except struct.error:
+            raise MessageError(f'{topic}: truncated message') from None
+        return sec * 1_000_000_000 + nsec, _finite(w, topic, 'wrench')
     try:
         r = CdrReader(raw)
         ns = r.header()
@@ -149,20 +185,11 @@ def wrench_stamped(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
 
 
 def joint_efforts(raw: bytes, n: int, topic: str) -> tuple[int, np.ndarray]:
-    try:
-        r = CdrReader(raw)
-        ns = r.header()
-        for _ in range(r.u32()):  # names
-            r.string()
-        for _ in range(2):  # position, velocity
-            r.doubles(r.u32())
-        m = r.u32()
-        effort = r.doubles(m)
-    except struct.error:
-        raise MessageError(f'{topic}: truncated message') from None
-    if len(effort) != n:
-        raise MessageError(f'{topic}: expected {n} efforts, got {len(effort)}')
-    return ns, _finite(effort, topic, 'effort')
+    """(stamp ns, effort) of a JointState that must have ``n`` efforts."""
+    ns, effort = joint_efforts_any(raw, topic)
+    if effort.size != n:
+        raise MessageError(f'{topic}: expected {n} efforts, got {effort.size}')
+    return ns, effort
 
 
 def reference(raw: bytes, topic: str = '/uwv/reference'):
@@ -375,3 +402,60 @@ def write_gains(values, labels=(('k1_k2', 2, 12), ('dof', 6, 6))) -> bytes:
     buf = bytearray(template)
     st.pack_into(buf, off, *values)
     return bytes(buf)
+
+
+def joint_efforts_any(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
+    """(stamp ns, effort) of a JointState with any number of joints."""
+    if len(raw) >= 16 and raw[1] == 1:  # fast path: little-endian, offsets by arithmetic
+        try:
+            sec, nsec = _STAMP.unpack_from(raw, 4)
+            p = _a4(_skip_string(raw, 12))
+            (names,) = _U32.unpack_from(raw, p)
+            p += 4
+            for _ in range(names):
+                p = _skip_string(raw, p)
+            for _ in range(2):  # position, velocity
+                p = _a4(p)
+                (n,) = _U32.unpack_from(raw, p)
+                p += 4
+                if n:
+                    p = _a8(p) + 8 * n
+            p = _a4(p)
+            (m,) = _U32.unpack_from(raw, p)
+            effort = struct.unpack_from(f'<{m}d', raw, _a8(p + 4)) if m else ()
+        except struct.error:
+            raise MessageError(f'{topic}: truncated message') from None
+        return sec * 1_000_000_000 + nsec, _finite(effort, topic, 'effort')
+    try:
+        r = CdrReader(raw)
+        ns = r.header()
+        for _ in range(r.u32()):
+            r.string()
+        for _ in range(2):
+            r.doubles(r.u32())
+        effort = r.doubles(r.u32())
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    return ns, _finite(effort, topic, 'effort')
+
+
+def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
+    """data of a std_msgs/Float64MultiArray."""
+    try:
+        r = CdrReader(raw)
+        for _ in range(r.u32()):  # layout.dim
+            r.string()
+            r.u32()
+            r.u32()
+        r.u32()  # data_offset
+        data = r.doubles(r.u32())
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    return _finite(data, topic, 'data')
+
+
+def stamp_of(raw: bytes) -> int:
+    """header.stamp (or Clock.clock): the first two 32-bit fields after the CDR header."""
+    if len(raw) < 12:
+        raise MessageError('message shorter than a stamp')
+    return CdrReader(raw).stamp_ns()

@@ -1,0 +1,147 @@
+"""uwv-analyze on bags written inside the test (rosbags writer + the CDR writers; no ROS)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from uwv_sim import cdr
+from uwv_sim.analyze import main as analyze_main
+from uwv_sim.bagio import BagError, read_bag
+
+STEPS = 6000
+T = np.arange(STEPS) * 0.01
+
+
+def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=None, scenario='nominal',
+              controller='bs'):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    w.set_custom_data('uwv.scenario', scenario)
+    w.set_custom_data('uwv.controller', controller)
+    w.open()
+    types = {
+        '/uwv/ground_truth/odom': 'nav_msgs/msg/Odometry',
+        '/uwv/reference': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+        '/uwv/controller/tau_eta': 'geometry_msgs/msg/WrenchStamped',
+        '/uwv/observer/gains': 'std_msgs/msg/Float64MultiArray',
+    }
+    topics = topics or list(types)
+    conns = {t: w.add_connection(t, types[t], typestore=store) for t in topics}
+    psi_true = np.zeros(STEPS) if psi_true is None else psi_true
+    psi_ref = np.zeros(STEPS) if psi_ref is None else psi_ref
+    for k in range(STEPS):
+        ns = k * 10_000_000
+        eta = np.array([0, 0, z_true[k], 0, 0, psi_true[k]])
+        ref = np.array([0, 0, z_ref[k], 0, 0, psi_ref[k]])
+        data = {
+            '/uwv/ground_truth/odom': cdr.write_odometry(ns, eta, np.zeros(6)),
+            '/uwv/reference': cdr.write_reference(ns, ref, np.zeros(6), np.zeros(6)),
+            '/uwv/controller/tau_eta': cdr.write_wrench(ns, [0, 0, tau_z[k], 0, 0, 0.5], 'world_ned'),
+            '/uwv/observer/gains': cdr.write_gains(np.full(12, 0.5 + k * 1e-4)),
+        }
+        for t in topics:
+            w.write(conns[t], ns, data[t])
+    w.close()
+    return path
+
+
+def test_constant_error_and_constant_input(tmp_path):
+    e = -0.0123
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3 + e), np.full(STEPS, 0.3), np.full(STEPS, -11.6))
+    m = read_bag(bag).metrics()
+    assert m['rmse_z_m'] == pytest.approx(abs(e), rel=1e-12)
+    assert m['int_z'] == pytest.approx(11.6 * 47.0, rel=1e-9)
+    assert m['int_psi'] == pytest.approx(0.5 * 47.0, rel=1e-9)
+    assert m['rmse_psi_deg'] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_sine_error_gives_amplitude_over_root_two(tmp_path):
+    amp = 0.02
+    err = amp * np.sin(2 * math.pi * 0.25 * T)  # 15 whole periods in 60 s
+    yaw_err = math.radians(1.5) * np.sin(2 * math.pi * 0.5 * T)
+    bag = write_bag(tmp_path / 'b', 0.2 + err, np.full(STEPS, 0.2), np.zeros(STEPS), yaw_err + 1.0, np.full(STEPS, 1.0))
+    m = read_bag(bag).metrics()
+    assert m['rmse_z_m'] == pytest.approx(amp / math.sqrt(2), rel=1e-6)
+    assert m['rmse_psi_deg'] == pytest.approx(1.5 / math.sqrt(2), rel=1e-6)
+
+
+def test_window_is_an_option_and_json_output(tmp_path, capsys):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, 2.0))
+    assert analyze_main([str(bag), '--json', '--t1', '10', '--t2', '20']) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows[0]['int_z'] == pytest.approx(20.0, rel=1e-9)
+    assert rows[0]['scenario'] == 'nominal' and rows[0]['controller'] == 'bs'
+    assert rows[0]['k1_z'] == pytest.approx(0.5 + 5999e-4)
+
+
+def test_missing_topic_reported_and_the_rest_computed(tmp_path, capsys):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.31), np.full(STEPS, 0.3), np.zeros(STEPS),
+                    topics=['/uwv/ground_truth/odom', '/uwv/reference'])
+    run = read_bag(bag)
+    assert any('/uwv/controller/tau_eta' in p for p in run.problems)
+    assert analyze_main([str(bag), '--csv', str(tmp_path / 'out.csv')]) == 0  # RMSE could be computed
+    out = capsys.readouterr().out
+    assert 'missing topics' in out and '/uwv/controller/tau_eta' in out
+    assert 'n/a' in out  # INT not computable
+    lines = (tmp_path / 'out.csv').read_text().splitlines()
+    assert lines[0].startswith('bag,scenario,controller') and len(lines) == 2
+
+
+def test_nothing_computable_exits_non_zero(tmp_path, capsys):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.zeros(STEPS),
+                    topics=['/uwv/observer/gains'])
+    assert analyze_main([str(bag)]) == 1
+    err = capsys.readouterr().err
+    assert 'no /uwv/ground_truth/odom' in err and 'Traceback' not in err
+
+
+def test_empty_bag_and_not_a_bag(tmp_path, capsys):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    w = Writer(tmp_path / 'empty', version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    w.add_connection('/uwv/odom', 'nav_msgs/msg/Odometry', typestore=store)
+    w.close()
+    with pytest.raises(BagError, match='empty bag'):
+        read_bag(tmp_path / 'empty')
+    (tmp_path / 'folder').mkdir()
+    (tmp_path / 'folder' / 'notes.txt').write_text('hello')
+    assert analyze_main([str(tmp_path / 'folder'), str(tmp_path / 'missing')]) == 1
+    err = capsys.readouterr().err
+    assert 'not a bag (no .mcap file in the folder)' in err and 'no such bag' in err
+    (tmp_path / 'x.mcap').write_bytes(b'not mcap at all')
+    with pytest.raises(BagError, match='not a readable MCAP file'):
+        read_bag(tmp_path / 'x.mcap')
+
+
+def test_cut_short_bag_like_a_killed_recorder(tmp_path, capsys):
+    """No metadata.yaml and the file cut mid-record: what was written before is recovered."""
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, 1.0))
+    mcap = next(bag.glob('*.mcap'))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: int(len(data) * 0.6)])
+    (bag / 'metadata.yaml').unlink()
+    run = read_bag(bag)
+    assert 0 < run.t.size < STEPS
+    assert any('did not close the bag' in p for p in run.problems)
+    assert any('ends inside a record' in p for p in run.problems)
+    assert analyze_main([str(bag)]) == 0
+    assert run.info.get('scenario') is None  # the label was in metadata.yaml; the folder name is not a case
+
+
+def test_analyze_cli_runs_as_a_process(tmp_path):
+    bag = write_bag(tmp_path / 'nominal_abs_x', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, 1.0))
+    (bag / 'metadata.yaml').unlink()  # label falls back to the folder name
+    out = subprocess.run([sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--report', str(tmp_path / 'r.md')],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert 'nominal' in out.stdout and 'abs' in out.stdout
+    report = (tmp_path / 'r.md').read_text()
+    assert 'Table 5' in report and 'Table 8' in report and '1 of 1 bags matched' in report

@@ -1,0 +1,219 @@
+"""``uwv-analyze``: offline analysis of recorded runs (paper Sec. 5), no ROS needed.
+
+    uwv-analyze BAG [BAG ...] [--json | --csv FILE] [--report FILE.md] [--figures DIR]
+                [--t1 S] [--t2 S] [--band-z M] [--band-psi DEG]
+
+Per run: RMSE_z [m] and RMSE_psi [deg] (Eq. 81); INT_z [N s] and INT_psi [N m s] (Eq. 82 over
+[t1, t2], default [3, 50] s); the largest error; the steady offset of each hold (mean error
+over the second half of the hold); the settling time after each reference move (from the
+end of the move until the error stays within the band: 2 mm and 0.5 deg by default); the
+observer's settled gains (k1, k2 of z and psi at the end). Across runs, ``--report`` writes
+the analog of Tables 5-8 beside the paper's values with the INT ratios of Secs. 5.4-5.6, and
+``--figures`` draws the paper-style figures (PNG).
+
+Exit code: 0 when something could be computed for every bag (problems are reported), 1 when
+nothing could be computed for some bag, 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from uwv_dynamics.errors import UWVError
+
+from .bagio import BagRun, read_bag
+from .metrics import T1, T2, wrap_error
+from .paper_data import PAPER
+
+__all__ = ['analyze_run', 'segments', 'main']
+
+DOFS = (('z', 2, 1.0, 'm'), ('psi', 5, 180.0 / math.pi, 'deg'))
+
+
+def segments(t: np.ndarray, vel: np.ndarray, min_hold: float = 1.0) -> list[tuple[str, float, float]]:
+    """('hold' | 'move', start, end) of a reference from its velocity: holds are where it is
+    exactly zero for at least ``min_hold`` seconds."""
+    still = np.abs(vel) < 1e-12
+    out: list[tuple[str, float, float]] = []
+    if t.size == 0:
+        return out
+    start = 0
+    for k in range(1, t.size + 1):
+        if k == t.size or still[k] != still[start]:
+            kind = 'hold' if still[start] else 'move'
+            out.append((kind, float(t[start]), float(t[k - 1])))
+            start = k
+    # short "holds" inside a move are part of it
+    merged: list[tuple[str, float, float]] = []
+    for kind, a, b in out:
+        if kind == 'hold' and b - a < min_hold and merged:
+            kind = merged[-1][0]
+        if merged and merged[-1][0] == kind:
+            merged[-1] = (kind, merged[-1][1], b)
+        else:
+            merged.append((kind, a, b))
+    return merged
+
+
+def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.002,
+                band_psi_deg: float = 0.5) -> dict:
+    """Every per-run number, as a flat-ish dict (JSON-ready; NaN where not computable)."""
+    from .batch import hold_offsets
+
+    out: dict = {'bag': str(run.path), 'scenario': run.scenario, 'controller': run.controller,
+                 'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
+    out.update(run.metrics(t1, t2))
+    out['problems'] = list(run.problems)
+    if run.has('x_true', 'ref'):
+        ok = ~np.isnan(run.eta_d[:, 0])
+        t = run.t[ok]
+        for name, i, scale, unit in DOFS:
+            e = run.eta_true[ok, i] - run.eta_d[ok, i]
+            if i >= 3:
+                e = wrap_error(e)
+            band = band_z if name == 'z' else math.radians(band_psi_deg)
+            out[f'max_error_{name}_{unit}'] = float(np.max(np.abs(e)) * scale)
+            holds, settle = [], []
+            segs = segments(t, run.series['ref'][ok, 6 + i])
+            for j, (kind, a, b) in enumerate(segs):
+                if kind != 'hold':
+                    continue
+                sel = (t >= a + 0.5 * (b - a)) & (t <= b)
+                holds.append({'start_s': a, 'end_s': b, 'offset': float(np.mean(e[sel]) * scale)})
+                if j > 0 and segs[j - 1][0] == 'move':
+                    inside = (t >= a) & (t <= b)
+                    tt, ee = t[inside], np.abs(e[inside])
+                    outside = np.flatnonzero(ee > band)
+                    if outside.size == 0:
+                        ts = 0.0
+                    elif outside[-1] == ee.size - 1:
+                        ts = math.nan  # never settled within this hold
+                    else:
+                        ts = float(tt[outside[-1] + 1] - a)
+                    settle.append({'move_end_s': a, 'settling_s': ts})
+            out[f'holds_{name}'] = holds
+            out[f'settling_{name}'] = settle
+        out.update(hold_offsets(run))
+    if run.has('gains'):
+        g = run.series['gains']
+        last = g[~np.isnan(g[:, 0])]
+        if last.size:
+            k1, k2 = last[-1, :6], last[-1, 6:12]
+            out.update(k1_z=float(k1[2]), k1_psi=float(k1[5]), k2_z=float(k2[2]), k2_psi=float(k2[5]))
+    return out
+
+
+def _fmt(v, digits=4) -> str:
+    if isinstance(v, float):
+        return 'n/a' if math.isnan(v) else f'{v:.{digits}f}'
+    return str(v)
+
+
+def _print_table(rows: list[dict]) -> None:
+    head = f'{"bag":34s} {"scenario":10s} {"ctrl":5s} {"RMSE_z m":>9s} {"RMSE_psi°":>9s} {"INT_z":>7s} {"INT_psi":>7s} ' \
+           f'{"max|e_z|":>8s} {"k1_z":>6s} {"k1_psi":>6s}'
+    print(head)
+    for r in rows:
+        print(f'{Path(r["bag"]).name[:34]:34s} {r["scenario"]:10s} {r["controller"]:5s} '
+              f'{_fmt(r.get("rmse_z_m", math.nan), 5):>9s} {_fmt(r.get("rmse_psi_deg", math.nan)):>9s} '
+              f'{_fmt(r.get("int_z", math.nan), 1):>7s} {_fmt(r.get("int_psi", math.nan), 1):>7s} '
+              f'{_fmt(r.get("max_error_z_m", math.nan)):>8s} {_fmt(r.get("k1_z", math.nan), 3):>6s} '
+              f'{_fmt(r.get("k1_psi", math.nan), 3):>6s}')
+        for name, _, _, unit in DOFS:
+            holds = r.get(f'holds_{name}') or []
+            if holds:
+                offs = ', '.join(f'{h["offset"]:+.4f}' for h in holds)
+                sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', []))
+                print(f'    {name}: hold offsets [{unit}] {offs}; settling after moves [s] {sets}')
+        for p in r.get('problems', []):
+            print(f'    note: {p}')
+
+
+CSV_KEYS = ('bag', 'scenario', 'controller', 'steps', 'rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi',
+            'max_error_z_m', 'max_error_psi_deg', 'hold_offset_z_m', 'final_offset_z_m', 'k1_z', 'k2_z', 'k1_psi',
+            'k2_psi')
+
+
+def _report(rows: list[dict]) -> str:
+    from .batch import paper_markdown
+
+    table = []
+    for r in rows:
+        if (r['scenario'], r['controller']) in {(s, c) for s in PAPER for c in PAPER[s]}:
+            row = dict(r)
+            row['paper'] = dict(zip(('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi'), PAPER[r['scenario']][r['controller']]))
+            row.setdefault('hold_offset_z_m', math.nan)
+            row.setdefault('final_offset_z_m', math.nan)
+            table.append(row)
+    head = '# uwv: recorded runs against the paper (Tables 5-8)\n\n'
+    head += f'{len(table)} of {len(rows)} bags matched a paper case. Bags: ' + ', '.join(
+        f'`{Path(r["bag"]).name}`' for r in rows) + '\n\n'
+    return head + paper_markdown(table)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='uwv-analyze', description=__doc__.split('\n\n')[0])
+    ap.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders or .mcap files')
+    ap.add_argument('--json', action='store_true', help='print the per-run results as JSON')
+    ap.add_argument('--csv', type=Path, help='write the per-run summary to this CSV file')
+    ap.add_argument('--report', type=Path, help='write Tables 5-8 and the INT ratios (Markdown) to this file')
+    ap.add_argument('--figures', type=Path, help='draw the paper-style figures (PNG) into this folder')
+    ap.add_argument('--t1', type=float, default=T1, help='INT window start [s] (default 3)')
+    ap.add_argument('--t2', type=float, default=T2, help='INT window end [s] (default 50)')
+    ap.add_argument('--band-z', type=float, default=0.002, help='settling band for depth [m]')
+    ap.add_argument('--band-psi', type=float, default=0.5, help='settling band for yaw [deg]')
+    args = ap.parse_args(argv)
+    if not args.t1 < args.t2:
+        print('uwv-analyze: --t1 must be smaller than --t2', file=sys.stderr)
+        return 2
+    rows, runs, failed = [], [], []
+    iterator = args.bags
+    if len(args.bags) > 1:
+        from tqdm import tqdm
+
+        iterator = tqdm(args.bags, desc='analysing', unit='bag', file=sys.stderr)
+    for bag in iterator:
+        try:
+            run = read_bag(bag)
+        except UWVError as exc:
+            failed.append(str(exc))
+            print(f'uwv-analyze: {exc}', file=sys.stderr)
+            continue
+        r = analyze_run(run, args.t1, args.t2, args.band_z, args.band_psi)
+        computed = [k for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi') if not math.isnan(r[k])]
+        if not computed:
+            failed.append(f'{bag}: none of the metrics could be computed ({"; ".join(run.problems)})')
+            print(f'uwv-analyze: {failed[-1]}', file=sys.stderr)
+        rows.append(r)
+        runs.append(run)
+    if args.json:
+        print(json.dumps(rows, indent=2, default=float))
+    elif rows:
+        _print_table(rows)
+    if args.csv and rows:
+        with open(args.csv, 'w', newline='') as fh:
+            w = csv.DictWriter(fh, fieldnames=CSV_KEYS, extrasaction='ignore')
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: r.get(k, '') for k in CSV_KEYS})
+    if args.report and rows:
+        args.report.write_text(_report(rows))
+        print(f'uwv-analyze: report written to {args.report}', file=sys.stderr)
+    if args.figures and runs:
+        from .figures import draw_all
+
+        made = draw_all(runs, args.figures)
+        print(f'uwv-analyze: {len(made)} figures written to {args.figures}', file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
