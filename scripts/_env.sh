@@ -21,12 +21,18 @@ if [ ! -x "$UWV_VENV/bin/python" ] || [ ! -f "$stamp" ] || [ "$UWV_ROOT/pyprojec
   [ -x "$UWV_VENV/bin/python" ] || "$UWV_PYTHON_BIN" -m venv "$UWV_VENV"
   "$UWV_VENV/bin/python" -m pip install --quiet --upgrade pip >&2
   "$UWV_VENV/bin/python" -m pip install --quiet -e "$UWV_ROOT[test]" >&2
-  touch "$stamp"
+  need_warmup=1
 fi
 export PATH="$UWV_VENV/bin:$PATH"
 export PYTHONUNBUFFERED=1
 # Every ROS process of this project stays on this host, on a domain of its own.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
-# numba's on-disk cache lives beside the sources (git-ignored), so compiles happen once.
-export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$UWV_ROOT/.venv/numba-cache}"
+# numba's on-disk cache lives in the venv (git-ignored), so compiles happen once; the first
+# set-up compiles every kernel now rather than in six nodes at once.
+export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$UWV_VENV/numba-cache}"
+if [ "${need_warmup:-0}" = 1 ]; then
+  echo "uwv: compiling the numba kernels (first run only, about a minute)" >&2
+  "$UWV_VENV/bin/python" -m uwv_sim.warmup >&2
+  touch "$stamp"
+fi

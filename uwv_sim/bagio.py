@@ -37,25 +37,15 @@ class BagError(UWVError, RuntimeError):
     """Not a bag at all, or nothing in it that the analysis can use."""
 
 
-# Bulk extraction: each function returns (stamp ns or None, tuple of floats) without checks;
-# read_bag converts and checks a whole topic at once (vectorised), which keeps a 60 s bag
-# (60,000 messages) well under a second. Quaternions come out as 4 numbers and are turned
-# into zyx Euler angles afterwards.
-_D = cdr._D6  # noqa: SLF001 - the same module family
-_D7 = cdr._D7  # noqa: SLF001
-
-
-def _stamp(raw: bytes) -> int:
-    sec, nsec = cdr._STAMP.unpack_from(raw, 4)  # noqa: SLF001
-    return sec * 1_000_000_000 + nsec
+# One-message extractors (the fallback for messages off a topic's common layout): each
+# returns (stamp ns or None, tuple of floats), quaternions as 4 numbers. The common layout of
+# a topic is decoded in bulk by _bulk (vectorised), which keeps a 60 s bag (60,000 messages)
+# well under a second; read_bag then checks finiteness and turns quaternions into angles.
 
 
 def _odom(raw: bytes, topic: str):
-    if raw[1] != 1:
-        ns, eta, nu = cdr.odometry(raw, topic)
-        return ns, (*eta[:3], *cdr.euler_to_quaternion(*eta[3:]), *nu)
-    p = cdr._a8(cdr._skip_string(raw, cdr._skip_string(raw, 12)))  # noqa: SLF001
-    return _stamp(raw), _D7.unpack_from(raw, p) + _D.unpack_from(raw, p + 56 + 288)
+    ns, eta, nu = cdr.odometry(raw, topic)
+    return ns, (*eta[:3], *cdr.euler_to_quaternion(*eta[3:]), *nu)
 
 
 def _ref(raw: bytes, topic: str):
@@ -64,10 +54,8 @@ def _ref(raw: bytes, topic: str):
 
 
 def _wrench(raw: bytes, topic: str):
-    if raw[1] != 1:
-        ns, w = cdr.wrench_stamped(raw, topic)
-        return ns, tuple(w)
-    return _stamp(raw), _D.unpack_from(raw, cdr._a8(cdr._skip_string(raw, 12)))  # noqa: SLF001
+    ns, w = cdr.wrench_stamped(raw, topic)
+    return ns, tuple(w)
 
 
 def _efforts(raw: bytes, topic: str):
@@ -95,42 +83,16 @@ TOPICS: dict[str, tuple[str, Callable, int | None]] = {
 
 
 def _blocks(topic: str, raw: bytes) -> list[tuple[int, int]] | None:
-    """(offset, count) of the double blocks of a little-endian message, from its strings."""
+    """(offset, count) of the double blocks of a little-endian message (see uwv_sim.cdr)."""
     if raw[1] != 1:
         return None
-    a4, a8, skip, u32 = cdr._a4, cdr._a8, cdr._skip_string, cdr._U32.unpack_from  # noqa: SLF001
     kind = TOPICS[topic][1]
-    if kind is _odom:
-        p = a8(skip(raw, skip(raw, 12)))
-        return [(p, 7), (p + 56 + 288, 6)]
-    if kind is _wrench:
-        return [(a8(skip(raw, 12)), 6)]
-    if kind is _ref:
-        p = a4(skip(raw, 12))
-        (names,) = u32(raw, p)
-        p += 4
-        for _ in range(names):
-            p = skip(raw, p)
-        p = a8(a4(p) + 8)
-        b1 = (p, 7)
-        p = a8(a4(p + 56) + 4)
-        b2 = (p, 6)
-        p = a8(a4(p + 48) + 4)
-        return [b1, b2, (p, 6)]
-    if kind is _efforts:
-        p = a4(skip(raw, 12))
-        (names,) = u32(raw, p)
-        p += 4
-        for _ in range(names):
-            p = skip(raw, p)
-        for _ in range(2):
-            p = a4(p)
-            (n,) = u32(raw, p)
-            p = (a8(p + 4) + 8 * n) if n else p + 4
-        p = a4(p)
-        (m,) = u32(raw, p)
-        return [(a8(p + 4), m)]
-    return None
+    probe = {_odom: cdr.odometry_blocks, _wrench: cdr.wrench_blocks, _ref: cdr.reference_blocks,
+             _efforts: cdr.effort_blocks}.get(kind)
+    try:
+        return probe(raw) if probe else None
+    except (cdr.MessageError, struct.error):
+        return None
 
 
 def _bulk(topic: str, datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, list[int]]:

@@ -126,16 +126,69 @@ def _skip_string(buf: bytes, p: int) -> int:
     return p + 4 + _U32.unpack_from(buf, p)[0]
 
 
+def _after_names(raw: bytes, p: int) -> int:
+    """Offset after a sequence<string> that starts at p."""
+    p = _a4(p)
+    (n,) = _U32.unpack_from(raw, p)
+    p += 4
+    for _ in range(n):
+        p = _skip_string(raw, p)
+    return p
+
+
+# Offsets of the double blocks of little-endian messages, from their strings and counts:
+# lists of (offset, count). The per-message parsers below and the bulk bag reader share them.
+def odometry_blocks(raw: bytes) -> list[tuple[int, int]]:
+    p = _a8(_skip_string(raw, _skip_string(raw, 12)))  # header.frame_id, child_frame_id
+    return [(p, 7), (p + 56 + 288, 6)]  # pose (position, orientation); twist after the covariance
+
+
+def wrench_blocks(raw: bytes) -> list[tuple[int, int]]:
+    return [(_a8(_skip_string(raw, 12)), 6)]
+
+
+def reference_blocks(raw: bytes) -> list[tuple[int, int]]:
+    """transform (7), velocity (6), acceleration (6) of a one-point MultiDOFJointTrajectory;
+    raises MessageError when the point or one of its sequences is not of length one."""
+    p = _a4(_after_names(raw, _skip_string(raw, 12)))
+    if struct.unpack_from('<II', raw, p) != (1, 1):
+        raise MessageError('expected one point with one transform')
+    tr = _a8(p + 8)
+    p = _a4(tr + 56)
+    if _U32.unpack_from(raw, p)[0] != 1:
+        raise MessageError('expected one velocity')
+    vel = _a8(p + 4)
+    p = _a4(vel + 48)
+    if _U32.unpack_from(raw, p)[0] != 1:
+        raise MessageError('expected one acceleration')
+    return [(tr, 7), (vel, 6), (_a8(p + 4), 6)]
+
+
+def effort_blocks(raw: bytes) -> list[tuple[int, int]]:
+    """effort of a JointState (after names, position, velocity)."""
+    p = _after_names(raw, _skip_string(raw, 12))
+    for _ in range(2):  # position, velocity
+        p = _a4(p)
+        (n,) = _U32.unpack_from(raw, p)
+        p = (_a8(p + 4) + 8 * n) if n else p + 4
+    p = _a4(p)
+    (m,) = _U32.unpack_from(raw, p)
+    return [(_a8(p + 4), m)]
+
+
+def _little(raw: bytes) -> bool:
+    return len(raw) >= 16 and raw[1] == 1
+
+
 def odometry(raw: bytes, topic: str = '/uwv/odom') -> tuple[int, np.ndarray, np.ndarray]:
     """(stamp ns, eta, nu) of a serialised nav_msgs/Odometry (little-endian CDR)."""
-    if len(raw) < 16 or raw[1] != 1:
+    if not _little(raw):
         return _odometry_slow(raw, topic)
     try:
         sec, nsec = _STAMP.unpack_from(raw, 4)
-        p = _skip_string(raw, 12)  # header.frame_id
-        p = _a8(_skip_string(raw, p))  # child_frame_id
-        pose = _D7.unpack_from(raw, p)
-        tw = _D6.unpack_from(raw, p + 56 + 288)
+        (p_pose, _), (p_tw, _) = odometry_blocks(raw)
+        pose = _D7.unpack_from(raw, p_pose)
+        tw = _D6.unpack_from(raw, p_tw)
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     return _odometry_values(sec * 1_000_000_000 + nsec, pose, tw, topic)
@@ -168,10 +221,10 @@ def _odometry_values(ns: int, pose, tw, topic: str):
 
 def wrench_stamped(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
     """(stamp ns, [force, torque]) of a serialised geometry_msgs/WrenchStamped."""
-    if len(raw) >= 16 and raw[1] == 1:
+    if _little(raw):
         try:
             sec, nsec = _STAMP.unpack_from(raw, 4)
-            w = _D6.unpack_from(raw, _a8(_skip_string(raw, 12)))
+            w = _D6.unpack_from(raw, wrench_blocks(raw)[0][0])
         except struct.error:
             raise MessageError(f'{topic}: truncated message') from None
         return sec * 1_000_000_000 + nsec, _finite(w, topic, 'wrench')
@@ -194,31 +247,16 @@ def joint_efforts(raw: bytes, n: int, topic: str) -> tuple[int, np.ndarray]:
 
 def reference(raw: bytes, topic: str = '/uwv/reference'):
     """(stamp ns, eta_d, eta_d_dot, eta_d_ddot) of a one-point MultiDOFJointTrajectory."""
-    if len(raw) < 16 or raw[1] != 1:
+    if not _little(raw):
         raise MessageError(f'{topic}: expected a little-endian CDR message')
     try:
         sec, nsec = _STAMP.unpack_from(raw, 4)
-        p = _a4(_skip_string(raw, 12))
-        (names,) = _U32.unpack_from(raw, p)
-        p += 4
-        for _ in range(names):
-            p = _skip_string(raw, p)
-        p = _a4(p)
-        n_points, n_tr = struct.unpack_from('<II', raw, p)
-        if n_points != 1 or n_tr != 1:
-            raise MessageError(f'{topic}: expected one point with one transform')
-        p = _a8(p + 8)
-        tr = _D7.unpack_from(raw, p)
-        p = _a4(p + 56)
-        if _U32.unpack_from(raw, p)[0] != 1:
-            raise MessageError(f'{topic}: expected one velocity')
-        p = _a8(p + 4)
-        vel = _D6.unpack_from(raw, p)
-        p = _a4(p + 48)
-        if _U32.unpack_from(raw, p)[0] != 1:
-            raise MessageError(f'{topic}: expected one acceleration')
-        p = _a8(p + 4)
-        acc = _D6.unpack_from(raw, p)
+        (p_tr, _), (p_v, _), (p_a, _) = reference_blocks(raw)
+        tr = _D7.unpack_from(raw, p_tr)
+        vel = _D6.unpack_from(raw, p_v)
+        acc = _D6.unpack_from(raw, p_a)
+    except MessageError as exc:
+        raise MessageError(f'{topic}: {exc}') from None
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     _finite(tr, topic, 'transform')
@@ -406,34 +444,20 @@ def write_gains(values, labels=(('k1_k2', 2, 12), ('dof', 6, 6))) -> bytes:
 
 def joint_efforts_any(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
     """(stamp ns, effort) of a JointState with any number of joints."""
-    if len(raw) >= 16 and raw[1] == 1:  # fast path: little-endian, offsets by arithmetic
-        try:
-            sec, nsec = _STAMP.unpack_from(raw, 4)
-            p = _a4(_skip_string(raw, 12))
-            (names,) = _U32.unpack_from(raw, p)
-            p += 4
-            for _ in range(names):
-                p = _skip_string(raw, p)
-            for _ in range(2):  # position, velocity
-                p = _a4(p)
-                (n,) = _U32.unpack_from(raw, p)
-                p += 4
-                if n:
-                    p = _a8(p) + 8 * n
-            p = _a4(p)
-            (m,) = _U32.unpack_from(raw, p)
-            effort = struct.unpack_from(f'<{m}d', raw, _a8(p + 4)) if m else ()
-        except struct.error:
-            raise MessageError(f'{topic}: truncated message') from None
-        return sec * 1_000_000_000 + nsec, _finite(effort, topic, 'effort')
     try:
-        r = CdrReader(raw)
-        ns = r.header()
-        for _ in range(r.u32()):
-            r.string()
-        for _ in range(2):
-            r.doubles(r.u32())
-        effort = r.doubles(r.u32())
+        if _little(raw):
+            sec, nsec = _STAMP.unpack_from(raw, 4)
+            ((p, m),) = effort_blocks(raw)
+            ns = sec * 1_000_000_000 + nsec
+            effort = struct.unpack_from(f'<{m}d', raw, p) if m else ()
+        else:
+            r = CdrReader(raw)
+            ns = r.header()
+            for _ in range(r.u32()):
+                r.string()
+            for _ in range(2):
+                r.doubles(r.u32())
+            effort = r.doubles(r.u32())
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     return ns, _finite(effort, topic, 'effort')

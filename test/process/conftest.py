@@ -23,6 +23,14 @@ SCRIPT = ROOT / 'scripts' / 'run_scenario.sh'
 pytest.importorskip('rclpy')
 
 
+@pytest.fixture(scope='session', autouse=True)
+def compiled_kernels():
+    """Fill the numba cache once before any node starts (so nodes only load it)."""
+    from uwv_sim.warmup import warm_up
+
+    warm_up()
+
+
 @pytest.fixture
 def ros_domain():
     """A ROS_DOMAIN_ID in [120, 220) that no other uwv test holds, for this test only."""

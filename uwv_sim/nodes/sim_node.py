@@ -44,7 +44,7 @@ class SimNode(UwvNode):
         self.timeout = declare(self, 'timeout', Parameter.Type.DOUBLE,
                                'wall seconds to wait for a thruster command before failing', 5.0)
         self.start_timeout = declare(self, 'start_timeout', Parameter.Type.DOUBLE,
-                                     'wall seconds to wait for every node to be ready', 60.0)
+                                     'wall seconds to wait for every node to be ready', 120.0)
         if self.timeout <= 0.0 or self.start_timeout <= 0.0:
             raise ConfigError('timeout, start_timeout: expected numbers > 0')
         doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'trajectory'))
