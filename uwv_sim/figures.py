@@ -25,8 +25,12 @@ from .metrics import wrap_error  # noqa: E402
 
 __all__ = ['draw_all', 'tracking_figure', 'gains_figure', 'disturbance_figure']
 
+STRIDE = 2  # plot every 2nd sample (50 Hz): indistinguishable at figure size, half the drawing
+
 COLORS = {'bs': '#1f77b4', 'abs': '#d62728', 'nlpd': '#2ca02c', 'anlpd': '#9467bd'}
-SCEN_COLORS = {'nominal': '#1f77b4', 'parametric': '#d62728', 'load_drop': '#2ca02c'}
+SCEN_STRIDE = 2  # plot every 2nd sample (50 Hz): indistinguishable at figure size, half the drawing
+
+COLORS = {'nominal': '#1f77b4', 'parametric': '#d62728', 'load_drop': '#2ca02c'}
 ORDER = ('bs', 'abs', 'nlpd', 'anlpd')
 SCENARIOS = ('nominal', 'parametric', 'load_drop')
 
@@ -45,20 +49,22 @@ def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
     for run in sorted(runs, key=lambda r: ORDER.index(r.controller) if r.controller in ORDER else 9):
         if not run.has('x_true', 'ref'):
             continue
-        t = run.t
+        t = run.t[::STRIDE]
+        sl = slice(None, None, STRIDE)
         c = COLORS.get(run.controller, 'k')
         lab = run.controller.upper()
+        eta, ref = run.eta_true[sl], run.eta_d[sl]
         if not ref_drawn:
-            ax[0, 0].plot(t, run.eta_d[:, 2], 'k--', lw=1.2, label='reference')
-            ax[0, 1].plot(t, np.degrees(run.eta_d[:, 5]), 'k--', lw=1.2, label='reference')
+            ax[0, 0].plot(t, ref[:, 2], 'k--', lw=1.2, label='reference')
+            ax[0, 1].plot(t, np.degrees(ref[:, 5]), 'k--', lw=1.2, label='reference')
             ref_drawn = True
-        ax[0, 0].plot(t, run.eta_true[:, 2], color=c, lw=1, label=lab)
-        ax[0, 1].plot(t, np.degrees(run.eta_true[:, 5]), color=c, lw=1, label=lab)
-        ax[1, 0].plot(t, 100 * (run.eta_true[:, 2] - run.eta_d[:, 2]), color=c, lw=1, label=lab)
-        ax[1, 1].plot(t, np.degrees(wrap_error(run.eta_true[:, 5] - run.eta_d[:, 5])), color=c, lw=1, label=lab)
+        ax[0, 0].plot(t, eta[:, 2], color=c, lw=1, label=lab)
+        ax[0, 1].plot(t, np.degrees(eta[:, 5]), color=c, lw=1, label=lab)
+        ax[1, 0].plot(t, 100 * (eta[:, 2] - ref[:, 2]), color=c, lw=1, label=lab)
+        ax[1, 1].plot(t, np.degrees(wrap_error(eta[:, 5] - ref[:, 5])), color=c, lw=1, label=lab)
         if run.has('tau_eta'):
-            ax[2, 0].plot(t, run.tau_eta[:, 2], color=c, lw=0.8, label=lab)
-            ax[2, 1].plot(t, run.tau_eta[:, 5], color=c, lw=0.8, label=lab)
+            ax[2, 0].plot(t, run.tau_eta[sl, 2], color=c, lw=0.8, label=lab)
+            ax[2, 1].plot(t, run.tau_eta[sl, 5], color=c, lw=0.8, label=lab)
     labels = (('depth z [m]', 'yaw ψ [deg]'), ('depth error [cm]', 'yaw error [deg]'),
               ('τ_z [N]', 'τ_ψ [N m]'))
     for i in range(3):
@@ -78,11 +84,12 @@ def gains_figure(runs: list[BagRun], controller: str, path: Path) -> Path:
     for run in runs:
         if not run.has('gains'):
             continue
-        g = run.series['gains']
+        g = run.series['gains'][::STRIDE]
+        t = run.t[::STRIDE]
         c = SCEN_COLORS.get(run.scenario, 'k')
         for j, (i, name) in enumerate(((2, 'z'), (5, 'ψ'))):
-            ax[0, j].plot(run.t, g[:, i], color=c, lw=1, label=run.scenario)
-            ax[1, j].plot(run.t, g[:, 6 + i], color=c, lw=1, label=run.scenario)
+            ax[0, j].plot(t, g[:, i], color=c, lw=1, label=run.scenario)
+            ax[1, j].plot(t, g[:, 6 + i], color=c, lw=1, label=run.scenario)
             ax[0, j].set_ylabel(f'k1 ({name}) [-]')
             ax[1, j].set_ylabel(f'k2 ({name}) [-]')
     for a in ax.flat:
@@ -100,9 +107,9 @@ def disturbance_figure(runs: list[BagRun], controller: str, path: Path) -> Path:
     fig, ax = plt.subplots(n, 2, figsize=(10, 2.6 * n + 0.6), sharex=True, squeeze=False)
     for k, run in enumerate(runs):
         if run.has('d_hat_force'):
-            d = run.series['d_hat_force']
-            ax[k, 0].plot(run.t, d[:, 2], color='#d62728', lw=1)
-            ax[k, 1].plot(run.t, d[:, 5], color='#1f77b4', lw=1)
+            d = run.series['d_hat_force'][::STRIDE]
+            ax[k, 0].plot(run.t[::STRIDE], d[:, 2], color='#d62728', lw=1)
+            ax[k, 1].plot(run.t[::STRIDE], d[:, 5], color='#1f77b4', lw=1)
         ax[k, 0].set_ylabel(f'{run.scenario}\nd̂_z [N]')
         ax[k, 1].set_ylabel('d̂_ψ [N m]')
         for a in ax[k]:
