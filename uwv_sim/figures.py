@@ -28,9 +28,7 @@ __all__ = ['draw_all', 'tracking_figure', 'gains_figure', 'disturbance_figure']
 STRIDE = 2  # plot every 2nd sample (50 Hz): indistinguishable at figure size, half the drawing
 
 COLORS = {'bs': '#1f77b4', 'abs': '#d62728', 'nlpd': '#2ca02c', 'anlpd': '#9467bd'}
-SCEN_STRIDE = 2  # plot every 2nd sample (50 Hz): indistinguishable at figure size, half the drawing
-
-COLORS = {'nominal': '#1f77b4', 'parametric': '#d62728', 'load_drop': '#2ca02c'}
+SCEN_COLORS = {'nominal': '#1f77b4', 'parametric': '#d62728', 'load_drop': '#2ca02c'}
 ORDER = ('bs', 'abs', 'nlpd', 'anlpd')
 SCENARIOS = ('nominal', 'parametric', 'load_drop')
 

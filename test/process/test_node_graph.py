@@ -165,30 +165,36 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
     """A rogue publisher floods /uwv/odom with NaN poses during a run."""
     inject = (
         'import time, numpy as np, rclpy\n'
-        'from uwv_sim import cdr, graph\n'
+        'from uwv_ros import graph\n'
+        'from uwv_sim import cdr\n'
         'from nav_msgs.msg import Odometry\n'
         'rclpy.init(); n = rclpy.create_node("rogue")\n'
         'p = n.create_publisher(Odometry, "/uwv/odom", graph.DATA_QOS)\n'
         'eta = np.array([0.0, 0.0, float("nan"), 0.0, 0.0, 0.0])\n'
-        'end = time.monotonic() + 40\n'
-        'k = 0\n'
-        'while time.monotonic() < end:\n'
+        'end = time.monotonic() + 60; sent = 0; k = 0\n'
+        'while time.monotonic() < end and sent < 300:\n'
         '    p.publish(cdr.write_odometry((k % 500) * 10_000_000, eta, np.zeros(6))); k += 1\n'
+        '    if p.get_subscription_count() >= 3: sent += 1\n'
         '    time.sleep(0.002)\n'
+        'print(sent, flush=True)\n'
     )
-    rogue = subprocess.Popen([os.sys.executable, '-c', inject], env=ros_env, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
+    run = start_run('nominal', 'anlpd', '--duration', '60')
+    run.wait_running()
+    rogue = subprocess.Popen([os.sys.executable, '-c', inject], env=ros_env, stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True)
     try:
-        run = start_run('nominal', 'anlpd', '--duration', '5')
+        sent = int(rogue.communicate(timeout=90)[0].strip() or 0)
         rc = run.wait()
     finally:
-        rogue.kill()
-        rogue.wait()
+        if rogue.poll() is None:
+            rogue.kill()
+    assert sent >= 300, 'the rogue publisher never reached the nodes'
     assert rc == 0, run.stderr
     for node in ('uwv_observer', 'uwv_controller'):
         log = (run.logs / f'{node}.log').read_text()
         assert 'rejected: /uwv/odom: non-finite pose[2] = nan' in log, node
     b = read_bag(run.bag)
+    assert b.rejected > 0  # the NaN messages were on the wire and in the bag, and are skipped
     for name in ('x_true', 'tau', 'tau_eta', 'f_cmd', 'd_hat_force'):
         assert np.all(np.isfinite(b.series[name])), name
 
