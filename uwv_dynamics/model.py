@@ -33,7 +33,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .errors import ConfigError
 from .kinematics import J, J_dot, J_inv, check_theta, eta_rate_trig, skew
-from .small import cross, mm, mtv, mv
+from .small import mm, mtv, mv
 from .validation import as_float, as_matrix, as_vector, check_keys
 
 __all__ = [

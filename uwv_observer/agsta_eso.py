@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uwv_dynamics._jit import jit, jit_inline
-from uwv_dynamics.errors import ConfigError, DimensionError
+from uwv_dynamics.errors import DimensionError
 from uwv_dynamics.kinematics import J
 from uwv_dynamics.model import ModelArrays, earth_fixed_form, unpack_model
 from uwv_dynamics.small import mm, mv

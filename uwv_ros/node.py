@@ -17,7 +17,6 @@ import signal
 import sys
 import time
 
-import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
+from uwv_sim.cdr import MessageError
 
 from . import graph
 from .params import declare
@@ -39,6 +39,7 @@ class UwvNode(Node):
         self.finished = False
         self.exit_code = 0
         self.done_received = False
+        self.rejected = 0  # input messages rejected by parse()
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
         self._graph_pubs: dict[str, object] = {}
@@ -86,6 +87,15 @@ class UwvNode(Node):
         """The simulator finished the run; by default, finish too."""
         self.finish()
 
+    def parse(self, parser, *args):
+        """parser(*args), or None after logging a rejected message (non-finite, malformed)."""
+        try:
+            return parser(*args)
+        except MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected: {exc}')
+            return None
+
     def finish(self, code: int = 0) -> None:
         self.exit_code = code
         self.finished = True
@@ -118,11 +128,6 @@ class UwvNode(Node):
                 pub.wait_for_all_acked(rclpy.duration.Duration(seconds=0.2))
             except Exception:  # noqa: BLE001 - best effort at exit
                 pass
-
-
-def check_finite(name: str, values: np.ndarray) -> None:
-    if not np.all(np.isfinite(values)):
-        raise ValueError(f'{name} is not finite')
 
 
 def _executor(kind: str):
@@ -195,6 +200,3 @@ def run(node_factory, args=None) -> None:
         sys.stderr.flush()
         os._exit(code)
 
-
-def wall() -> float:
-    return time.monotonic()

@@ -122,6 +122,16 @@ def declare(node: Node, name: str, ptype: Parameter.Type, description: str, defa
         return None
 
 
+def declare_controller(node: Node, description: str) -> str:
+    """The ``controller`` parameter (bs | abs | nlpd | anlpd), validated."""
+    from uwv_control.controllers import CONTROLLERS
+
+    name = declare(node, 'controller', S, description, 'anlpd')
+    if name not in CONTROLLERS:
+        raise ConfigError(f'controller: unknown controller {name!r}; expected one of {", ".join(CONTROLLERS)}')
+    return name
+
+
 def declare_groups(node: Node, groups: tuple[str, ...]) -> dict[str, Any]:
     """Declare every schema parameter under ``groups``; return the values as nested dicts."""
     flat: dict[str, Any] = {}

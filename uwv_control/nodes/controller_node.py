@@ -12,10 +12,8 @@ odometry is already waiting, a step missing an input goes ahead with the latest 
 from __future__ import annotations
 
 import numpy as np
-from rclpy.parameter import Parameter
 
-from uwv_control.controllers import CONTROLLERS, make_controller
-from uwv_dynamics.errors import ConfigError
+from uwv_control.controllers import make_controller
 from uwv_dynamics.model import VehicleParams
 from uwv_observer.agsta_eso import disturbance_from_force
 from uwv_dynamics.validation import sub_mapping
@@ -23,7 +21,7 @@ from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare, declare_groups
+from uwv_ros.params import declare_controller, declare_groups
 
 
 class ControllerNode(UwvNode):
@@ -31,9 +29,7 @@ class ControllerNode(UwvNode):
 
     def __init__(self) -> None:
         super().__init__(graph.CONTROLLER)
-        name = declare(self, 'controller', Parameter.Type.STRING, 'bs | abs | nlpd | anlpd', 'anlpd')
-        if name not in CONTROLLERS:
-            raise ConfigError(f'controller: unknown controller {name!r}; expected one of {", ".join(CONTROLLERS)}')
+        name = declare_controller(self, 'bs | abs | nlpd | anlpd')
         doc = declare_groups(self, ('vehicle', 'controller'))
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
@@ -54,35 +50,30 @@ class ControllerNode(UwvNode):
         self.latest_ref = None
         self.latest_dist = np.zeros(6)
         self.prev_ns: int | None = None
-        self.rejected = 0
-
-    def _reject(self, exc: Exception) -> None:
-        self.rejected += 1
-        self.get_logger().warning(f'rejected: {exc}')
 
     def on_odom(self, msg) -> None:
-        try:
-            ns, eta, nu = cdr.odometry(msg)
-        except cv.MessageError as exc:
-            return self._reject(exc)
+        parsed = self.parse(cdr.odometry, msg)
+        if parsed is None:
+            return
+        ns, eta, nu = parsed
         if self.prev_ns is None or ns > self.prev_ns:
             self.odom[ns] = (eta, nu)
             self.process()
 
     def on_ref(self, msg) -> None:
-        try:
-            ns, p, v, a = cdr.reference(msg)
-        except cv.MessageError as exc:
-            return self._reject(exc)
+        parsed = self.parse(cdr.reference, msg)
+        if parsed is None:
+            return
+        ns, p, v, a = parsed
         self.ref[ns] = (p, v, a)
         self.latest_ref = (p, v, a)
         self.process()
 
     def on_dist(self, msg) -> None:
-        try:
-            ns, f = cdr.wrench_stamped(msg, '/uwv/disturbance_estimate')
-        except cv.MessageError as exc:
-            return self._reject(exc)
+        parsed = self.parse(cdr.wrench_stamped, msg, '/uwv/disturbance_estimate')
+        if parsed is None:
+            return
+        ns, f = parsed
         self.dist[ns] = f
         self.latest_dist = f
         self.process()

@@ -14,10 +14,7 @@ for bs/abs, Table 4 for nlpd/anlpd.
 from __future__ import annotations
 
 import numpy as np
-from rclpy.parameter import Parameter
 
-from uwv_control.controllers import CONTROLLERS
-from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.validation import check_keys, sub_mapping
 from uwv_observer.agsta_eso import AgstaEso, ObserverGains
@@ -25,7 +22,7 @@ from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare, declare_groups
+from uwv_ros.params import declare_controller, declare_groups
 from uwv_sim.scenarios import observer_set_for
 
 
@@ -34,9 +31,7 @@ class ObserverNode(UwvNode):
 
     def __init__(self) -> None:
         super().__init__(graph.OBSERVER)
-        ctrl = declare(self, 'controller', Parameter.Type.STRING, 'bs | abs | nlpd | anlpd (selects the gain set)', 'anlpd')
-        if ctrl not in CONTROLLERS:
-            raise ConfigError(f'controller: unknown controller {ctrl!r}; expected one of {", ".join(CONTROLLERS)}')
+        ctrl = declare_controller(self, 'bs | abs | nlpd | anlpd (selects the gain set)')
         doc = declare_groups(self, ('vehicle', 'observer'))
         nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         obs = sub_mapping(doc, 'observer', '')
@@ -57,27 +52,22 @@ class ObserverNode(UwvNode):
         self.wrench: dict[int, np.ndarray] = {}
         self.prev_ns: int | None = None
         self.latest_wrench = np.zeros(6)
-        self.rejected = 0
 
     def on_odom(self, msg) -> None:
-        try:
-            ns, eta, nu = cdr.odometry(msg)
-        except cv.MessageError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'rejected: {exc}')
+        parsed = self.parse(cdr.odometry, msg)
+        if parsed is None:
             return
+        ns, eta, nu = parsed
         if self.prev_ns is not None and ns <= self.prev_ns:
             return
         self.odom[ns] = (eta, nu)
         self.process()
 
     def on_wrench(self, msg) -> None:
-        try:
-            ns, w = cdr.wrench_stamped(msg, '/uwv/wrench_allocated')
-        except cv.MessageError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'rejected: {exc}')
+        parsed = self.parse(cdr.wrench_stamped, msg, '/uwv/wrench_allocated')
+        if parsed is None:
             return
+        ns, w = parsed
         self.wrench[ns] = w
         self.latest_wrench = w
         self.process()

@@ -77,7 +77,6 @@ class SimNode(UwvNode):
         self.latest_cmd = np.zeros(self.thrusters.count)
         self.sent_wall: dict[int, float] = {}
         self.delays: list[float] = []
-        self.rejected = 0
         self.wall_run = 0.0
 
     # -- stepping ------------------------------------------------------------------------
@@ -129,12 +128,10 @@ class SimNode(UwvNode):
         self.finish(0)
 
     def on_cmd(self, msg) -> None:
-        try:
-            ns, f = cdr.joint_efforts(msg, self.thrusters.count, '/uwv/thrusters/cmd')
-        except cv.MessageError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'rejected: {exc}')
+        parsed = self.parse(cdr.joint_efforts, msg, self.thrusters.count, '/uwv/thrusters/cmd')
+        if parsed is None:
             return
+        ns, f = parsed
         if self.mode == 'realtime':
             sent = self.sent_wall.pop(ns, None)
             if sent is not None:

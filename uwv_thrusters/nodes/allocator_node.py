@@ -31,15 +31,12 @@ class AllocatorNode(UwvNode):
         self.pub_cmd = self.graph_publisher('/uwv/thrusters/cmd')
         self.pub_alloc = self.graph_publisher('/uwv/wrench_allocated')
         self.graph_subscription('/uwv/wrench_cmd', self.on_wrench, raw=True)
-        self.rejected = 0
 
     def on_wrench(self, msg) -> None:
-        try:
-            ns, tau = cdr.wrench_stamped(msg, '/uwv/wrench_cmd')
-        except cv.MessageError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'rejected: {exc}')
+        parsed = self.parse(cdr.wrench_stamped, msg, '/uwv/wrench_cmd')
+        if parsed is None:
             return
+        ns, tau = parsed
         f, w = self.allocator.allocate(tau)
         # the command first: the simulator waits for it; the observer needs the wrench only
         # at the next step (it waits for the matching stamp)
