@@ -97,6 +97,9 @@ done
 [ -n "${guard:-}" ] && kill "$guard" 2>/dev/null || true
 wait 2>/dev/null || true
 for n in "${!PID[@]}"; do echo "$n ${RC[$n]:-none}"; done > "$logs/exit_codes"
+# Fast DDS shared-memory segments of processes that are gone (a node killed hard leaves its
+# own behind); segments still in use by any live process are left alone.
+timeout 20 fastdds shm clean >/dev/null 2>&1 || true
 
 if [ $interrupted = 1 ]; then echo "run_scenario: stopped; bag $bag" >&2; exit 130; fi
 if [ -n "$failed" ]; then

@@ -140,12 +140,32 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
+def _shutdown(node) -> None:
+    """Destroy the node and shut rclpy down, giving up (not hanging) after 3 s."""
+    import threading
+
+    done = threading.Event()
+
+    def work() -> None:
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except Exception:  # noqa: BLE001 - best effort at exit
+            pass
+        done.set()
+
+    threading.Thread(target=work, daemon=True).start()
+    done.wait(3.0)
+
+
 def run(node_factory, args=None) -> None:
     """Main loop shared by every node: init, spin, clean exit with the node's exit code.
 
     The executor is ``events`` (rclpy.experimental.EventsExecutor, faster) unless
-    ``UWV_EXECUTOR=single``. The process ends with ``os._exit`` after the node has closed,
-    which sidesteps a rare hang in rclpy's shutdown of the events executor.
+    ``UWV_EXECUTOR=single``. After the node has closed, rclpy is shut down properly (so Fast
+    DDS removes its shared-memory segments), under a 3 s watchdog that ends the process
+    anyway if that shutdown hangs, as the events executor rarely does.
     """
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
@@ -191,6 +211,7 @@ def run(node_factory, args=None) -> None:
             except Exception as exc:  # noqa: BLE001
                 print(f'{name}: error while closing: {exc}', file=sys.stderr, flush=True)
                 code = code or 1
+        _shutdown(node)
         if prof is not None:
             prof.disable()
             out = os.path.join(os.environ['UWV_PROFILE'], f'{name}.prof')
