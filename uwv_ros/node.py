@@ -38,7 +38,6 @@ class UwvNode(Node):
         self.node_name = name
         self.finished = False
         self.exit_code = 0
-        self.done_received = False
         self.rejected = 0  # input messages rejected by parse()
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
@@ -80,7 +79,6 @@ class UwvNode(Node):
     # -- run control ---------------------------------------------------------------------
     def _on_status(self, msg: String) -> None:
         if msg.data.startswith('done'):
-            self.done_received = True
             self.on_done()
 
     def on_done(self) -> None:
