@@ -25,14 +25,27 @@ if [ ! -x "$UWV_VENV/bin/python" ] || [ ! -f "$stamp" ] || [ "$UWV_ROOT/pyprojec
 fi
 export PATH="$UWV_VENV/bin:$PATH"
 export PYTHONUNBUFFERED=1
-# Every ROS process of this project stays on this host, on a domain of its own.
+# Every ROS process of this project stays on this host. The run supervisor reserves a
+# ROS_DOMAIN_ID of its own when none is set (tests pick theirs); nothing here chooses one.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
-# numba's on-disk cache lives in the venv (git-ignored), so compiles happen once; the first
-# set-up compiles every kernel now rather than in six nodes at once.
-export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$UWV_VENV/numba-cache}"
-if [ "${need_warmup:-0}" = 1 ]; then
-  echo "uwv: compiling the numba kernels (first run only, about a minute)" >&2
-  "$UWV_VENV/bin/python" -m uwv_sim.warmup >&2
-  touch "$stamp"
+# numba's on-disk cache lives in the venv (git-ignored), so compiles happen once. numba keys
+# a cached kernel on its own file only, so a kernel would keep a stale copy of a helper from
+# another file that has changed: the cache folder is therefore named after a hash of the core
+# sources, and a change anywhere in them compiles afresh (older folders are removed). The
+# kernels are compiled here, once, rather than in six nodes at once.
+if [ -z "${NUMBA_CACHE_DIR:-}" ]; then
+  src_hash=$(cd "$UWV_ROOT" && find uwv_dynamics uwv_observer uwv_control uwv_thrusters uwv_sim -maxdepth 1 -name '*.py' \
+             | LC_ALL=C sort | xargs cat | sha1sum | cut -c1-12)
+  export NUMBA_CACHE_DIR="$UWV_VENV/numba-cache/$src_hash"
+  if [ ! -f "$NUMBA_CACHE_DIR/.complete" ]; then
+    rm -rf "$UWV_VENV/numba-cache"
+    need_warmup=1
+  fi
 fi
+if [ "${need_warmup:-0}" = 1 ]; then
+  echo "uwv: compiling the numba kernels (once per change of the core, about a minute)" >&2
+  mkdir -p "$NUMBA_CACHE_DIR"
+  "$UWV_VENV/bin/python" -m uwv_sim.warmup >&2
+  touch "$NUMBA_CACHE_DIR/.complete"
+fi
+touch "$stamp"

@@ -1,45 +1,41 @@
 """6-DOF Fossen model of a marine craft in NED/FRD (paper Eqs. 1-3 and 9)."""
 
-from .errors import ConfigError, DimensionError, SingularityError, UWVError
-from .integrators import make_rk4, rk4_step
-from .kinematics import J, J_dot, J_inv, rotation_zyx, skew, t_zyx, wrap_angle
-from .model import (
-    ModelArrays,
-    VehicleParams,
-    body_acceleration,
-    coriolis,
-    damping,
-    earth_fixed_form,
-    kinetic_energy,
-    regular_form,
-    restoring,
-    state_derivative,
-)
-from .paramfile import load_params_file
+# Names are imported on first use (PEP 562), so that importing a light submodule (errors,
+# validation, a params reader) does not load numpy kernels and numba it does not need.
+_EXPORTS = {
+    'ConfigError': 'errors',
+    'DimensionError': 'errors',
+    'SingularityError': 'errors',
+    'UWVError': 'errors',
+    'make_rk4': 'integrators',
+    'J': 'kinematics',
+    'J_dot': 'kinematics',
+    'J_inv': 'kinematics',
+    'rotation_zyx': 'kinematics',
+    'skew': 'kinematics',
+    't_zyx': 'kinematics',
+    'wrap_angle': 'kinematics',
+    'ModelArrays': 'model',
+    'VehicleParams': 'model',
+    'body_acceleration': 'model',
+    'coriolis': 'model',
+    'damping': 'model',
+    'earth_fixed_form': 'model',
+    'kinetic_energy': 'model',
+    'regular_form': 'model',
+    'restoring': 'model',
+    'state_derivative': 'model',
+    'load_params_file': 'paramfile',
+}
+__all__ = list(_EXPORTS)
 
-__all__ = [
-    'ConfigError',
-    'DimensionError',
-    'SingularityError',
-    'UWVError',
-    'make_rk4',
-    'rk4_step',
-    'J',
-    'J_dot',
-    'J_inv',
-    'rotation_zyx',
-    'skew',
-    't_zyx',
-    'wrap_angle',
-    'ModelArrays',
-    'VehicleParams',
-    'body_acceleration',
-    'coriolis',
-    'damping',
-    'earth_fixed_form',
-    'kinetic_energy',
-    'regular_form',
-    'restoring',
-    'state_derivative',
-    'load_params_file',
-]
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    import importlib
+
+    value = getattr(importlib.import_module(f'.{module}', __name__), name)
+    globals()[name] = value
+    return value

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._jit import jit_inline
 
-__all__ = ['make_rk4', 'rk4_step']
+__all__ = ['make_rk4']
 
 
 def make_rk4(f: Callable) -> Callable:
@@ -39,11 +39,3 @@ def make_rk4(f: Callable) -> Callable:
 
     return step
 
-
-def rk4_step(f: Callable, t: float, x: np.ndarray, u: np.ndarray, h: float, p) -> np.ndarray:
-    """One RK4 step of a plain Python right-hand side (uncompiled; for analysis and tests)."""
-    k1 = np.asarray(f(t, x, u, p))
-    k2 = np.asarray(f(t + 0.5 * h, x + 0.5 * h * k1, u, p))
-    k3 = np.asarray(f(t + 0.5 * h, x + 0.5 * h * k2, u, p))
-    k4 = np.asarray(f(t + h, x + h * k3, u, p))
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)

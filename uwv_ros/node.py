@@ -7,11 +7,22 @@
   then finishes its work and exits with code 0.
 * Faults: ``fail()`` logs one line and ends the node with a non-zero code; the watchdog of the
   simulator turns a silent input into such a failure.
-* Signals: SIGINT and SIGTERM end the loop cleanly (the recorder closes its bag).
+* Signals: SIGINT and SIGTERM end the loop cleanly (the recorder closes its bag); a node
+  stopped by a signal before its work was done exits 128 + the signal number, so that a
+  supervisor never mistakes it for a finished node.
+* End of run, lossless: on ``done`` every node *drains*: it waits until each subscriber has
+  acknowledged every sample it published, then announces ``drained {published counts}`` on
+  ``/uwv/ready``, and leaves only when every node of the graph has drained (so no reader
+  leaves while a writer still waits for it, and no writer's history is lost at exit). The
+  recorder leaves once it has written what every publisher announced. At exit each node
+  prints one line ``<node>: published {topic: count, ...}`` for the run's supervisor.
+* Isolation: matching counts only the endpoints that actually match (same domain and the
+  same DDS partition, which the supervisor chooses per run), never the domain's whole graph.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sys
@@ -30,6 +41,32 @@ from . import graph
 from .params import declare
 
 
+ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
+DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
+_NO_WAIT = rclpy.duration.Duration(seconds=0)
+
+
+class GraphPublisher:
+    """A publisher of the graph that counts what it publishes (``count``)."""
+
+    __slots__ = ('topic', 'pub', 'count')
+
+    def __init__(self, topic: str, pub) -> None:
+        self.topic = topic
+        self.pub = pub
+        self.count = 0
+
+    def publish(self, msg) -> None:
+        self.pub.publish(msg)
+        self.count += 1
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
+
+    def wait_for_all_acked(self, timeout) -> bool:
+        return self.pub.wait_for_all_acked(timeout)
+
+
 class UwvNode(Node):
     """A node of the graph: typed parameters, the ready protocol, clean failure."""
 
@@ -41,19 +78,24 @@ class UwvNode(Node):
         self.rejected = 0  # input messages rejected by parse()
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
-        self._graph_pubs: dict[str, object] = {}
+        self._graph_pubs: dict[str, GraphPublisher] = {}
         self._skip: dict[str, tuple[str, ...]] = {}
-        self._graph_subs: list[str] = []
+        self._graph_subs: dict[str, object] = {}
         self._announced = False
         self._last_sim_check = 0.0
+        self.ready: set[str] = set()  # nodes that announced themselves
+        self.drained: dict[str, dict[str, int]] = {}  # node -> its published counts
+        self._drain_start: float | None = None
+        self._drained_sent = False
         self._ready_pub = self.create_publisher(String, graph.READY_TOPIC, graph.LATCHED_QOS)
+        self.create_subscription(String, graph.READY_TOPIC, self._on_ready, graph.LATCHED_QOS)
         self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
 
     # -- graph endpoints -----------------------------------------------------------------
     def graph_publisher(self, topic: str, skip: tuple[str, ...] = ()):
         """A publisher of the graph; ``skip`` names subscribers not to wait for at start."""
         type_name = graph.TOPICS[topic][0]
-        pub = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
+        pub = GraphPublisher(topic, self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic)))
         self._graph_pubs[topic] = pub
         self._skip[topic] = skip
         return pub
@@ -63,27 +105,68 @@ class UwvNode(Node):
 
     def graph_subscription(self, topic: str, callback, raw: bool = False):
         type_name = graph.TOPICS[topic][0]
-        self._graph_subs.append(topic)
-        return self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
+        sub = self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
+        self._graph_subs[topic] = sub
+        return sub
 
     def endpoints_matched(self) -> bool:
-        for topic, pub in self._graph_pubs.items():
-            if pub.get_subscription_count() < self._expected(topic):
-                return False
-        return all(self.count_publishers(t) >= 1 for t in self._graph_subs if t != '/uwv/sim/status')
+        return not self.unmatched()
 
     def unmatched(self) -> list[str]:
+        """Graph topics whose expected matched peers are not all there yet."""
         out = [t for t, p in self._graph_pubs.items() if p.get_subscription_count() < self._expected(t)]
-        return out + [t for t in self._graph_subs if t != '/uwv/sim/status' and self.count_publishers(t) < 1]
+        return out + [t for t, sub in self._graph_subs.items() if sub.get_publisher_count() < 1]
+
+    def published(self) -> dict[str, int]:
+        return {t: p.count for t, p in self._graph_pubs.items()}
 
     # -- run control ---------------------------------------------------------------------
     def _on_status(self, msg: String) -> None:
         if msg.data.startswith('done'):
             self.on_done()
 
+    def _on_ready(self, msg: String) -> None:
+        word, _, rest = msg.data.partition(' ')
+        if word == 'drained':
+            name, _, counts = rest.partition(' ')
+            self.drained[name] = json.loads(counts) if counts else {}
+        else:
+            self.ready.add(word)
+
+    def peers(self) -> set[str]:
+        """Every node of the graph (the recorder only if one is expected)."""
+        return set(graph.NODES) if self.with_recorder else set(graph.NODES) - {graph.RECORDER}
+
     def on_done(self) -> None:
-        """The simulator finished the run; by default, finish too."""
-        self.finish()
+        """The simulator finished the run: drain, then finish."""
+        self.begin_drain()
+
+    def begin_drain(self) -> None:
+        if self._drain_start is None:
+            self._drain_start = time.monotonic()
+
+    def drain_complete(self) -> bool:
+        """Every node has drained (the recorder adds: and it has written everything)."""
+        return self.peers() <= set(self.drained)
+
+    def _drain_tick(self) -> None:
+        now = time.monotonic()
+        waited = now - self._drain_start
+        if not self._drained_sent:
+            acked = all(p.wait_for_all_acked(_NO_WAIT) for p in self._graph_pubs.values())
+            if not acked and waited < ACK_TIMEOUT:
+                return
+            if not acked:
+                late = [t for t, p in self._graph_pubs.items() if not p.wait_for_all_acked(_NO_WAIT)]
+                self.get_logger().warning(f'not every sample acknowledged after {ACK_TIMEOUT:g} s: {late}')
+            self._drained_sent = True
+            self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'))
+        if self.drain_complete():
+            self.finish(self.exit_code)
+        elif waited > DRAIN_TIMEOUT:
+            missing = sorted(self.peers() - set(self.drained))
+            self.get_logger().warning(f'leaving without every node drained after {DRAIN_TIMEOUT:g} s: {missing}')
+            self.finish(self.exit_code)
 
     def parse(self, parser, *args):
         """parser(*args), or None after logging a rejected message (non-finite, malformed)."""
@@ -109,23 +192,21 @@ class UwvNode(Node):
         if not self._announced and self.endpoints_matched():
             self._announced = True
             self._ready_pub.publish(String(data=self.node_name))
+        if self._drain_start is not None and not self.finished:
+            self._drain_tick()
         # The simulator gone without a 'done' we saw (it was stopped, or 'done' was lost):
         # nothing more will come, so end instead of waiting for ever.
-        if self.node_name != graph.SIM and self._announced and not self.finished:
+        if self.node_name != graph.SIM and self._announced and not self.finished and self._drain_start is None:
             now = time.monotonic()
             if now - self._last_sim_check > 0.5:
                 self._last_sim_check = now
-                if self.count_publishers('/clock') == 0:
+                if self._status_sub.get_publisher_count() == 0:
                     self.get_logger().warning('the simulator is gone; ending')
                     self.on_done()
 
     def close(self) -> None:
-        """Called once before the node is destroyed (flush files, wait for acks)."""
-        for pub in self._graph_pubs.values():
-            try:
-                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=0.2))
-            except Exception:  # noqa: BLE001 - best effort at exit
-                pass
+        """Called once before the node is destroyed (flush files); reports the counts."""
+        print(f'{self.node_name}: published {json.dumps(self.published())}', flush=True)
 
 
 def _executor(kind: str):
@@ -193,6 +274,7 @@ def run(node_factory, args=None) -> None:
         code = node.exit_code
         if stop and not node.finished:
             node.get_logger().info(f'stopped by signal {stop[0]}')
+            code = 128 + stop[0]
     except ConfigError as exc:
         print(f'{name}: {exc}', file=sys.stderr, flush=True)
         code = 2

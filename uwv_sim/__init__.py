@@ -1,24 +1,32 @@
 """Plant simulator, reference trajectories, scenarios, metrics and the in-process runner."""
 
-from .metrics import integral_abs, rmse, tracking_metrics
-from .plant import Plant, SensorNoise
-from .runner import SimResult, SimulationError, run, run_case
-from .scenarios import Case, Scenario, load_case
-from .trajectory import Trajectory, Waypoints
+# Names are imported on first use (PEP 562), so that importing a light submodule (errors,
+# validation, a params reader) does not load numpy kernels and numba it does not need.
+_EXPORTS = {
+    'integral_abs': 'metrics',
+    'rmse': 'metrics',
+    'tracking_metrics': 'metrics',
+    'Plant': 'plant',
+    'SensorNoise': 'plant',
+    'SimResult': 'runner',
+    'SimulationError': 'runner',
+    'run': 'runner',
+    'run_case': 'runner',
+    'Case': 'scenarios',
+    'Scenario': 'scenarios',
+    'load_case': 'scenarios',
+    'Trajectory': 'trajectory',
+    'Waypoints': 'trajectory',
+}
+__all__ = list(_EXPORTS)
 
-__all__ = [
-    'integral_abs',
-    'rmse',
-    'tracking_metrics',
-    'Plant',
-    'SensorNoise',
-    'SimResult',
-    'SimulationError',
-    'run',
-    'run_case',
-    'Case',
-    'Scenario',
-    'load_case',
-    'Trajectory',
-    'Waypoints',
-]
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    import importlib
+
+    value = getattr(importlib.import_module(f'.{module}', __name__), name)
+    globals()[name] = value
+    return value

@@ -31,6 +31,10 @@ from .metrics import T1, T2, integral_abs, rmse, wrap_error
 __all__ = ['BagError', 'BagRun', 'read_bag', 'TOPICS']
 
 UNSTAMPED = {'/uwv/observer/gains'}  # no header: aligned by order
+STATUS = '/uwv/sim/status'
+# Topics the simulator publishes once per step (whatever the mode); in lockstep every other
+# per-step topic has one message per step too.
+SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrusters/state')
 
 
 class BagError(UWVError, RuntimeError):
@@ -138,6 +142,8 @@ class BagRun:
     info: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
     rejected: int = 0
+    summary: dict | None = None  # the simulator's end-of-run record (/uwv/sim/status 'done')
+    incomplete: dict[str, tuple[int, int]] = field(default_factory=dict)  # topic -> (in bag, expected)
 
     @property
     def name(self) -> str:
@@ -233,8 +239,11 @@ def read_bag(path: str | Path) -> BagRun:
     except (ValueError, OSError) as exc:
         raise BagError(f'{path}: not a readable MCAP file ({exc})') from None
     datas: dict[str, tuple[list[bytes], list[int]]] = {}
+    summary = None
     for topic, log_time, data in messages:
         counts[topic] = counts.get(topic, 0) + 1
+        if topic == STATUS:
+            summary = _done_summary(data) or summary
         if topic in TOPICS:
             d, lt = datas.setdefault(topic, ([], []))
             d.append(data)
@@ -280,6 +289,12 @@ def read_bag(path: str | Path) -> BagRun:
         raise BagError(f'{path}: empty bag (no messages)')
     if rejected:
         problems.append(f'{rejected} message(s) rejected (non-finite or malformed)')
+    incomplete = expected_shortfall(counts, summary)
+    if summary is None:
+        problems.append(f'no end-of-run record ({STATUS} "done"): the run did not finish, or this bag is not from uwv-sim; '
+                        'message counts not checked')
+    elif incomplete:
+        problems.append('incomplete bag: ' + ', '.join(f'{t} {n} of {m}' for t, (n, m) in incomplete.items()))
     missing = [t for t in TOPICS if t not in raw]
     if missing:
         problems.append('missing topics: ' + ', '.join(missing))
@@ -303,7 +318,36 @@ def read_bag(path: str | Path) -> BagRun:
         out[idx[ok]] = arr[ok]
         series[TOPICS[topic][0]] = out
     return BagRun(path=path, t=grid * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
-                  problems=problems, rejected=rejected)
+                  problems=problems, rejected=rejected, summary=summary, incomplete=incomplete)
+
+
+def _done_summary(raw: bytes) -> dict | None:
+    """The JSON of a std_msgs/String 'done {...}' (CDR: header, uint32 length, chars, NUL)."""
+    import json
+
+    try:
+        n = struct.unpack_from('<I' if raw[1] == 1 else '>I', raw, 4)[0]
+        text = bytes(raw[8:8 + n]).rstrip(b'\0').decode()
+    except (struct.error, IndexError, UnicodeDecodeError):
+        return None
+    if not text.startswith('done '):
+        return None
+    try:
+        return json.loads(text[5:])
+    except ValueError:
+        return None
+
+
+def expected_shortfall(counts: dict[str, int], summary: dict | None) -> dict[str, tuple[int, int]]:
+    """Per-step topics with fewer (or more) messages than the run's steps: topic -> (in bag,
+    expected). The expectation is the bag's own record of the run (the simulator's summary)."""
+    if summary is None or 'steps' not in summary:
+        return {}
+    steps = int(summary['steps'])
+    topics = list(SIM_STEP_TOPICS)
+    if summary.get('mode', 'lockstep') == 'lockstep':
+        topics += [t for t in TOPICS if t not in topics]
+    return {t: (counts.get(t, 0), steps) for t in topics if counts.get(t, 0) != steps}
 
 
 def main(argv: list[str] | None = None) -> int:

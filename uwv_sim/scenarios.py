@@ -181,9 +181,12 @@ class Scenario:
                 f'{w}.plant_step: expected a whole fraction of control_period ({T:g} s), got {h:g} s'
             )
         eta0 = as_vector(s.get('initial_eta', [0.0] * 6), 6, f'{w}.initial_eta')
+        duration = as_float(s['duration'], f'{w}.duration', minimum=0.0, strict_min=True)
+        if duration < T:
+            raise ConfigError(f'{w}.duration: expected at least one control period ({T:g} s), got {duration:g} s')
         return cls(
             name=as_str(s['name'], f'{w}.name'),
-            duration=as_float(s['duration'], f'{w}.duration', minimum=0.0, strict_min=True),
+            duration=duration,
             control_period=T,
             plant_step=h,
             seed=as_int(s.get('seed', 0), f'{w}.seed', minimum=0),

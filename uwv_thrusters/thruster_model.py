@@ -2,7 +2,9 @@
 
 For a command u_i [N]: the set-point is s_i = 0 when |u_i| < dead_band, else
 clip(u_i, f_min_i, f_max_i); the produced force follows T f_dot = s - f, integrated exactly
-for a set-point held over each step: f <- s + (f - s) exp(-h / T).
+for a set-point held over each step: f <- s + (f - s) exp(-h / T). A thruster whose set-point
+is zero and whose thrust has decayed below ``STOPPED_THRUST`` has stopped: its thrust is
+exactly zero (a propeller at rest), not an exponential tail that never ends.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import numpy as np
 
 from uwv_dynamics._jit import jit
 
-__all__ = ['thrust_setpoint', 'thrust_lag_step', 'ThrusterModel']
+STOPPED_THRUST = 1e-3  # [N] below this, a thruster with a zero set-point has stopped
+
+__all__ = ['thrust_setpoint', 'thrust_lag_step', 'STOPPED_THRUST']
 
 
 @jit
@@ -34,21 +38,9 @@ def thrust_lag_step(f: np.ndarray, s: np.ndarray, h: float, time_constant: float
     if time_constant <= 0.0:
         return s.copy()
     a = math.exp(-h / time_constant)
-    return s + (f - s) * a
+    out = s + (f - s) * a
+    for i in range(out.size):
+        if s[i] == 0.0 and abs(out[i]) < STOPPED_THRUST:
+            out[i] = 0.0
+    return out
 
-
-class ThrusterModel:
-    """Stateful thruster set: ``step(command, h)`` returns the force produced after h."""
-
-    def __init__(self, config) -> None:
-        self.config = config
-        self.force = np.zeros(config.count)
-
-    def reset(self) -> None:
-        self.force = np.zeros(self.config.count)
-
-    def step(self, command: np.ndarray, h: float) -> np.ndarray:
-        c = self.config
-        s = thrust_setpoint(np.asarray(command, dtype=float), c.force_min, c.force_max, c.dead_band)
-        self.force = thrust_lag_step(self.force, s, float(h), float(c.time_constant))
-        return self.force

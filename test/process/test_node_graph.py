@@ -132,6 +132,29 @@ def test_two_ros_runs_record_identical_data(two_runs):
         assert [d for _, d in a[topic]] == [d for _, d in b[topic]], topic
 
 
+def test_two_runs_at_once_on_the_same_domain_stay_apart(two_runs, ros_env, tmp_path):
+    """Same ROS_DOMAIN_ID, same case, at the same time: each records exactly its solo run."""
+    cmd = ['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'anlpd', '--duration', str(DURATION), '--seed', '7']
+    procs = [subprocess.Popen(cmd + ['--bag', str(tmp_path / f'same{i}')], cwd=ROOT, env=ros_env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    outs = []
+    try:
+        for p in procs:
+            outs.append((p.communicate(timeout=240), p.returncode))
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    solo, _ = raw_messages(two_runs[0][1])
+    for i, ((_, err), rc) in enumerate(outs):
+        assert rc == 0, err
+        got, _ = raw_messages(tmp_path / f'same{i}')
+        for topic in DESIGN_TOPICS:
+            assert [d for _, d in got[topic]] == [d for _, d in solo[topic]], topic
+    parts = {json.loads((tmp_path / f'same{i}.logs' / 'run.json').read_text())['dds_partition'] for i in range(2)}
+    assert len(parts) == 2
+
+
 def _one_line_error(proc_out: subprocess.CompletedProcess, name: str) -> str:
     lines = [ln for ln in proc_out.stderr.splitlines() if ln.startswith(name)]
     assert proc_out.returncode == 2, proc_out.stderr
@@ -180,7 +203,9 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
     )
     run = start_run('nominal', 'anlpd', '--duration', '60')
     run.wait_running()
-    rogue = subprocess.Popen([os.sys.executable, '-c', inject], env=ros_env, stdout=subprocess.PIPE,
+    # the rogue joins the run's own DDS partition (outside it, it would reach nobody)
+    env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(run.logs / 'fastdds_profile.xml'))
+    rogue = subprocess.Popen([os.sys.executable, '-c', inject], env=env, stdout=subprocess.PIPE,
                              stderr=subprocess.DEVNULL, text=True)
     try:
         sent = int(rogue.communicate(timeout=90)[0].strip() or 0)
@@ -189,7 +214,10 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
         if rogue.poll() is None:
             rogue.kill()
     assert sent >= 300, 'the rogue publisher never reached the nodes'
-    assert rc == 0, run.stderr
+    # the run completes, and then fails: its bag holds messages no node of the run published
+    assert rc == 1, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert 'from a foreign publisher' in last and '/uwv/odom' in last, last
     for node in ('uwv_observer', 'uwv_controller'):
         log = (run.logs / f'{node}.log').read_text()
         assert 'rejected: /uwv/odom: non-finite pose[2] = nan' in log, node

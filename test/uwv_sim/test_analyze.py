@@ -145,3 +145,55 @@ def test_analyze_cli_runs_as_a_process(tmp_path):
     assert 'nominal' in out.stdout and 'abs' in out.stdout
     report = (tmp_path / 'r.md').read_text()
     assert 'Table 5' in report and 'Table 8' in report and '1 of 1 bags matched' in report
+
+
+def _status(summary: dict) -> bytes:
+    """A std_msgs/String 'done {...}' as the simulator publishes it (CDR, little-endian)."""
+    import struct
+
+    text = ('done ' + json.dumps(summary)).encode() + b'\0'
+    return b'\x00\x01\x00\x00' + struct.pack('<I', len(text)) + text
+
+
+def write_run_bag(path, steps: int, short: dict[str, int], mode: str = 'lockstep'):
+    """A bag with the simulator's end-of-run record and `short` topics cut to fewer messages."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    odom = w.add_connection('/uwv/ground_truth/odom', 'nav_msgs/msg/Odometry', typestore=store)
+    tau = w.add_connection('/uwv/controller/tau_eta', 'geometry_msgs/msg/WrenchStamped', typestore=store)
+    status = w.add_connection('/uwv/sim/status', 'std_msgs/msg/String', typestore=store)
+    for k in range(steps):
+        ns = k * 10_000_000
+        if k < short.get('/uwv/ground_truth/odom', steps):
+            w.write(odom, ns, cdr.write_odometry(ns, np.zeros(6), np.zeros(6)))
+        if k < short.get('/uwv/controller/tau_eta', steps):
+            w.write(tau, ns, cdr.write_wrench(ns, [0, 0, 1.0, 0, 0, 0], 'world_ned'))
+    w.write(status, steps * 10_000_000, _status({'steps': steps, 'mode': mode}))
+    w.close()
+    return path
+
+
+def test_incomplete_bag_is_reported_per_topic_with_the_expected_count(tmp_path, capsys):
+    bag = write_run_bag(tmp_path / 'b', 300, {'/uwv/controller/tau_eta': 187})
+    run = read_bag(bag)
+    assert run.summary == {'steps': 300, 'mode': 'lockstep'}
+    assert run.incomplete['/uwv/controller/tau_eta'] == (187, 300)
+    assert '/uwv/ground_truth/odom' not in run.incomplete
+    assert analyze_main([str(bag)]) == 0  # reported, not fatal
+    out = capsys.readouterr().out
+    assert 'incomplete bag' in out and '/uwv/controller/tau_eta 187 of 300' in out
+
+
+def test_realtime_bag_expects_only_the_simulators_topics_per_step(tmp_path):
+    complete = read_bag(write_run_bag(tmp_path / 'a', 200, {'/uwv/controller/tau_eta': 150}, mode='realtime'))
+    assert '/uwv/controller/tau_eta' not in complete.incomplete
+    short = read_bag(write_run_bag(tmp_path / 'b', 200, {'/uwv/ground_truth/odom': 199}, mode='realtime'))
+    assert short.incomplete['/uwv/ground_truth/odom'] == (199, 200)
+
+
+def test_bag_without_end_of_run_record_says_counts_unchecked(tmp_path):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.zeros(STEPS))
+    run = read_bag(bag)
+    assert run.summary is None and not run.incomplete
+    assert any('no end-of-run record' in p for p in run.problems)

@@ -5,12 +5,15 @@ The bag is ``output`` (a folder that must not exist yet): ``metadata.yaml`` plus
 other tools can decode it. Messages are stored as received (raw bytes, no decode), with the
 log time taken from the message's header stamp (sim time), or for unstamped types
 (``Float64MultiArray``, ``String``) the latest ``/clock``. After the simulator's ``done`` it
-drains what is still in flight, closes the bag and exits 0; on SIGINT or SIGTERM it closes
-the bag at once, complete and indexed.
+goes on recording until every node has drained (announced what it published, once all its
+samples were acknowledged) and the bag holds all of it, then closes the bag and exits 0
+(after ``uwv_ros.node.DRAIN_TIMEOUT`` at most; the run's supervisor names any shortfall). On SIGINT or SIGTERM it closes the bag at
+once, complete and indexed, and exits 128 + the signal number: the run was cut short.
 """
 
 from __future__ import annotations
 
+import json
 import struct
 import time
 from pathlib import Path
@@ -41,8 +44,6 @@ class RecorderNode(UwvNode):
     def __init__(self) -> None:
         super().__init__(graph.RECORDER)
         out = declare(self, 'output', Parameter.Type.STRING, 'bag folder to create (rosbag2, MCAP)', '')
-        self.drain = declare(self, 'drain', Parameter.Type.DOUBLE,
-                             'after the run ends, wall seconds of silence before closing the bag', 0.5)
         if not out:
             raise ConfigError('output: expected the path of the bag folder to create, e.g. bags/run1')
         self.path = Path(out)
@@ -62,8 +63,7 @@ class RecorderNode(UwvNode):
         self.connections = {}
         self.count = 0
         self.clock_ns = 0
-        self.last_msg = time.monotonic()
-        self.done_at: float | None = None
+        self.written: dict[str, int] = {}
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
             if graph.RECORDER not in subs:
                 continue
@@ -82,22 +82,32 @@ class RecorderNode(UwvNode):
                 ns = self.clock_ns
             self.writer.write(conn, ns, raw)
             self.count += 1
-            self.last_msg = time.monotonic()
+            self.written[topic] = self.written.get(topic, 0) + 1
         return cb
 
-    def on_done(self) -> None:
-        self.done_at = time.monotonic()
+    def drain_complete(self) -> bool:
+        """Every node has drained and the bag holds what each one published."""
+        if not super().drain_complete():
+            return False
+        return not self.shortfall()
 
-    def tick(self) -> None:
-        super().tick()
-        if self.done_at is not None:
-            now = time.monotonic()
-            if now - self.last_msg > self.drain or now - self.done_at > 10.0:
-                self.finish(0)
+    def shortfall(self) -> list[str]:
+        return [f'{topic}: {self.written.get(topic, 0)} of {n} (from {node})'
+                for node, counts in sorted(self.drained.items()) for topic, n in sorted(counts.items())
+                if self.written.get(topic, 0) < n]
+
+    def begin_drain(self) -> None:
+        if self._drain_start is None:
+            self.get_logger().info('run over; recording until every publisher has drained')
+        super().begin_drain()
 
     def close(self) -> None:
+        missing = self.shortfall() if self._drain_start is not None else []
+        if missing:
+            self.get_logger().error('the bag lacks messages: ' + '; '.join(missing))
         self.writer.close()
         print(f'uwv_recorder: {self.count} messages written to {self.path}', flush=True)
+        print(f'uwv_recorder: written {json.dumps(self.written)}', flush=True)
 
 
 def main(args=None) -> None:

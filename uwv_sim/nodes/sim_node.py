@@ -10,12 +10,16 @@ error naming the topic.
 
 Realtime (``mode:=realtime``): a wall-clock timer advances the plant every control period,
 holding the latest command, as a vehicle does. At the end it reports the delay from each
-odometry stamp to the arrival of the matching command (p50, p99, misses).
+odometry stamp to the arrival of the matching command (p50, p99, misses). Standing in for the
+vehicle's thruster interface (ESC / autopilot failsafe), it stops every thruster when no
+command has come for ``command_timeout`` seconds, logs it once, and resumes when commands come
+back; a run in which the failsafe engaged ends with exit code 6, saying for how long.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 import numpy as np
@@ -45,8 +49,13 @@ class SimNode(UwvNode):
                                'wall seconds to wait for a thruster command before failing', 5.0)
         self.start_timeout = declare(self, 'start_timeout', Parameter.Type.DOUBLE,
                                      'wall seconds to wait for every node to be ready', 120.0)
-        if self.timeout <= 0.0 or self.start_timeout <= 0.0:
-            raise ConfigError('timeout, start_timeout: expected numbers > 0')
+        self.command_timeout = declare(self, 'command_timeout', Parameter.Type.DOUBLE,
+                                       'realtime failsafe: wall seconds without a thruster command '
+                                       'before every thruster is stopped', 0.1)
+        for name in ('timeout', 'start_timeout', 'command_timeout'):
+            value = getattr(self, name)
+            if not (value > 0.0 and value < float('inf')):
+                raise ConfigError(f'{name}: expected a number of seconds > 0, got {value!r}')
         doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'trajectory'))
         nominal = VehicleParams.from_mapping(doc.get('vehicle', {}))
         self.thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
@@ -67,17 +76,20 @@ class SimNode(UwvNode):
         self.pub_thrust = self.graph_publisher('/uwv/thrusters/state')
         self.pub_status = self.graph_publisher('/uwv/sim/status')
         self.graph_subscription('/uwv/thrusters/cmd', self.on_cmd, raw=True)
-        self.ready: set[str] = set()
-        self.create_subscription(String, graph.READY_TOPIC, lambda m: self.ready.add(m.data), graph.LATCHED_QOS)
 
         self.k = 0
         self.state = 'starting'
         self.t_start = time.monotonic()
         self.t_wait = 0.0
         self.latest_cmd = np.zeros(self.thrusters.count)
+        self.stopped = np.zeros(self.thrusters.count)  # the failsafe's command
         self.sent_wall: dict[int, float] = {}
         self.delays: list[float] = []
         self.wall_run = 0.0
+        self.last_cmd_wall = 0.0
+        self.failsafe_since: float | None = None  # wall time the failsafe engaged
+        self.failsafe_total = 0.0
+        self.failsafe_episodes = 0
 
     # -- stepping ------------------------------------------------------------------------
     def stamp(self, k: int) -> int:
@@ -109,6 +121,9 @@ class SimNode(UwvNode):
 
     def end_run(self) -> None:
         self.wall_run = time.monotonic() - self.t_run0
+        if self.failsafe_since is not None:
+            self.failsafe_total += time.monotonic() - self.failsafe_since
+            self.failsafe_since = None
         summary = {'steps': self.steps, 'sim_time': self.steps * self.scenario.control_period,
                    'wall_time': self.wall_run, 'realtime_factor': self.steps * self.scenario.control_period / self.wall_run,
                    'mode': self.mode, 'rejected_commands': self.rejected}
@@ -121,11 +136,24 @@ class SimNode(UwvNode):
                 'delay_p99_ms': float(np.percentile(d, 99)) if d.size else None,
                 'delay_max_ms': float(d.max()) if d.size else None,
                 'commands_missing': int(self.steps - d.size),
+                'command_timeout_s': self.command_timeout,
+                'failsafe_s': round(self.failsafe_total, 3),
+                'failsafe_episodes': self.failsafe_episodes,
             })
-        self.pub_status.publish(String(data='done ' + json.dumps(summary)))
+        summary['published'] = self.published()
+        # the summary line first: the run's supervisor takes it as "the run is over", so a
+        # node that ends on our 'done' is never mistaken for one that left early
         print('uwv_sim: ' + json.dumps(summary), flush=True)
+        self.pub_status.publish(String(data='done ' + json.dumps(summary)))
         self.state = 'done'
-        self.finish(0)
+        if self.failsafe_episodes:
+            message = (f'failsafe: the thrusters were stopped for {self.failsafe_total:.2f} s in '
+                       f'{self.failsafe_episodes} episode(s) (no /uwv/thrusters/cmd for '
+                       f'command_timeout = {self.command_timeout:g} s)')
+            self.get_logger().error(message)
+            print(f'{self.node_name}: {message}', file=sys.stderr, flush=True)
+            self.exit_code = 6
+        self.begin_drain()  # the others drain on our 'done'; we leave when they all have
 
     def on_cmd(self, msg) -> None:
         parsed = self.parse(cdr.joint_efforts, msg, self.thrusters.count, '/uwv/thrusters/cmd')
@@ -133,10 +161,17 @@ class SimNode(UwvNode):
             return
         ns, f = parsed
         if self.mode == 'realtime':
+            now = time.monotonic()
             sent = self.sent_wall.pop(ns, None)
             if sent is not None:
-                self.delays.append(time.monotonic() - sent)
+                self.delays.append(now - sent)
             self.latest_cmd = f
+            self.last_cmd_wall = now
+            if self.failsafe_since is not None:
+                gap = now - self.failsafe_since
+                self.failsafe_total += gap
+                self.failsafe_since = None
+                self.get_logger().warning(f'failsafe: thruster commands are back after {gap:.2f} s; thrusters resumed')
             return
         if self.state != 'running' or ns != self.stamp(self.k):
             self.get_logger().warning(f'ignored a command stamped {ns * 1e-9:.3f} s (waiting for {self.stamp(self.k) * 1e-9:.3f} s)')
@@ -154,16 +189,6 @@ class SimNode(UwvNode):
     def on_done(self) -> None:  # our own 'done' comes back on the latched topic: ignore
         pass
 
-    def close(self) -> None:
-        # every node must have seen 'done' before the latched sample goes away with us
-        try:
-            import rclpy
-
-            self.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=3.0))
-        except Exception:  # noqa: BLE001
-            pass
-        super().close()
-
     def tick(self) -> None:
         super().tick()
         now = time.monotonic()
@@ -174,6 +199,7 @@ class SimNode(UwvNode):
                 self.state = 'running'
                 self.t_run0 = now
                 self.next_tick = now
+                self.last_cmd_wall = now
                 self.publish_step()
             elif now - self.t_start > self.start_timeout:
                 self.fail(f'nodes not ready after {self.start_timeout:g} s: '
@@ -186,7 +212,12 @@ class SimNode(UwvNode):
                               f'or uwv_observer still running?)', 3)
             elif now >= self.next_tick + self.scenario.control_period:
                 self.next_tick += self.scenario.control_period
-                self.advance(self.latest_cmd)
+                if self.failsafe_since is None and now - self.last_cmd_wall > self.command_timeout:
+                    self.failsafe_since = now
+                    self.failsafe_episodes += 1
+                    self.get_logger().error(f'failsafe: no /uwv/thrusters/cmd for {now - self.last_cmd_wall:.2f} s '
+                                            f'(command_timeout {self.command_timeout:g} s): every thruster stopped')
+                self.advance(self.latest_cmd if self.failsafe_since is None else self.stopped)
 
 
 def main(args=None) -> None:

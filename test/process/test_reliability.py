@@ -1,0 +1,166 @@
+"""Failure paths of what users run: scripts/run_scenario.sh as a whole (issue 7).
+
+Bad starts end on their own, a node that leaves early or stalls fails the run naming it,
+concurrent runs stay complete and apart, and realtime mode has a thruster failsafe.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test.process.conftest import ROOT, SCRIPT
+from uwv_sim.bagio import SIM_STEP_TOPICS, TOPICS, read_bag
+
+pytestmark = [pytest.mark.process, pytest.mark.ros]
+
+PER_STEP = sorted(set(SIM_STEP_TOPICS) | set(TOPICS))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _pids(bag: Path) -> dict[str, int]:
+    f = Path(str(bag) + '.logs') / 'pids'
+    if not f.exists():
+        return {}
+    return {n: int(p) for n, p in (ln.split() for ln in f.read_text().splitlines() if ln.strip())}
+
+
+@pytest.fixture
+def bad_files(tmp_path):
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('/**:\n  ros__parameters:\n    scenario: {name: x, duration: [1.0\n')
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text((ROOT / 'params/nominal.yaml').read_text().replace('duration: 60.0', 'durration: 60.0'))
+    listed = tmp_path / 'list.yaml'
+    listed.write_text('- nominal\n- parametric\n')
+    return {'broken': str(broken), 'typo': str(typo), 'list': str(listed)}
+
+
+@pytest.mark.parametrize('args, text', [
+    (['--duration', '0'], '--duration: expected a number of seconds > 0'),
+    (['--duration', '-1'], '--duration: expected a number of seconds > 0'),
+    (['--duration', 'abc'], "--duration: expected a number of seconds > 0, got 'abc'"),
+    (['--seed', 'abc'], "--seed: expected an integer >= 0, got 'abc'"),
+    (['--duration'], '--duration: expected a value'),
+    (['@broken'], 'not valid YAML at line 4'),
+    (['@typo'], 'scenario.durration: unknown parameter'),
+    (['@list'], 'expected a ROS 2 params file (a mapping of node name -> ros__parameters), got a list'),
+    (['nominal', 'anlpd', '--duration', '0.001'], 'scenario.duration: expected at least one control period'),
+])
+def test_bad_start_ends_nonzero_within_seconds_with_the_error_last(ros_env, tmp_path, bad_files, args, text):
+    args = [bad_files[a[1:]] if a.startswith('@') else a for a in args]
+    bag = tmp_path / 'bag'
+    t0 = time.monotonic()
+    out = subprocess.run(['bash', str(SCRIPT), *args, '--bag', str(bag)], env=ros_env, capture_output=True,
+                         text=True, timeout=60, stdin=subprocess.DEVNULL)
+    elapsed = time.monotonic() - t0
+    assert out.returncode == 2, out.stderr
+    assert elapsed < 30.0
+    last = out.stderr.strip().splitlines()[-1]
+    assert text in last, out.stderr
+    assert 'Traceback' not in out.stderr
+    assert not any(_alive(p) for p in _pids(bag).values())
+
+
+def test_recorder_stopped_by_sigterm_mid_run_fails_the_run_naming_it(start_run):
+    run = start_run('nominal', 'bs', '--duration', '60')
+    run.wait_running()
+    time.sleep(1.0)
+    os.kill(run.pids()['uwv_recorder'], signal.SIGTERM)
+    rc = run.wait(timeout=60)
+    assert rc == 1, run.stderr
+    assert 'uwv_recorder died (stopped by signal 15)' in run.stderr
+    assert read_bag(run.bag).t.size > 50  # what it had is closed and readable
+
+
+def test_stalled_observer_ends_the_run_naming_the_silent_topic(start_run):
+    run = start_run('nominal', 'anlpd', '--duration', '60', '--timeout', '2')
+    run.wait_running()
+    time.sleep(1.0)
+    observer = run.pids()['uwv_observer']
+    os.kill(observer, signal.SIGSTOP)
+    try:
+        t0 = time.monotonic()
+        rc = run.wait(timeout=60)
+    finally:
+        try:
+            os.kill(observer, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    assert rc == 1 and time.monotonic() - t0 < 20.0
+    assert 'uwv_sim died (exit code 3)' in run.stderr
+    assert 'no /uwv/thrusters/cmd stamped' in run.stderr.strip().splitlines()[-1]
+    assert not any(_alive(p) for p in run.pids().values())
+
+
+def _other_domain(ros_domain: int):
+    for k in range(1, 100):
+        cand = 120 + (ros_domain - 120 + k) % 100
+        fh = open(f'/tmp/uwv-ros-domain-{cand}.lock', 'w')
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return cand, fh
+        except OSError:
+            fh.close()
+    pytest.fail('no second free ROS domain id')
+
+
+def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros_domain):
+    dom, fh = _other_domain(ros_domain)
+    try:
+        a = start_run('parametric', 'abs', '--duration', '10', '--seed', '3', bag='a')
+        b = start_run('parametric', 'abs', '--duration', '10', '--seed', '3', bag='b',
+                      env_extra={'ROS_DOMAIN_ID': str(dom)})
+        rcs = [a.wait(), b.wait()]
+    finally:
+        fh.close()
+    for run, rc in zip((a, b), rcs):
+        assert rc == 0, run.stderr
+        counts = read_bag(run.bag).counts
+        assert {t: counts.get(t, 0) for t in PER_STEP} == {t: 1000 for t in PER_STEP}
+    assert json.loads((a.logs / 'run.json').read_text())['ros_domain_id'] != json.loads(
+        (b.logs / 'run.json').read_text())['ros_domain_id']
+
+
+def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
+    run = start_run('nominal', 'bs', '--duration', '12', '--realtime')
+    run.wait_running()
+    time.sleep(3.0)
+    controller = run.pids()['uwv_controller']
+    os.kill(controller, signal.SIGSTOP)
+    time.sleep(3.0)
+    os.kill(controller, signal.SIGCONT)
+    rc = run.wait(timeout=60)
+    assert rc == 1, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    # one episode for the stop; a short second one can follow while the controller works
+    # through its backlog of stale odometry after SIGCONT (each reply then comes late)
+    assert 'failsafe: the thrusters were stopped for' in last and 'episode' in last
+    stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
+    assert 2.5 < stopped_for < 3.5
+    b = read_bag(run.bag)
+    f = b.series['f_thrust']
+    zero = np.all(f == 0.0, axis=1)
+    # the longest run of steps with every thruster at exactly zero thrust
+    longest, cur = 0, 0
+    for z in zero:
+        cur = cur + 1 if z else 0
+        longest = max(longest, cur)
+    assert longest * 0.01 >= 2.0, longest
+    summary = b.summary
+    assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)

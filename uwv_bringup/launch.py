@@ -1,0 +1,539 @@
+"""The supervisor of one simulated run (``scripts/run_scenario.sh`` execs it).
+
+    python -m uwv_bringup.launch [SCENARIO] [CONTROLLER] [--duration S] [--seed N] [--realtime]
+                                 [--bag DIR] [--timeout S] [--command-timeout S]
+
+What it guarantees (README, "Reliability"):
+
+* Every argument and the structure of every params file are checked before anything starts;
+  a bad one is one line on stderr and exit code 2.
+* The six nodes start as processes of their own (own session: a terminal Ctrl-C reaches only
+  this supervisor). A node that exits non-zero ends the run within seconds: the others are
+  stopped (SIGTERM, then SIGKILL after 4 s) and the script exits non-zero with the node's own
+  error as its last line (exit 2 for a configuration error, 1 otherwise). A node that leaves
+  before the run is over (for example a recorder stopped by SIGTERM) is a failure too.
+* Isolation: unless ``ROS_DOMAIN_ID`` is set, a domain in [100, 200) is reserved with a lock
+  file for the supervisor's lifetime, so runs started without one never share a domain; and
+  every run publishes in a DDS partition of its own (a Fast DDS profile written to the log
+  folder), so even two runs on the same domain never see each other's data.
+* Completeness: at the end, the number of messages the bag holds on every topic is compared
+  with what each publisher says it published (and, in lockstep, with the number of steps).
+  Any shortfall fails the run, naming the topics and the counts.
+* Ctrl-C or SIGTERM stops every process and exits 130; the bag is closed and readable.
+* The Fast DDS shared-memory segments of processes that are gone are removed on every exit.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS = ROOT / 'params'
+PROG = 'run_scenario'
+
+# (node name, console script, nice level); the recorder is off the critical path and yields
+# the CPU to the pipeline, which keeps lockstep runs fast on a 2-core machine.
+NODES = (
+    ('uwv_recorder', 'uwv-recorder', 19),
+    ('uwv_allocator', 'uwv-allocator', 0),
+    ('uwv_controller', 'uwv-controller', 0),
+    ('uwv_observer', 'uwv-observer', 0),
+    ('uwv_trajectory', 'uwv-trajectory', 0),
+    ('uwv_sim', 'uwv-sim', 0),
+)
+SIM = 'uwv_sim'
+CONTROLLERS = ('bs', 'abs', 'nlpd', 'anlpd')
+# Top-level parameter groups of the params files (a typo here would be ignored by every node).
+GROUPS = ('vehicle', 'thrusters', 'controller', 'observer', 'scenario', 'trajectory', 'noise', 'plant', 'load')
+CODE_CONFIG = 2  # a node's exit code for a configuration error
+CODE_FAILSAFE = 6  # the simulator's exit code when the realtime failsafe engaged
+STOP_GRACE = 4.0  # [s] SIGTERM -> SIGKILL
+AFTER_RUN = 25.0  # [s] how long the other nodes may take to finish once the simulator is done
+DOMAIN_RANGE = (100, 200)
+LOCK_DIR = Path(os.environ.get('UWV_LOCK_DIR', '/tmp'))
+
+USAGE = """usage: scripts/run_scenario.sh [SCENARIO] [CONTROLLER] [options]
+
+  SCENARIO    nominal (default) | parametric | load_drop | path/to/scenario.yaml
+  CONTROLLER  anlpd (default) | nlpd | abs | bs
+
+options:
+  --duration S         run length [s] (> 0), overrides scenario.duration
+  --seed N             noise seed (integer >= 0), overrides scenario.seed
+  --realtime           pace the simulator on the wall clock (default: lockstep)
+  --bag DIR            bag folder to create (default bags/<scenario>_<controller>_<UTC time>)
+  --timeout S          lockstep: wall seconds to wait for a thruster command (default 5)
+  --command-timeout S  realtime failsafe: seconds without a command before the thrusters stop
+                       (default 0.1)
+  -h, --help           this text
+
+The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
+
+
+class UsageError(Exception):
+    """A bad argument or params file: one line, exit code 2."""
+
+
+@dataclass
+class Options:
+    scenario: str = 'nominal'
+    controller: str = 'anlpd'
+    duration: float | None = None
+    seed: int | None = None
+    realtime: bool = False
+    bag: Path | None = None
+    timeout: float = 5.0
+    command_timeout: float | None = None
+    scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
+    scenario_name: str = 'nominal'
+
+
+def _seconds(option: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f'{option}: expected a number of seconds > 0, got {text!r}') from None
+    if not (value > 0.0 and math.isfinite(value)):
+        raise UsageError(f'{option}: expected a number of seconds > 0, got {text!r}')
+    return value
+
+
+def parse_args(argv: list[str]) -> Options:
+    opts = Options()
+    positional: list[str] = []
+    i = 0
+    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout')
+    while i < len(argv):
+        arg = argv[i]
+        if arg in ('-h', '--help'):
+            print(USAGE)
+            raise SystemExit(0)
+        if arg in with_value:
+            if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
+                raise UsageError(f'{arg}: expected a value')
+            value = argv[i + 1]
+            i += 2
+            if arg == '--duration':
+                opts.duration = _seconds(arg, value)
+            elif arg == '--seed':
+                if not re.fullmatch(r'\d+', value):
+                    raise UsageError(f'--seed: expected an integer >= 0, got {value!r}')
+                opts.seed = int(value)
+            elif arg == '--bag':
+                opts.bag = Path(value).absolute()
+            elif arg == '--timeout':
+                opts.timeout = _seconds(arg, value)
+            else:
+                opts.command_timeout = _seconds(arg, value)
+            continue
+        if arg == '--realtime':
+            opts.realtime = True
+        elif arg.startswith('-'):
+            raise UsageError(f'unknown option {arg} (see --help)')
+        else:
+            positional.append(arg)
+        i += 1
+    if len(positional) > 2:
+        raise UsageError(f'unexpected argument {positional[2]!r} (expected at most SCENARIO and CONTROLLER)')
+    if positional:
+        opts.scenario = positional[0]
+    if len(positional) > 1:
+        opts.controller = positional[1]
+    if opts.controller not in CONTROLLERS:
+        raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}")
+    p = Path(opts.scenario)
+    if p.is_file():
+        opts.scenario_file, opts.scenario_name = p.absolute(), p.stem
+    elif (PARAMS / f'{opts.scenario}.yaml').is_file() and opts.scenario not in ('vehicle', 'gains'):
+        opts.scenario_file, opts.scenario_name = PARAMS / f'{opts.scenario}.yaml', opts.scenario
+    else:
+        raise UsageError(f"unknown scenario '{opts.scenario}'; expected nominal, parametric, load_drop or a params file")
+    if opts.bag is None:
+        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+        opts.bag = ROOT / 'bags' / f'{opts.scenario_name}_{opts.controller}_{stamp}'
+    if opts.bag.exists():
+        raise UsageError(f'{opts.bag} exists already')
+    return opts
+
+
+def check_params_files(files: list[Path]) -> None:
+    """The structure of each ROS 2 params file and its top-level groups (the values are
+    validated by the nodes, each with an error that names the parameter)."""
+    import yaml
+
+    for path in files:
+        try:
+            doc = yaml.safe_load(path.read_text())
+        except OSError as exc:
+            raise UsageError(f'{path}: cannot read the params file ({exc.strerror})') from None
+        except yaml.YAMLError as exc:
+            where = getattr(exc, 'problem_mark', None)
+            at = f' at line {where.line + 1}, column {where.column + 1}' if where is not None else ''
+            problem = getattr(exc, 'problem', None) or type(exc).__name__
+            raise UsageError(f'{path}: not valid YAML{at}: {problem}') from None
+        if not isinstance(doc, dict) or not doc:
+            kind = 'empty' if not doc else f'a {type(doc).__name__}'
+            raise UsageError(f'{path}: expected a ROS 2 params file (a mapping of node name -> ros__parameters), got {kind}')
+        for node, body in doc.items():
+            if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+                raise UsageError(f'{path}: section {node!r} must hold exactly one key, ros__parameters')
+            params = body['ros__parameters']
+            if not isinstance(params, dict):
+                raise UsageError(f'{path}: {node}.ros__parameters must be a mapping')
+            for key in params:
+                if key not in GROUPS:
+                    raise UsageError(f'{path}: {key}: unknown parameter group; expected one of {", ".join(GROUPS)}')
+
+
+class DomainLock:
+    """A ROS domain id held for this process's lifetime (flock on a file in LOCK_DIR)."""
+
+    def __init__(self) -> None:
+        self.domain: int | None = None
+        self._fh = None
+
+    def acquire(self) -> int:
+        lo, hi = DOMAIN_RANGE
+        ids = list(range(lo, hi))
+        random.shuffle(ids)
+        for dom in ids:
+            fh = open(LOCK_DIR / f'uwv-ros-domain-{dom}.lock', 'w')
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.domain, self._fh = dom, fh
+            return dom
+        raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run')
+
+
+def partition_profile(path: Path, partition: str) -> None:
+    """A Fast DDS profile that puts every publisher and subscriber in ``partition``."""
+    qos = f'<qos><partition><names><name>{partition}</name></names></partition></qos>'
+    path.write_text(
+        '<?xml version="1.0" encoding="UTF-8" ?>\n'
+        '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+        f'  <publisher profile_name="uwv_run_publisher" is_default_profile="true">{qos}</publisher>\n'
+        f'  <subscriber profile_name="uwv_run_subscriber" is_default_profile="true">{qos}</subscriber>\n'
+        '</profiles>\n'
+    )
+
+
+def _say(msg: str) -> None:
+    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+
+
+def _why(rc: int) -> str:
+    if rc < 0:
+        return f'killed by signal {-rc}'
+    if rc > 128:
+        return f'killed by signal {rc - 128}' if rc - 128 == signal.SIGKILL else f'stopped by signal {rc - 128}'
+    if rc == CODE_CONFIG:
+        return 'exit code 2: configuration error'
+    return f'exit code {rc}'
+
+
+def _log_lines(path: Path) -> list[str]:
+    try:
+        return path.read_text(errors='replace').splitlines()
+    except OSError:
+        return []
+
+
+def _error_line(name: str, lines: list[str]) -> str | None:
+    """The node's own one-line error: its last line that starts with '<name>: '."""
+    own = [ln for ln in lines if ln.startswith(f'{name}: ') and not ln.startswith(f'{name}: published ')]
+    return own[-1] if own else (lines[-1] if lines else None)
+
+
+def _json_after(prefix: str, lines: list[str]) -> dict | None:
+    for ln in reversed(lines):
+        if ln.startswith(prefix):
+            try:
+                return json.loads(ln[len(prefix):])
+            except ValueError:
+                return None
+    return None
+
+
+def bag_counts(bag: Path) -> dict[str, int] | None:
+    """Messages per topic from the bag's metadata.yaml (None if the bag was not closed)."""
+    import yaml
+
+    meta = bag / 'metadata.yaml'
+    if not meta.exists():
+        return None
+    info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+    return {t['topic_metadata']['name']: int(t['message_count']) for t in info.get('topics_with_message_count', [])}
+
+
+def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict | None,
+                 lockstep: bool) -> list[str]:
+    """What the bag lacks: 'topic: N of M (published by node)' for every shortfall."""
+    written = bag_counts(bag)
+    if written is None:
+        return ['the bag has no metadata.yaml (the recorder did not close it)']
+    problems = []
+    for node, topics in sorted(published.items()):
+        for topic, n in sorted(topics.items()):
+            got = written.get(topic, 0)
+            if got < n:
+                problems.append(f'{topic}: {got} of {n} messages in the bag (published by {node})')
+            elif got > n:
+                problems.append(f'{topic}: {got} messages in the bag, {n} published by {node}: '
+                                f'{got - n} from a foreign publisher')
+    if lockstep and summary is not None:
+        steps = int(summary['steps'])
+        for node, topics in sorted(published.items()):
+            for topic, n in sorted(topics.items()):
+                if topic != '/uwv/sim/status' and n != steps:
+                    problems.append(f'{topic}: {node} published {n} messages in {steps} steps')
+    return problems
+
+
+class Supervisor:
+    def __init__(self, opts: Options) -> None:
+        self.opts = opts
+        self.bag = opts.bag
+        self.logs = Path(str(opts.bag) + '.logs')
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.codes: dict[str, int] = {}
+        self.interrupted = 0
+        self.stopping = False
+
+    # -- processes -------------------------------------------------------------------------
+    def ros_args(self) -> list[str]:
+        o = self.opts
+        args = ['--ros-args', '--params-file', str(PARAMS / 'vehicle.yaml'), '--params-file', str(PARAMS / 'gains.yaml'),
+                '--params-file', str(o.scenario_file), '-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}']
+        if o.duration is not None:
+            args += ['-p', f'scenario.duration:={o.duration!r}']
+        if o.seed is not None:
+            args += ['-p', f'scenario.seed:={o.seed}']
+        return args
+
+    def node_args(self, name: str) -> list[str]:
+        o = self.opts
+        if name == 'uwv_recorder':
+            return ['-p', f'output:={self.bag}']
+        if name == SIM:
+            args = ['-p', f'mode:={"realtime" if o.realtime else "lockstep"}', '-p', f'timeout:={o.timeout!r}']
+            if o.command_timeout is not None:
+                args += ['-p', f'command_timeout:={o.command_timeout!r}']
+            return args
+        return []
+
+    def start(self, env: dict[str, str]) -> None:
+        bindir = Path(sys.executable).parent
+        for name, exe, nice in NODES:
+            cmd = [str(bindir / exe), *self.ros_args(), *self.node_args(name)]
+            if nice:
+                cmd = ['nice', '-n', str(nice), *cmd]
+            with open(self.logs / f'{name}.log', 'wb') as log:
+                self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                                    env=env, cwd=ROOT, start_new_session=True)
+        (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+
+    def poll(self) -> list[str]:
+        """Names of the nodes that ended since the last call."""
+        ended = []
+        for name, p in self.procs.items():
+            if name not in self.codes and p.poll() is not None:
+                self.codes[name] = p.returncode
+                ended.append(name)
+        return ended
+
+    def alive(self) -> list[str]:
+        self.poll()
+        return [n for n in self.procs if n not in self.codes]
+
+    def stop_all(self) -> None:
+        """SIGTERM to every node still running, SIGKILL after STOP_GRACE seconds."""
+        self.stopping = True
+        for name in self.alive():
+            self._signal(name, signal.SIGTERM)
+        end = time.monotonic() + STOP_GRACE
+        while self.alive() and time.monotonic() < end:
+            time.sleep(0.05)
+        for name in self.alive():
+            self._signal(name, signal.SIGKILL)
+        for name in list(self.procs):
+            try:
+                self.procs[name].wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+        self.poll()
+
+    def _signal(self, name: str, sig: int) -> None:
+        try:
+            self.procs[name].send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+    def on_signal(self, signum, _frame) -> None:
+        self.interrupted = signum
+
+    def tail(self, name: str, n: int = 3) -> list[str]:
+        lines = [ln for ln in _log_lines(self.logs / f'{name}.log') if ln.strip()]
+        return lines[-n:]
+
+    # -- the run ---------------------------------------------------------------------------
+    def supervise(self) -> int:
+        """Watch the nodes until the run is over; return the script's exit code."""
+        sim_done_at: float | None = None
+        while True:
+            if self.interrupted:
+                _say('interrupted, stopping every node')
+                self.stop_all()
+                _say(f'stopped; bag {self.bag}')
+                return 130
+            for name in self.poll():
+                rc = self.codes[name]
+                if name == SIM and rc in (0, CODE_FAILSAFE):
+                    sim_done_at = time.monotonic()
+                    continue
+                if rc == 0 and (sim_done_at is not None or self.run_over()):
+                    continue
+                return self.node_failed(name, rc)
+            if len(self.codes) == len(self.procs):
+                return self.finished()
+            if sim_done_at is not None and time.monotonic() - sim_done_at > AFTER_RUN:
+                late = self.alive()
+                _say(f'FAILED: {", ".join(late)} did not finish within {AFTER_RUN:g} s after the run ended')
+                self.stop_all()
+                return 1
+            time.sleep(0.05)
+
+    def run_over(self) -> bool:
+        """The simulator has ended the run (its summary line, written before its 'done')."""
+        return any(ln.startswith(f'{SIM}: {{') for ln in _log_lines(self.logs / f'{SIM}.log'))
+
+    def node_failed(self, name: str, rc: int) -> int:
+        # Give the others a moment: a node that died often takes its peers with it, and the
+        # first to fail (not the first seen) is the one to name.
+        time.sleep(0.3)
+        self.poll()
+        if rc == 0:
+            what = f'{name} left before the run was over (exit code 0)'
+        else:
+            what = f'{name} died ({_why(rc)})'
+        _say(f'{what}; stopping the other nodes')
+        for line in self.tail(name):
+            print(f'  {name}: {line}', file=sys.stderr)
+        self.stop_all()
+        self.write_codes()
+        _say(f'FAILED: {what}; bag up to that point in {self.bag}')
+        last = _error_line(name, _log_lines(self.logs / f'{name}.log'))
+        if last:
+            print(last, file=sys.stderr, flush=True)
+        return CODE_CONFIG if rc == CODE_CONFIG else 1
+
+    def finished(self) -> int:
+        self.write_codes()
+        lines = {name: _log_lines(self.logs / f'{name}.log') for name in self.procs}
+        summary = _json_after(f'{SIM}: ', [ln for ln in lines[SIM] if ln.startswith(f'{SIM}: {{')])
+        published = {}
+        for name in self.procs:
+            counts = _json_after(f'{name}: published ', lines[name])
+            if counts:
+                published[name] = counts
+        if summary is not None:
+            print('run: ' + json.dumps({k: v for k, v in summary.items() if k != 'published'}), file=sys.stderr)
+        problems = completeness(self.bag, published, summary, not self.opts.realtime)
+        missing_reports = [n for n in self.procs if n != 'uwv_recorder' and n not in published]
+        if missing_reports:
+            problems.append(f'no publication counts from {", ".join(missing_reports)}')
+        code = 0
+        from uwv_sim.bagio import main as print_metrics
+
+        print_metrics([str(self.bag)])
+        if problems:
+            _say(f'FAILED: the bag {self.bag} does not hold what was published:')
+            for p in problems:
+                print(f'  {p}', file=sys.stderr)
+            _say('FAILED: bag does not match the publishers: ' + '; '.join(problems))
+            code = 1
+        if self.codes.get(SIM) == CODE_FAILSAFE:
+            _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
+            code = 1
+        return code
+
+    def write_codes(self) -> None:
+        self.logs.mkdir(parents=True, exist_ok=True)
+        (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+
+
+def shm_clean() -> None:
+    """Remove the Fast DDS shared-memory segments of processes that are gone (a node killed
+    hard leaves its own behind); segments still in use by a live process are left alone."""
+    exe = Path(sys.executable).parent / 'fastdds'
+    if not exe.exists():
+        return
+    try:
+        subprocess.run([str(exe), 'shm', 'clean'], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL, timeout=20)
+    except (subprocess.TimeoutExpired, OSError):
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        opts = parse_args(argv)
+        check_params_files([PARAMS / 'vehicle.yaml', PARAMS / 'gains.yaml', opts.scenario_file])
+        env = dict(os.environ)
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env['PYTHONUNBUFFERED'] = '1'
+        lock = DomainLock()
+        given = env.get('ROS_DOMAIN_ID', '').strip()
+        if given:
+            if not re.fullmatch(r'\d+', given) or int(given) > 232:
+                raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+            domain = int(given)
+        else:
+            domain = lock.acquire()
+            env['ROS_DOMAIN_ID'] = str(domain)
+    except UsageError as exc:
+        _say(str(exc))
+        return 2
+    sup = Supervisor(opts)
+    sup.logs.mkdir(parents=True, exist_ok=True)
+    partition = f'uwv_{uuid.uuid4().hex[:12]}'
+    profile = sup.logs / 'fastdds_profile.xml'
+    partition_profile(profile, partition)
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
+    env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
+    (sup.logs / 'run.json').write_text(json.dumps({
+        'scenario': opts.scenario_name, 'controller': opts.controller, 'mode': 'realtime' if opts.realtime else 'lockstep',
+        'ros_domain_id': domain, 'dds_partition': partition, 'bag': str(opts.bag)}, indent=1) + '\n')
+    signal.signal(signal.SIGINT, sup.on_signal)
+    signal.signal(signal.SIGTERM, sup.on_signal)
+    mode = 'realtime' if opts.realtime else 'lockstep'
+    _say(f'{opts.scenario_name} / {opts.controller} ({mode}), ROS_DOMAIN_ID={domain}, '
+         f'DDS partition {partition}, bag {opts.bag}')
+    try:
+        sup.start(env)
+        code = sup.supervise()
+    except BaseException:
+        sup.stop_all()
+        raise
+    finally:
+        shm_clean()
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
