@@ -20,9 +20,8 @@ import time
 def member(index: int, n: int, cycles: int, executor: str) -> None:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from std_msgs.msg import Header
-
     from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Header
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     import signal
@@ -60,7 +59,8 @@ def member(index: int, n: int, cycles: int, executor: str) -> None:
     ex.add_node(node)
     deadline = time.monotonic() + 120.0
     if index == 0:  # wait until the whole ring is matched, then start
-        while time.monotonic() < deadline and (pub.get_subscription_count() < 1 or node.count_publishers('/ring/hop0') < 1):
+        while time.monotonic() < deadline and (pub.get_subscription_count() < 1
+                                               or node.count_publishers('/ring/hop0') < 1):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
         pub.publish(msg)

@@ -9,8 +9,12 @@ CORE_MODULES = [
     'uwv_observer', 'uwv_observer.agsta_eso',
     'uwv_control', 'uwv_control.laws', 'uwv_control.controllers',
     'uwv_thrusters', 'uwv_thrusters.allocation', 'uwv_thrusters.thruster_model',
-    'uwv_sim', 'uwv_sim.trajectory', 'uwv_sim.scenarios', 'uwv_sim.plant', 'uwv_sim.metrics',
-    'uwv_sim.runner', 'uwv_sim.batch', 'uwv_sim.paper_data', 'uwv_sim.cdr', 'uwv_sim.bagio',
+    'uwv_control.registry',
+    'uwv_sim', 'uwv_sim.trajectory', 'uwv_sim.scenarios', 'uwv_sim.plant', 'uwv_sim.runner', 'uwv_sim.batch',
+    'uwv_wire.cdr',
+    'uwv_analysis', 'uwv_analysis.metrics', 'uwv_analysis.paper_data', 'uwv_analysis.report', 'uwv_analysis.bagio',
+    'uwv_analysis.mcapio', 'uwv_analysis.analyze',
+    'uwv_bringup', 'uwv_bringup.launch',
 ]
 
 BLOCKED = ['rclpy', 'rosgraph_msgs', 'nav_msgs', 'geometry_msgs', 'std_msgs', 'sensor_msgs',

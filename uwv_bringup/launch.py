@@ -39,6 +39,8 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uwv_control.registry import CONTROLLERS  # light: no numba, no numpy
+
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
 PROG = 'run_scenario'
@@ -54,7 +56,6 @@ NODES = (
     ('uwv_sim', 'uwv-sim', 0),
 )
 SIM = 'uwv_sim'
-CONTROLLERS = ('bs', 'abs', 'nlpd', 'anlpd')
 # Top-level parameter groups of the params files (a typo here would be ignored by every node).
 GROUPS = ('vehicle', 'thrusters', 'controller', 'observer', 'scenario', 'trajectory', 'noise', 'plant', 'load')
 CODE_CONFIG = 2  # a node's exit code for a configuration error
@@ -159,7 +160,8 @@ def parse_args(argv: list[str]) -> Options:
     elif (PARAMS / f'{opts.scenario}.yaml').is_file() and opts.scenario not in ('vehicle', 'gains'):
         opts.scenario_file, opts.scenario_name = PARAMS / f'{opts.scenario}.yaml', opts.scenario
     else:
-        raise UsageError(f"unknown scenario '{opts.scenario}'; expected nominal, parametric, load_drop or a params file")
+        raise UsageError(f"unknown scenario '{opts.scenario}'; "
+                         'expected nominal, parametric, load_drop or a params file')
     if opts.bag is None:
         stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
         opts.bag = ROOT / 'bags' / f'{opts.scenario_name}_{opts.controller}_{stamp}'
@@ -185,7 +187,8 @@ def check_params_files(files: list[Path]) -> None:
             raise UsageError(f'{path}: not valid YAML{at}: {problem}') from None
         if not isinstance(doc, dict) or not doc:
             kind = 'empty' if not doc else f'a {type(doc).__name__}'
-            raise UsageError(f'{path}: expected a ROS 2 params file (a mapping of node name -> ros__parameters), got {kind}')
+            raise UsageError(f'{path}: expected a ROS 2 params file '
+                             f'(a mapping of node name -> ros__parameters), got {kind}')
         for node, body in doc.items():
             if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
                 raise UsageError(f'{path}: section {node!r} must hold exactly one key, ros__parameters')
@@ -317,7 +320,8 @@ class Supervisor:
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
         o = self.opts
-        args = ['--ros-args', '--params-file', str(PARAMS / 'vehicle.yaml'), '--params-file', str(PARAMS / 'gains.yaml'),
+        args = ['--ros-args', '--params-file', str(PARAMS / 'vehicle.yaml'),
+                '--params-file', str(PARAMS / 'gains.yaml'),
                 '--params-file', str(o.scenario_file), '-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}']
         if o.duration is not None:
             args += ['-p', f'scenario.duration:={o.duration!r}']
@@ -457,7 +461,7 @@ class Supervisor:
         if missing_reports:
             problems.append(f'no publication counts from {", ".join(missing_reports)}')
         code = 0
-        from uwv_sim.bagio import main as print_metrics
+        from uwv_analysis.bagio import main as print_metrics
 
         print_metrics([str(self.bag)])
         if problems:
@@ -517,7 +521,8 @@ def main(argv: list[str] | None = None) -> int:
     env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
     env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
     (sup.logs / 'run.json').write_text(json.dumps({
-        'scenario': opts.scenario_name, 'controller': opts.controller, 'mode': 'realtime' if opts.realtime else 'lockstep',
+        'scenario': opts.scenario_name, 'controller': opts.controller,
+        'mode': 'realtime' if opts.realtime else 'lockstep',
         'ros_domain_id': domain, 'dds_partition': partition, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)

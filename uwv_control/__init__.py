@@ -3,7 +3,8 @@
 # Names are imported on first use (PEP 562), so that importing a light submodule (errors,
 # validation, a params reader) does not load numpy kernels and numba it does not need.
 _EXPORTS = {
-    'CONTROLLERS': 'controllers',
+    'CONTROLLERS': 'registry',
+    'REGISTRY': 'registry',
     'DOF_NAMES': 'controllers',
     'Backstepping': 'controllers',
     'ControlOutput': 'controllers',

@@ -31,7 +31,8 @@ __all__ = [
     'dof_mask',
 ]
 
-CONTROLLERS = ('bs', 'abs', 'nlpd', 'anlpd')
+from .registry import CONTROLLERS, info  # noqa: E402 - the one list of laws
+
 DOF_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi')
 
 
@@ -169,15 +170,15 @@ class NonlinearPD(Controller):
 def make_controller(name: str, gains: Mapping[str, Any], model: np.ndarray, where: str = 'controller') -> Controller:
     """Build a controller from the ``controller`` group of ``params/gains.yaml``.
 
-    ``model`` is the packed nominal model, ``VehicleParams.packed``. The group holds ``controlled_dofs`` and one sub-group per law (``bs``, ``abs``, ``nlpd``,
+    ``model`` is the packed nominal model, ``VehicleParams.packed``. The group holds
+    ``controlled_dofs`` and one sub-group per law (``bs``, ``abs``, ``nlpd``,
     ``anlpd``); only the chosen law's sub-group is read and validated.
     """
-    if name not in CONTROLLERS:
-        raise ConfigError(f'controller: unknown controller {name!r}; expected one of {", ".join(CONTROLLERS)}')
+    law = info(name)
     check_keys(gains, ('controlled_dofs', name), tuple(c for c in CONTROLLERS if c != name), where)
     mask = dof_mask(gains['controlled_dofs'], f'{where}.controlled_dofs')
     group = gains[name]
-    adaptive = name in ('abs', 'anlpd')
+    adaptive = law.uses_disturbance
     if name in ('bs', 'abs'):
         return Backstepping(BacksteppingGains.from_mapping(group, f'{where}.{name}', adaptive), model, mask, adaptive)
     return NonlinearPD(NonlinearPDGains.from_mapping(group, f'{where}.{name}', adaptive), model, mask, adaptive)

@@ -50,6 +50,7 @@ __all__ = [
     'earth_fixed_form',
     'regular_form',
     'kinetic_energy',
+    'disturbance_from_force',
 ]
 
 
@@ -371,3 +372,11 @@ def regular_form(eta: np.ndarray, nu: np.ndarray, p: ModelArrays):
 def kinetic_energy(nu: np.ndarray, M: np.ndarray) -> float:
     """T = 1/2 nu^T M nu [J]."""
     return 0.5 * np.dot(nu, mv(M, nu))
+
+
+@jit
+def disturbance_from_force(eta: np.ndarray, nu: np.ndarray, force: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """d_hat = M_eta(eta)^-1 force: the acceleration estimate back from the published force
+    (the controller node's side of the force the observer publishes, paper Eq. 3). P: packed model."""
+    M_eta, _, _, _ = earth_fixed_form(eta, nu, unpack_model(P))
+    return np.linalg.solve(M_eta, force)

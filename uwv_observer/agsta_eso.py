@@ -57,7 +57,6 @@ __all__ = [
     'GstaEso',
     'AgstaEso',
     'ObserverOutput',
-    'disturbance_from_force',
 ]
 
 _GAIN_KEYS = ('Lambda', 'mu1', 'mu2', 'omega', 'varsigma', 'epsilon', 'beta', 'delta', 'k1_init')
@@ -283,14 +282,6 @@ def agsta_eso_update(
     S[_SIGMA_PREV] = sigma
     S[_FORCE] = mv(M_eta, S[_CHI_HAT])
     JMi_prev[:, :] = JMi
-
-
-@jit
-def disturbance_from_force(eta: np.ndarray, nu: np.ndarray, force: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """d_hat = M_eta(eta)^-1 force: the acceleration estimate back from the published force
-    (the controller node's side of the force the observer publishes). P: packed model."""
-    M_eta, _, _, _ = earth_fixed_form(eta, nu, unpack_model(P))
-    return np.linalg.solve(M_eta, force)
 
 
 class AgstaEso:

@@ -20,7 +20,7 @@ WORLD = 'world_ned'
 BODY = 'base_link_frd'
 
 
-from uwv_sim.cdr import MessageError, euler_to_quaternion, quaternion_to_euler  # noqa: E402,F401
+from uwv_wire.cdr import MessageError, euler_to_quaternion, quaternion_to_euler  # noqa: E402,F401
 
 
 def ns_to_time(ns: int) -> Time:

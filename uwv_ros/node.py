@@ -35,11 +35,10 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
-from uwv_sim.cdr import MessageError
+from uwv_wire.cdr import MessageError
 
 from . import graph
 from .params import declare
-
 
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained

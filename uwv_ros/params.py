@@ -124,11 +124,10 @@ def declare(node: Node, name: str, ptype: Parameter.Type, description: str, defa
 
 def declare_controller(node: Node, description: str) -> str:
     """The ``controller`` parameter (bs | abs | nlpd | anlpd), validated."""
-    from uwv_control.controllers import CONTROLLERS
+    from uwv_control.registry import info
 
     name = declare(node, 'controller', S, description, 'anlpd')
-    if name not in CONTROLLERS:
-        raise ConfigError(f'controller: unknown controller {name!r}; expected one of {", ".join(CONTROLLERS)}')
+    info(name)  # an unknown name is a ConfigError naming the parameter
     return name
 
 

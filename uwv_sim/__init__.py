@@ -3,9 +3,6 @@
 # Names are imported on first use (PEP 562), so that importing a light submodule (errors,
 # validation, a params reader) does not load numpy kernels and numba it does not need.
 _EXPORTS = {
-    'integral_abs': 'metrics',
-    'rmse': 'metrics',
-    'tracking_metrics': 'metrics',
     'Plant': 'plant',
     'SensorNoise': 'plant',
     'SimResult': 'runner',

@@ -18,30 +18,15 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from uwv_control.controllers import CONTROLLERS
+from uwv_analysis.paper_data import PAPER
+from uwv_analysis.report import KEYS, hold_offsets, paper_markdown
+from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.errors import UWVError
 
-from .paper_data import PAPER, PAPER_INT_RATIOS
-from .runner import SimResult, run_case
+from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
 __all__ = ['main', 'paper_rows', 'paper_markdown', 'hold_offsets']
-
-KEYS = ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi')
-
-
-def hold_offsets(r: SimResult) -> dict[str, float]:
-    """Mean depth error [m] in the first hold (t in [17, 32) s, 5 s after the step ends) and in
-    the final hold (t in [45, 60) s)."""
-    import numpy as np
-
-    out = {}
-    for key, (a, b) in (('hold_offset_z_m', (17.0, 32.0)), ('final_offset_z_m', (45.0, 60.0))):
-        s = (r.t >= a) & (r.t < b)
-        e = r.eta_true[s, 2] - r.eta_d[s, 2]
-        out[key] = float(np.mean(e)) if e.size else float('nan')
-    return out
-
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None) -> list[dict]:
     """Run the 12 cases; one dict per case with the metrics and the paper's values."""
@@ -57,64 +42,6 @@ def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=
             if progress:
                 progress(row)
     return rows
-
-
-def _fmt(x: float, key: str) -> str:
-    if key == 'rmse_z_m':
-        return f'{x:.4f}'
-    if key == 'rmse_psi_deg':
-        return f'{x:.4f}'
-    return f'{x:.0f}'
-
-
-def paper_markdown(rows: list[dict]) -> str:
-    """Tables 5-8 (ours / paper) and the INT ratios of Secs. 5.4-5.6, as Markdown."""
-    by = {(r['scenario'], r['controller']): r for r in rows}
-    out = []
-    tables = [
-        ('Table 5: RMSE, BS and ABS', ('bs', 'abs'), ('rmse_z_m', 'rmse_psi_deg'), ('RMSE_z [m]', 'RMSE_psi [deg]')),
-        ('Table 6: RMSE, NLPD and ANLPD', ('nlpd', 'anlpd'), ('rmse_z_m', 'rmse_psi_deg'), ('RMSE_z [m]', 'RMSE_psi [deg]')),
-        ('Table 7: INT, BS and ABS', ('bs', 'abs'), ('int_z', 'int_psi'), ('INT_z [N s]', 'INT_psi [N m s]')),
-        ('Table 8: INT, NLPD and ANLPD', ('nlpd', 'anlpd'), ('int_z', 'int_psi'), ('INT_z [N s]', 'INT_psi [N m s]')),
-    ]
-    for title, ctrls, keys, labels in tables:
-        out.append(f'**{title}** (ours / paper)\n')
-        head = '| case | ' + ' | '.join(f'{c.upper()} {lab}' for c in ctrls for lab in labels) + ' |'
-        out.append(head)
-        out.append('|' + '---|' * (1 + 2 * len(keys)))
-        for scen in SCENARIOS:
-            cells = []
-            for c in ctrls:
-                r = by.get((scen, c))
-                for k in keys:
-                    if r is None:
-                        cells.append('n/a')
-                    else:
-                        cells.append(f'{_fmt(r[k], k)} / {_fmt(r["paper"][k], k)}')
-            out.append(f'| {scen} | ' + ' | '.join(cells) + ' |')
-        out.append('')
-    out.append('**INT ratios quoted in the paper, Secs. 5.4-5.6** (ours / paper)\n')
-    out.append('| case | ratio | ours | paper |')
-    out.append('|---|---|---|---|')
-    for scen, ratios in PAPER_INT_RATIOS.items():
-        for name, (num, den, val) in ratios.items():
-            key = 'int_z' if name.endswith('_z') else 'int_psi'
-            a, b = by.get((scen, num)), by.get((scen, den))
-            ours = f'{a[key] / b[key]:.2f}' if a and b else 'n/a'
-            out.append(f'| {scen} | {key.upper()}({num.upper()}) / {key.upper()}({den.upper()}) | {ours} | {val:.2f} |')
-    out.append('')
-    out.append('**Mean depth error in the holds** (first hold at 0.30 m, 0.40 m in load_drop, '
-               't in [17, 32) s / final hold at 0.20 m, t in [45, 60) s; positive = too deep)\n')
-    out.append('| case | ' + ' | '.join(c.upper() for c in CONTROLLERS) + ' |')
-    out.append('|---|' + '---|' * len(CONTROLLERS))
-    for scen in SCENARIOS:
-        cells = [
-            f'{by[(scen, c)]["hold_offset_z_m"] * 1000:+.1f} / {by[(scen, c)]["final_offset_z_m"] * 1000:+.1f} mm'
-            if (scen, c) in by else 'n/a'
-            for c in CONTROLLERS
-        ]
-        out.append(f'| {scen} | ' + ' | '.join(cells) + ' |')
-    return '\n'.join(out) + '\n'
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uwv_analysis.metrics import T1, T2, tracking_metrics
 from uwv_dynamics.errors import UWVError
 from uwv_thrusters.allocation import Allocator
 
-from .metrics import T1, T2, tracking_metrics
 from .plant import Plant, SensorNoise
 from .scenarios import Case, load_case
 

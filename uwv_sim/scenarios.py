@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from uwv_control.controllers import CONTROLLERS, Controller, make_controller
+from uwv_control.controllers import Controller, make_controller
+from uwv_control.registry import info, observer_set_for
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.paramfile import load_params_file
@@ -44,16 +45,10 @@ __all__ = [
     'Case',
     'scenario_path',
     'load_case',
-    'observer_set_for',
 ]
 
 PARAMS_DIR = Path(__file__).resolve().parent.parent / 'params'
 SCENARIOS = ('nominal', 'parametric', 'load_drop')
-
-
-def observer_set_for(controller: str) -> str:
-    """Which observer gain set a run uses: Table 2 (abs) for BS/ABS, Table 4 for NLPD/ANLPD."""
-    return 'abs' if controller in ('bs', 'abs') else 'anlpd'
 
 
 @dataclass(frozen=True)
@@ -205,7 +200,8 @@ def scenario_path(scenario: str | Path, params_dir: Path = PARAMS_DIR) -> Path:
     if p.suffix in ('.yaml', '.yml') or p.exists():
         return p
     if str(scenario) not in SCENARIOS and not (params_dir / f'{scenario}.yaml').exists():
-        raise ConfigError(f'scenario: unknown scenario {scenario!r}; expected one of {", ".join(SCENARIOS)} or a params file')
+        raise ConfigError(f'scenario: unknown scenario {scenario!r}; '
+                          f'expected one of {", ".join(SCENARIOS)} or a params file')
     return params_dir / f'{scenario}.yaml'
 
 
@@ -248,8 +244,7 @@ def load_case(
     """
     from uwv_dynamics.paramfile import merge
 
-    if controller not in CONTROLLERS:
-        raise ConfigError(f'controller: unknown controller {controller!r}; expected one of {", ".join(CONTROLLERS)}')
+    info(controller)  # an unknown name is an error naming the parameter
     vehicle_doc = load_params_file(params_dir / 'vehicle.yaml')
     gains_doc = load_params_file(params_dir / 'gains.yaml')
     scen_doc = load_params_file(scenario_path(scenario, params_dir))
@@ -271,7 +266,8 @@ def load_case(
 
         scen = replace(
             scen,
-            duration=scen.duration if duration is None else as_float(duration, 'duration', minimum=0.0, strict_min=True),
+            duration=scen.duration if duration is None
+            else as_float(duration, 'duration', minimum=0.0, strict_min=True),
             seed=scen.seed if seed is None else as_int(seed, 'seed', minimum=0),
         )
     case = Case(

@@ -15,8 +15,8 @@ import numpy as np
 
 
 def warm_up() -> float:
-    from uwv_control.controllers import CONTROLLERS
-    from uwv_observer.agsta_eso import disturbance_from_force
+    from uwv_control.registry import CONTROLLERS
+    from uwv_dynamics.model import disturbance_from_force
     from uwv_thrusters.allocation import allocate_box_qp
 
     from .runner import run_case

@@ -16,8 +16,8 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from test.process.conftest import ROOT, node_cmd
+from uwv_analysis.bagio import read_bag
 from uwv_sim import load_case, run_case
-from uwv_sim.bagio import read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
@@ -134,7 +134,8 @@ def test_two_ros_runs_record_identical_data(two_runs):
 
 def test_two_runs_at_once_on_the_same_domain_stay_apart(two_runs, ros_env, tmp_path):
     """Same ROS_DOMAIN_ID, same case, at the same time: each records exactly its solo run."""
-    cmd = ['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'anlpd', '--duration', str(DURATION), '--seed', '7']
+    cmd = ['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'anlpd', '--duration', str(DURATION),
+           '--seed', '7']
     procs = [subprocess.Popen(cmd + ['--bag', str(tmp_path / f'same{i}')], cwd=ROOT, env=ros_env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
     outs = []
@@ -169,7 +170,8 @@ def _one_line_error(proc_out: subprocess.CompletedProcess, name: str) -> str:
     ('uwv-controller', ['-p', 'controller:=pid'], "controller: unknown controller 'pid'"),
     ('uwv-allocator', ['-p', 'thrusters.force_max:=[51.5]'], 'thrusters.force_max: expected 6 numbers'),
     ('uwv-sim', ['-p', 'scenario.duration:=-1.0'], 'scenario.duration: expected a number > 0'),
-    ('uwv-observer', ['-p', 'observer.anlpd.mu2:=[5.0, 5.0, 5.0, 5.0, 5.0, .nan]'], 'observer.anlpd.mu2: expected finite'),
+    ('uwv-observer', ['-p', 'observer.anlpd.mu2:=[5.0, 5.0, 5.0, 5.0, 5.0, .nan]'],
+     'observer.anlpd.mu2: expected finite'),
 ])
 def test_bad_parameter_stops_the_node_with_one_line(ros_env, node, args, text):
     out = subprocess.run(node_cmd(node, *args), env=ros_env, capture_output=True, text=True, timeout=120)
@@ -178,7 +180,8 @@ def test_bad_parameter_stops_the_node_with_one_line(ros_env, node, args, text):
 
 
 def test_unknown_controller_in_the_script(ros_env, tmp_path):
-    out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'pid', '--bag', str(tmp_path / 'b')],
+    out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), 'nominal', 'pid',
+                          '--bag', str(tmp_path / 'b')],
                          cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "unknown controller 'pid'" in out.stderr
     assert not (tmp_path / 'b').exists()
@@ -189,7 +192,7 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
     inject = (
         'import time, numpy as np, rclpy\n'
         'from uwv_ros import graph\n'
-        'from uwv_sim import cdr\n'
+        'from uwv_wire import cdr\n'
         'from nav_msgs.msg import Odometry\n'
         'rclpy.init(); n = rclpy.create_node("rogue")\n'
         'p = n.create_publisher(Odometry, "/uwv/odom", graph.DATA_QOS)\n'
@@ -256,7 +259,7 @@ def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run):
     elapsed = time.monotonic() - t0
     assert elapsed < 5.0, elapsed
     assert rc == 130
-    for name, pid in pids.items():
+    for pid in pids.values():
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
     b = read_bag(run.bag)  # complete: metadata written, readable, indexed
@@ -280,7 +283,7 @@ def test_realtime_mode_reports_command_delay(start_run):
 
 def test_uwv_analyze_metrics_equal_in_process(two_runs):
     _, bag, _ = two_runs[0]
-    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--json'], capture_output=True,
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_analysis.analyze', str(bag), '--json'], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     row = json.loads(out.stdout)[0]
@@ -291,10 +294,10 @@ def test_uwv_analyze_metrics_equal_in_process(two_runs):
 
 
 def test_figures_from_a_short_run(two_runs, tmp_path):
-    from uwv_sim.figures import axes_count
+    from uwv_analysis.figures import axes_count
 
     _, bag, _ = two_runs[0]
-    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--figures', str(tmp_path)],
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_analysis.analyze', str(bag), '--figures', str(tmp_path)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     expected = {'tracking_nominal.png': 6, 'gains_anlpd.png': 4, 'disturbance_anlpd.png': 2}
@@ -316,7 +319,7 @@ def test_recorder_killed_with_sigkill_bag_still_analysable(start_run):
     rc = run.wait(timeout=60)
     assert rc != 0 and 'uwv_recorder died (killed by signal 9)' in run.stderr
     assert not (run.bag / 'metadata.yaml').exists()
-    out = subprocess.run([os.sys.executable, '-m', 'uwv_sim.analyze', str(run.bag)], capture_output=True,
+    out = subprocess.run([os.sys.executable, '-m', 'uwv_analysis.analyze', str(run.bag)], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr  # something could be computed
     assert 'did not close the bag' in out.stdout

@@ -135,7 +135,7 @@ def test_bad_observer_gains_name_the_key():
 def test_force_to_disturbance_round_trip(vehicle, rng):
     """The controller recovers d_hat from the published force M_eta d_hat (to 1e-12)."""
     from uwv_dynamics import earth_fixed_form
-    from uwv_observer.agsta_eso import disturbance_from_force
+    from uwv_dynamics.model import disturbance_from_force
 
     for _ in range(20):
         eta = rng.uniform(-1, 1, 6)

@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip('rclpy')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from uwv_sim import cdr  # noqa: E402
 from uwv_ros import conversions as cv  # noqa: E402
+from uwv_wire import cdr  # noqa: E402
 
 
 def rand_pose(rng):
@@ -63,7 +63,8 @@ def test_reference_wrench_joint_parsers_match_rclpy(rng):
         w = rng.normal(0, 10, 6)
         raw = serialize_message(cv.wrench(k, w, 'base_link_frd'))
         assert cdr.wrench_stamped(raw, 't')[0] == k
-        np.testing.assert_array_equal(cdr.wrench_stamped(raw, 't')[1], cv.from_wrench(deserialize_message(raw, WrenchStamped), 't')[1])
+        np.testing.assert_array_equal(cdr.wrench_stamped(raw, 't')[1],
+                                      cv.from_wrench(deserialize_message(raw, WrenchStamped), 't')[1])
         f = rng.normal(0, 10, 6)
         js = cv.joint_efforts(k, [f'T{i}' * (i + 1) for i in range(6)], f)
         js.position = [1.0, 2.0]

@@ -12,9 +12,9 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from uwv_sim import cdr
-from uwv_sim.analyze import main as analyze_main
-from uwv_sim.bagio import BagError, read_bag
+from uwv_analysis.analyze import main as analyze_main
+from uwv_analysis.bagio import BagError, read_bag
+from uwv_wire import cdr
 
 STEPS = 6000
 T = np.arange(STEPS) * 0.01
@@ -139,7 +139,7 @@ def test_cut_short_bag_like_a_killed_recorder(tmp_path, capsys):
 def test_analyze_cli_runs_as_a_process(tmp_path):
     bag = write_bag(tmp_path / 'nominal_abs_x', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, 1.0))
     (bag / 'metadata.yaml').unlink()  # label falls back to the folder name
-    out = subprocess.run([sys.executable, '-m', 'uwv_sim.analyze', str(bag), '--report', str(tmp_path / 'r.md')],
+    out = subprocess.run([sys.executable, '-m', 'uwv_analysis.analyze', str(bag), '--report', str(tmp_path / 'r.md')],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert 'nominal' in out.stdout and 'abs' in out.stdout

@@ -7,8 +7,8 @@ params (seed 1).
 import numpy as np
 import pytest
 
+from uwv_analysis.paper_data import PAPER
 from uwv_sim.batch import paper_rows
-from uwv_sim.paper_data import PAPER
 
 pytestmark = pytest.mark.slow
 

@@ -73,7 +73,8 @@ def test_same_seed_same_run_and_other_seed_differs():
         ({'load': {'enabled': 'yes'}}, r'load\.enabled: expected true or false'),
         ({'load': {'weight': 8.6}}, r'load\.weight: unknown parameter'),
         ({'observer': {'abs': {'mu1': [0.5] * 4}}}, r'observer\.abs\.mu1: expected 6 numbers'),
-        ({'noise': {'eta_std': [0.001, 0.001, 0.001, 0.0005, 0.0005, float('inf')]}}, r'noise\.eta_std: expected finite'),
+        ({'noise': {'eta_std': [0.001, 0.001, 0.001, 0.0005, 0.0005, float('inf')]}},
+         r'noise\.eta_std: expected finite'),
         ({'extra_group': {}}, r'extra_group: unknown parameter'),
     ],
 )

@@ -5,9 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from uwv_analysis.metrics import integral_abs, rmse, tracking_metrics
 from uwv_dynamics import ConfigError
-from uwv_sim import integral_abs, rmse
-from uwv_sim.metrics import tracking_metrics
 from uwv_sim.trajectory import Trajectory, Waypoints
 
 

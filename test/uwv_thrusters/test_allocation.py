@@ -5,7 +5,14 @@ import pytest
 from scipy.optimize import lsq_linear
 
 from uwv_dynamics import ConfigError
-from uwv_thrusters import Allocator, ThrusterConfig, allocate_box_qp, configuration_matrix, thrust_lag_step, thrust_setpoint
+from uwv_thrusters import (
+    Allocator,
+    ThrusterConfig,
+    allocate_box_qp,
+    configuration_matrix,
+    thrust_lag_step,
+    thrust_setpoint,
+)
 
 
 def test_option_b_matrix_matches_reference(thrusters):
@@ -98,8 +105,8 @@ def test_thruster_model_lag_limits_dead_band(thrusters):
     ],
 )
 def test_bad_thruster_parameters_name_the_key(change, match):
-    from uwv_dynamics import load_params_file
     from test.conftest import PARAMS
+    from uwv_dynamics import load_params_file
 
     d = dict(load_params_file(PARAMS / 'vehicle.yaml')['thrusters'], **change)
     with pytest.raises(ConfigError, match=match):

@@ -14,14 +14,13 @@ from __future__ import annotations
 import numpy as np
 
 from uwv_control.controllers import make_controller
-from uwv_dynamics.model import VehicleParams
-from uwv_observer.agsta_eso import disturbance_from_force
+from uwv_dynamics.model import VehicleParams, disturbance_from_force
 from uwv_dynamics.validation import sub_mapping
-from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_controller, declare_groups
+from uwv_wire import cdr
 
 
 class ControllerNode(UwvNode):

@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from uwv_control.registry import info, observer_set_for
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.validation import check_keys, sub_mapping
 from uwv_observer.agsta_eso import AgstaEso, ObserverGains
-from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_controller, declare_groups
-from uwv_sim.scenarios import observer_set_for
+from uwv_wire import cdr
 
 
 class ObserverNode(UwvNode):
@@ -43,7 +43,7 @@ class ObserverNode(UwvNode):
         self.observer.update(z, z, z, 0.01)
         self.observer.reset()
         # BS and NLPD do not read the estimate: do not wait for the controller to subscribe
-        skip = () if ctrl in ('abs', 'anlpd') else (graph.CONTROLLER,)
+        skip = () if info(ctrl).uses_disturbance else (graph.CONTROLLER,)
         self.pub_d = self.graph_publisher('/uwv/disturbance_estimate', skip)
         self.pub_gains = self.graph_publisher('/uwv/observer/gains')
         self.graph_subscription('/uwv/odom', self.on_odom, raw=True)

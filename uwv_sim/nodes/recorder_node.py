@@ -7,15 +7,15 @@ log time taken from the message's header stamp (sim time), or for unstamped type
 (``Float64MultiArray``, ``String``) the latest ``/clock``. After the simulator's ``done`` it
 goes on recording until every node has drained (announced what it published, once all its
 samples were acknowledged) and the bag holds all of it, then closes the bag and exits 0
-(after ``uwv_ros.node.DRAIN_TIMEOUT`` at most; the run's supervisor names any shortfall). On SIGINT or SIGTERM it closes the bag at
-once, complete and indexed, and exits 128 + the signal number: the run was cut short.
+(after ``uwv_ros.node.DRAIN_TIMEOUT`` at most; the run's supervisor names any shortfall).
+On SIGINT or SIGTERM it closes the bag at once, complete and indexed, and exits 128 + the
+signal number: the run was cut short.
 """
 
 from __future__ import annotations
 
 import json
 import struct
-import time
 from pathlib import Path
 
 from rclpy.parameter import Parameter

@@ -28,13 +28,13 @@ from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
-from uwv_sim import cdr
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_groups
 from uwv_sim.plant import Plant, SensorNoise
 from uwv_sim.scenarios import Scenario
 from uwv_thrusters.allocation import ThrusterConfig
+from uwv_wire import cdr
 
 
 class SimNode(UwvNode):
@@ -59,9 +59,11 @@ class SimNode(UwvNode):
         doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'trajectory'))
         nominal = VehicleParams.from_mapping(doc.get('vehicle', {}))
         self.thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
-        sc = Scenario.from_mapping({k: doc[k] for k in ('scenario', 'trajectory', 'noise', 'plant', 'load') if k in doc})
+        groups = ('scenario', 'trajectory', 'noise', 'plant', 'load')
+        sc = Scenario.from_mapping({k: doc[k] for k in groups if k in doc})
         self.scenario = sc
-        self.plant = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu)
+        self.plant = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta,
+                           sc.initial_nu)
         self.noise = SensorNoise(sc.noise, sc.seed)
         # load the compiled kernels now (on a throw-away plant and noise source)
         warm = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu)
@@ -125,7 +127,8 @@ class SimNode(UwvNode):
             self.failsafe_total += time.monotonic() - self.failsafe_since
             self.failsafe_since = None
         summary = {'steps': self.steps, 'sim_time': self.steps * self.scenario.control_period,
-                   'wall_time': self.wall_run, 'realtime_factor': self.steps * self.scenario.control_period / self.wall_run,
+                   'wall_time': self.wall_run,
+                   'realtime_factor': self.steps * self.scenario.control_period / self.wall_run,
                    'mode': self.mode, 'rejected_commands': self.rejected}
         d = np.array(self.delays) * 1e3
         summary.update({'delay_p50_ms': float(np.percentile(d, 50)) if d.size else None,
@@ -174,7 +177,8 @@ class SimNode(UwvNode):
                 self.get_logger().warning(f'failsafe: thruster commands are back after {gap:.2f} s; thrusters resumed')
             return
         if self.state != 'running' or ns != self.stamp(self.k):
-            self.get_logger().warning(f'ignored a command stamped {ns * 1e-9:.3f} s (waiting for {self.stamp(self.k) * 1e-9:.3f} s)')
+            self.get_logger().warning(f'ignored a command stamped {ns * 1e-9:.3f} s '
+                                      f'(waiting for {self.stamp(self.k) * 1e-9:.3f} s)')
             return
         sent = self.sent_wall.pop(ns, None)
         if sent is not None:
@@ -203,7 +207,7 @@ class SimNode(UwvNode):
                 self.publish_step()
             elif now - self.t_start > self.start_timeout:
                 self.fail(f'nodes not ready after {self.start_timeout:g} s: '
-                          f'{", ".join(sorted(missing)) or "(own topics unmatched: " + ", ".join(self.unmatched()) + ")"}', 5)
+                          + (', '.join(sorted(missing)) or f'(own topics unmatched: {", ".join(self.unmatched())})'), 5)
         elif self.state == 'running':
             if self.mode == 'lockstep':
                 if now - self.t_wait > self.timeout:

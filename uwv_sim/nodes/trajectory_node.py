@@ -7,11 +7,11 @@ each control step gets exactly one reference stamped with its time.
 from __future__ import annotations
 
 from uwv_dynamics.validation import as_vector, sub_mapping
-from uwv_sim import cdr
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_groups
 from uwv_sim.trajectory import Trajectory
+from uwv_wire import cdr
 
 
 class TrajectoryNode(UwvNode):

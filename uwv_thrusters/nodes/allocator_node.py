@@ -7,16 +7,15 @@ For each ``/uwv/wrench_cmd`` it publishes the per-thruster forces on ``/uwv/thru
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from uwv_dynamics.validation import sub_mapping
-from uwv_sim import cdr
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_groups
 from uwv_thrusters.allocation import Allocator, ThrusterConfig
+from uwv_wire import cdr
 
 
 class AllocatorNode(UwvNode):

@@ -3,7 +3,7 @@
 A bag is a rosbag2 folder (``metadata.yaml`` + one ``.mcap``) or a bare ``.mcap`` file. The
 MCAP file is read as a stream (the ``mcap`` library), so a bag whose recorder was killed
 (no index, no ``metadata.yaml``, last chunk lost) yields every message written before. The
-CDR bytes are parsed with :mod:`uwv_sim.cdr` (no ROS, no generic deserialisation), and each
+CDR bytes are parsed with :mod:`uwv_wire.cdr` (no ROS, no generic deserialisation), and each
 topic becomes an array with one row per step, aligned on the stamps of
 ``/uwv/ground_truth/odom``; rows with no message are NaN.
 
@@ -24,8 +24,8 @@ import numpy as np
 import yaml
 
 from uwv_dynamics.errors import UWVError
+from uwv_wire import cdr
 
-from . import cdr
 from .metrics import T1, T2, integral_abs, rmse, wrap_error
 
 __all__ = ['BagError', 'BagRun', 'read_bag', 'TOPICS']
@@ -87,7 +87,7 @@ TOPICS: dict[str, tuple[str, Callable, int | None]] = {
 
 
 def _blocks(topic: str, raw: bytes) -> list[tuple[int, int]] | None:
-    """(offset, count) of the double blocks of a little-endian message (see uwv_sim.cdr)."""
+    """(offset, count) of the double blocks of a little-endian message (see uwv_wire.cdr)."""
     if raw[1] != 1:
         return None
     kind = TOPICS[topic][1]
@@ -221,7 +221,8 @@ def _mcap_file(path: Path) -> tuple[Path, Path | None, list[str]]:
     if not files:
         raise BagError(f'{path}: not a bag (no .mcap file in the folder)')
     if not (path / 'metadata.yaml').exists():
-        problems.append('no metadata.yaml: the recorder did not close the bag (killed?); read the MCAP stream as far as it goes')
+        problems.append('no metadata.yaml: the recorder did not close the bag (killed?); '
+                        'read the MCAP stream as far as it goes')
     return files[0], path, problems
 
 
@@ -291,7 +292,8 @@ def read_bag(path: str | Path) -> BagRun:
         problems.append(f'{rejected} message(s) rejected (non-finite or malformed)')
     incomplete = expected_shortfall(counts, summary)
     if summary is None:
-        problems.append(f'no end-of-run record ({STATUS} "done"): the run did not finish, or this bag is not from uwv-sim; '
+        problems.append(f'no end-of-run record ({STATUS} "done"): the run did not finish, '
+                        'or this bag is not from uwv-sim; '
                         'message counts not checked')
     elif incomplete:
         problems.append('incomplete bag: ' + ', '.join(f'{t} {n} of {m}' for t, (n, m) in incomplete.items()))
@@ -351,12 +353,12 @@ def expected_shortfall(counts: dict[str, int], summary: dict | None) -> dict[str
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m uwv_sim.bagio BAG``: print a bag's metrics (the run script's summary)."""
+    """``python -m uwv_analysis.bagio BAG``: print a bag's metrics (the run script's summary)."""
     import sys
 
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print('usage: python -m uwv_sim.bagio BAG', file=sys.stderr)
+        print('usage: python -m uwv_analysis.bagio BAG', file=sys.stderr)
         return 2
     try:
         run = read_bag(args[0])

@@ -66,7 +66,7 @@ def segments(t: np.ndarray, vel: np.ndarray, min_hold: float = 1.0) -> list[tupl
 def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.002,
                 band_psi_deg: float = 0.5) -> dict:
     """Every per-run number, as a flat-ish dict (JSON-ready; NaN where not computable)."""
-    from .batch import hold_offsets
+    from .report import hold_offsets
 
     out: dict = {'bag': str(run.path), 'scenario': run.scenario, 'controller': run.controller,
                  'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
@@ -118,7 +118,8 @@ def _fmt(v, digits=4) -> str:
 
 
 def _print_table(rows: list[dict]) -> None:
-    head = f'{"bag":34s} {"scenario":10s} {"ctrl":5s} {"RMSE_z m":>9s} {"RMSE_psi°":>9s} {"INT_z":>7s} {"INT_psi":>7s} ' \
+    head = f'{"bag":34s} {"scenario":10s} {"ctrl":5s} {"RMSE_z m":>9s} {"RMSE_psi°":>9s} ' \
+           f'{"INT_z":>7s} {"INT_psi":>7s} ' \
            f'{"max|e_z|":>8s} {"k1_z":>6s} {"k1_psi":>6s}'
     print(head)
     for r in rows:
@@ -143,13 +144,14 @@ CSV_KEYS = ('bag', 'scenario', 'controller', 'steps', 'rmse_z_m', 'rmse_psi_deg'
 
 
 def _report(rows: list[dict]) -> str:
-    from .batch import paper_markdown
+    from .report import paper_markdown
 
     table = []
     for r in rows:
         if (r['scenario'], r['controller']) in {(s, c) for s in PAPER for c in PAPER[s]}:
             row = dict(r)
-            row['paper'] = dict(zip(('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi'), PAPER[r['scenario']][r['controller']]))
+            row['paper'] = dict(zip(('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi'),
+                                    PAPER[r['scenario']][r['controller']]))
             row.setdefault('hold_offset_z_m', math.nan)
             row.setdefault('final_offset_z_m', math.nan)
             table.append(row)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import struct
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -334,7 +334,7 @@ class _Layout:
 _STAMP = struct.Struct('<iI')
 
 
-@lru_cache(maxsize=None)
+@cache
 def _odometry_layout(frame: str, child: str) -> _Layout:
     w = _Writer()
     w.stamp()
@@ -347,7 +347,7 @@ def _odometry_layout(frame: str, child: str) -> _Layout:
     return _Layout(w)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _wrench_layout(frame: str) -> _Layout:
     w = _Writer()
     w.stamp()
@@ -356,7 +356,7 @@ def _wrench_layout(frame: str) -> _Layout:
     return _Layout(w)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _joint_layout(frame: str, names: tuple[str, ...]) -> _Layout:
     w = _Writer()
     w.stamp()
@@ -370,7 +370,7 @@ def _joint_layout(frame: str, names: tuple[str, ...]) -> _Layout:
     return _Layout(w)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _reference_layout(frame: str, joint: str) -> _Layout:
     w = _Writer()
     w.stamp()
@@ -388,7 +388,7 @@ def _reference_layout(frame: str, joint: str) -> _Layout:
     return _Layout(w)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _gains_layout(labels: tuple[tuple[str, int, int], ...], n: int) -> tuple[bytes, int, struct.Struct]:
     w = _Writer()
     w.u32(len(labels))
