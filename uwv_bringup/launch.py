@@ -39,7 +39,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uwv_control.registry import CONTROLLERS  # light: no numba, no numpy
+from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
@@ -68,7 +68,7 @@ LOCK_DIR = Path(os.environ.get('UWV_LOCK_DIR', '/tmp'))
 USAGE = """usage: scripts/run_scenario.sh [SCENARIO] [CONTROLLER] [options]
 
   SCENARIO    nominal (default) | parametric | load_drop | path/to/scenario.yaml
-  CONTROLLER  anlpd (default) | nlpd | abs | bs
+  CONTROLLER  anlpd (default) | nlpd | abs | bs | a plugin: module:Class or an entry-point name
 
 options:
   --duration S         run length [s] (> 0), overrides scenario.duration
@@ -78,6 +78,8 @@ options:
   --timeout S          lockstep: wall seconds to wait for a thruster command (default 5)
   --command-timeout S  realtime failsafe: seconds without a command before the thrusters stop
                        (default 0.1)
+  --params FILE        one more ROS 2 params file, read after the others (repeatable), e.g.
+                       a plugin controller's gains
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -97,6 +99,7 @@ class Options:
     bag: Path | None = None
     timeout: float = 5.0
     command_timeout: float | None = None
+    params: list[Path] = field(default_factory=list)
     scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
     scenario_name: str = 'nominal'
 
@@ -115,7 +118,7 @@ def parse_args(argv: list[str]) -> Options:
     opts = Options()
     positional: list[str] = []
     i = 0
-    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout')
+    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout', '--params')
     while i < len(argv):
         arg = argv[i]
         if arg in ('-h', '--help'):
@@ -136,6 +139,10 @@ def parse_args(argv: list[str]) -> Options:
                 opts.bag = Path(value).absolute()
             elif arg == '--timeout':
                 opts.timeout = _seconds(arg, value)
+            elif arg == '--params':
+                if not Path(value).is_file():
+                    raise UsageError(f'--params: no such params file {value!r}')
+                opts.params.append(Path(value).absolute())
             else:
                 opts.command_timeout = _seconds(arg, value)
             continue
@@ -153,7 +160,15 @@ def parse_args(argv: list[str]) -> Options:
     if len(positional) > 1:
         opts.controller = positional[1]
     if opts.controller not in CONTROLLERS:
-        raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}")
+        if ':' not in opts.controller and not _entry_point(opts.controller):
+            raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}, "
+                             'an entry-point name or module:Class')
+        from uwv_dynamics.errors import ConfigError
+
+        try:
+            info(opts.controller)  # imports the plugin: a bad one fails here, before anything starts
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
     p = Path(opts.scenario)
     if p.is_file():
         opts.scenario_file, opts.scenario_name = p.absolute(), p.stem
@@ -164,7 +179,7 @@ def parse_args(argv: list[str]) -> Options:
                          'expected nominal, parametric, load_drop or a params file')
     if opts.bag is None:
         stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
-        opts.bag = ROOT / 'bags' / f'{opts.scenario_name}_{opts.controller}_{stamp}'
+        opts.bag = ROOT / 'bags' / f'{opts.scenario_name}_{label(opts.controller)}_{stamp}'
     if opts.bag.exists():
         raise UsageError(f'{opts.bag} exists already')
     return opts
@@ -322,7 +337,10 @@ class Supervisor:
         o = self.opts
         args = ['--ros-args', '--params-file', str(PARAMS / 'vehicle.yaml'),
                 '--params-file', str(PARAMS / 'gains.yaml'),
-                '--params-file', str(o.scenario_file), '-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}']
+                '--params-file', str(o.scenario_file)]
+        for extra in o.params:
+            args += ['--params-file', str(extra)]
+        args += ['-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}']
         if o.duration is not None:
             args += ['-p', f'scenario.duration:={o.duration!r}']
         if o.seed is not None:
@@ -497,7 +515,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
-        check_params_files([PARAMS / 'vehicle.yaml', PARAMS / 'gains.yaml', opts.scenario_file])
+        check_params_files([PARAMS / 'vehicle.yaml', PARAMS / 'gains.yaml', opts.scenario_file, *opts.params])
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env['PYTHONUNBUFFERED'] = '1'

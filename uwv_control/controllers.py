@@ -1,6 +1,7 @@
 """Controller classes: validated gains, explicit state, time passed in.
 
-``make_controller(name, gains_group, model)`` builds ``bs``, ``abs``, ``nlpd`` or ``anlpd``.
+``make_controller(spec, gains_group, model)`` builds ``bs``, ``abs``, ``nlpd``, ``anlpd`` or a
+plugin (``module:Class``, or a name registered through the ``uwv.controllers`` entry points).
 Every controller has ``step(eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput``
 and ``reset()``; ``uses_disturbance`` says whether it reads d_hat. The adaptive sign gain
 K_hat follows Eq. (50) (ABS) or Eq. (67) (ANLPD) by explicit Euler after each step.
@@ -16,9 +17,11 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uwv_dynamics.errors import ConfigError
-from uwv_dynamics.validation import as_float, as_vector, check_keys
+from uwv_dynamics.schema import build, param
+from uwv_dynamics.validation import check_keys, sub_mapping
 
 from .laws import backstepping_law, nonlinear_pd_law
+from .registry import CONTROLLERS, controller_class
 
 __all__ = [
     'CONTROLLERS',
@@ -26,12 +29,16 @@ __all__ = [
     'ControlOutput',
     'Controller',
     'Backstepping',
+    'AdaptiveBackstepping',
     'NonlinearPD',
+    'AdaptiveNonlinearPD',
+    'BacksteppingGains',
+    'AdaptiveBacksteppingGains',
+    'NonlinearPDGains',
+    'AdaptiveNonlinearPDGains',
     'make_controller',
     'dof_mask',
 ]
-
-from .registry import CONTROLLERS, info  # noqa: E402 - the one list of laws
 
 DOF_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi')
 
@@ -54,131 +61,184 @@ def dof_mask(names: Any, where: str) -> np.ndarray:
 
 
 class Controller:
-    """Base class: holds the nominal model, the DOF mask and the adaptive gain K_hat."""
+    """Base class of every law, ours and plugins alike.
 
-    name = ''
-    uses_disturbance = False
+    A law is a subclass with
 
-    def __init__(self, model: np.ndarray, mask: np.ndarray, lam: float, K0: float) -> None:
-        self.model = np.ascontiguousarray(model, dtype=float)  # VehicleParams.packed
-        self._out = np.zeros((2, 6))
+    * ``NAME``: its key in the params files (its gains are the group ``controller.<NAME>``);
+    * ``Gains``: a frozen dataclass whose fields are made with ``uwv_dynamics.schema.param``
+      (key, kind, unit, description, bounds, default): the nodes declare the ROS parameters
+      from it and the in-process runner validates the params files with it;
+    * ``USES_DISTURBANCE``: whether ``step`` reads the observer's estimate ``d_hat``;
+    * ``OBSERVER_SET``: the observer gain group (``observer.<set>``) its runs use;
+    * ``__init__(gains, model, mask)`` and ``step(eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt)``
+      returning :class:`ControlOutput`; ``reset()`` restores the initial state.
+
+    ``model`` is the packed nominal model (``VehicleParams.packed``; ``unpack_model`` or
+    ``earth_fixed_form`` read it) and ``mask`` is 1.0 for each controlled DOF.
+    """
+
+    NAME = ''
+    Gains: type = object
+    USES_DISTURBANCE = False
+    OBSERVER_SET = 'abs'
+
+    def __init__(self, gains, model: np.ndarray, mask: np.ndarray) -> None:
+        self.gains = gains
+        self.model = np.ascontiguousarray(model, dtype=float)
         self.mask = np.ascontiguousarray(mask, dtype=float)
-        self.lam = lam
-        self.K0 = K0
         self.reset()
 
-    def reset(self) -> None:
-        self.K_hat = self.K0
+    @property
+    def name(self) -> str:
+        return self.NAME
+
+    @property
+    def uses_disturbance(self) -> bool:
+        return self.USES_DISTURBANCE
+
+    def reset(self) -> None:  # noqa: B027 - a law with no state needs no reset
+        pass
 
     def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:  # pragma: no cover
         raise NotImplementedError
 
-    def _adapt(self, norm: float, dt: float) -> None:
-        if self.uses_disturbance:
-            self.K_hat += self.lam * norm * dt
+
+class _Compiled(Controller):
+    """Our four laws: a compiled kernel and, for the adaptive ones, the sign gain K_hat
+    (Eq. 50 / Eq. 67, explicit Euler after each step)."""
+
+    _law = None  # the compiled kernel
+
+    def __init__(self, gains, model: np.ndarray, mask: np.ndarray) -> None:
+        self._out = np.zeros((2, 6))
+        self._G = self._pack(gains)
+        self.lam = getattr(gains, 'lam', 0.0)
+        self.K0 = getattr(gains, 'K_hat0', 0.0)
+        super().__init__(gains, model, mask)
+
+    @staticmethod
+    def _pack(gains) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        self.K_hat = self.K0
+
+    def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
+        adaptive = self.USES_DISTURBANCE
+        out = self._out
+        n2 = type(self)._law(eta, nu, eta_d, deta_d, ddeta_d, self._G, d_hat if adaptive else _ZERO6,
+                             self.K_hat if adaptive else 0.0, self.mask, self.model, out)
+        if adaptive:
+            self.K_hat += self.lam * n2 * dt
+        return ControlOutput(out[0].copy(), out[1].copy())
 
 
 _ZERO6 = np.zeros(6)
+SIX = ' [x y z phi theta psi]'
 
 
 @dataclass(frozen=True)
 class BacksteppingGains:
-    Gamma: np.ndarray
-    Upsilon: np.ndarray
-    lam: float = 0.0
-    K_hat0: float = 0.0
+    """Table 1, Eq. (64)."""
 
-    @classmethod
-    def from_mapping(cls, d: Mapping[str, Any], where: str, adaptive: bool) -> BacksteppingGains:
-        opt = ('lambda', 'K_hat0') if adaptive else ()
-        check_keys(d, ('gamma', 'upsilon'), opt, where)
-        return cls(
-            as_vector(d['gamma'], 6, f'{where}.gamma', minimum=0.0),
-            as_vector(d['upsilon'], 6, f'{where}.upsilon', minimum=0.0),
-            as_float(d.get('lambda', 0.0), f'{where}.lambda', minimum=0.0),
-            as_float(d.get('K_hat0', 0.0), f'{where}.K_hat0', minimum=0.0),
-        )
+    Gamma: np.ndarray = param('gamma', 'floats', 'Gamma of Eq. (64)' + SIX, '1/s', size=6, minimum=0.0)
+    Upsilon: np.ndarray = param('upsilon', 'floats', 'Upsilon of Eq. (64)' + SIX, '1/s', size=6, minimum=0.0)
 
 
-class Backstepping(Controller):
-    """BS (Eq. 64) or, with ``adaptive=True``, ABS (Eqs. 49-50)."""
+@dataclass(frozen=True)
+class AdaptiveBacksteppingGains(BacksteppingGains):
+    """Table 1 with Eqs. (49)-(50)."""
 
-    def __init__(self, gains: BacksteppingGains, model: np.ndarray, mask: np.ndarray, adaptive: bool):
-        self.gains = gains
-        self._G = np.ascontiguousarray(np.vstack([gains.Gamma, gains.Upsilon]))
-        self.uses_disturbance = adaptive
-        self.name = 'abs' if adaptive else 'bs'
-        super().__init__(model, mask, gains.lam, gains.K_hat0)
+    lam: float = param('lambda', 'float', 'adaptation rate lambda_1 of K_hat, Eq. (50)', minimum=0.0, default=0.0)
+    K_hat0: float = param('K_hat0', 'float', 'initial K_hat', minimum=0.0, default=0.0)
 
-    def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
-        dh = d_hat if self.uses_disturbance else _ZERO6
-        K = self.K_hat if self.uses_disturbance else 0.0
-        out = self._out
-        n2 = backstepping_law(eta, nu, eta_d, deta_d, ddeta_d, self._G, dh, K, self.mask, self.model, out)
-        self._adapt(n2, dt)
-        return ControlOutput(out[0].copy(), out[1].copy())
+
+class Backstepping(_Compiled):
+    """BS, Eq. (64)."""
+
+    NAME = 'bs'
+    Gains = BacksteppingGains
+    OBSERVER_SET = 'abs'
+    _law = staticmethod(backstepping_law)
+
+    @staticmethod
+    def _pack(gains) -> np.ndarray:
+        return np.ascontiguousarray(np.vstack([gains.Gamma, gains.Upsilon]))
+
+
+class AdaptiveBackstepping(Backstepping):
+    """ABS, Eqs. (49)-(50)."""
+
+    NAME = 'abs'
+    Gains = AdaptiveBacksteppingGains
+    USES_DISTURBANCE = True
+
+
+_NLPD_DOC = {'b_p': ('b_p of Eq. (70)', ''), 'd_p': ('d_p of Eq. (70)', 'm, rad'), 'mu_p': ('mu_p of Eq. (70)', ''),
+             'b_d': ('b_d of Eq. (71)', ''), 'd_d': ('d_d of Eq. (71)', 'm/s, rad/s'), 'mu_d': ('mu_d of Eq. (71)', '')}
+
+
+def _nlpd(key: str):
+    doc, unit = _NLPD_DOC[key]
+    if key.startswith('mu_'):
+        return param(key, 'floats', doc + SIX, unit, size=6, minimum=0.0, maximum=1.0)
+    return param(key, 'floats', doc + SIX, unit, size=6, minimum=0.0, strict_min=key.startswith('d_'))
 
 
 @dataclass(frozen=True)
 class NonlinearPDGains:
-    b_p: np.ndarray
-    d_p: np.ndarray
-    mu_p: np.ndarray
-    b_d: np.ndarray
-    d_d: np.ndarray
-    mu_d: np.ndarray
-    lam: float = 0.0
-    K_hat0: float = 0.0
+    """Table 3, Eqs. (70)-(71), (80)."""
 
-    @classmethod
-    def from_mapping(cls, d: Mapping[str, Any], where: str, adaptive: bool) -> NonlinearPDGains:
-        keys = ('b_p', 'd_p', 'mu_p', 'b_d', 'd_d', 'mu_d')
-        opt = ('lambda', 'K_hat0') if adaptive else ()
-        check_keys(d, keys, opt, where)
-        v = {}
-        for k in keys:
-            strict = k.startswith('d_')
-            v[k] = as_vector(d[k], 6, f'{where}.{k}', minimum=0.0, strict_min=strict)
-            if k.startswith('mu_') and np.any(v[k] > 1.0):
-                raise ConfigError(f'{where}.{k}: expected every entry in [0, 1] (Eqs. 70-71)')
-        return cls(
-            **v,
-            lam=as_float(d.get('lambda', 0.0), f'{where}.lambda', minimum=0.0),
-            K_hat0=as_float(d.get('K_hat0', 0.0), f'{where}.K_hat0', minimum=0.0),
-        )
+    b_p: np.ndarray = _nlpd('b_p')
+    d_p: np.ndarray = _nlpd('d_p')
+    mu_p: np.ndarray = _nlpd('mu_p')
+    b_d: np.ndarray = _nlpd('b_d')
+    d_d: np.ndarray = _nlpd('d_d')
+    mu_d: np.ndarray = _nlpd('mu_d')
 
 
-class NonlinearPD(Controller):
-    """NLPD (Eq. 80) or, with ``adaptive=True``, ANLPD (Eqs. 66-67, 70-71)."""
+@dataclass(frozen=True)
+class AdaptiveNonlinearPDGains(NonlinearPDGains):
+    """Table 3 with Eqs. (66)-(67)."""
 
-    def __init__(self, gains: NonlinearPDGains, model: np.ndarray, mask: np.ndarray, adaptive: bool):
-        self.gains = gains
-        self._G = np.ascontiguousarray(np.vstack([gains.b_p, gains.d_p, gains.mu_p, gains.b_d, gains.d_d, gains.mu_d]))
-        self.uses_disturbance = adaptive
-        self.name = 'anlpd' if adaptive else 'nlpd'
-        super().__init__(model, mask, gains.lam, gains.K_hat0)
-
-    def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
-        dh = d_hat if self.uses_disturbance else _ZERO6
-        K = self.K_hat if self.uses_disturbance else 0.0
-        out = self._out
-        n2 = nonlinear_pd_law(eta, nu, eta_d, deta_d, ddeta_d, self._G, dh, K, self.mask, self.model, out)
-        self._adapt(n2, dt)
-        return ControlOutput(out[0].copy(), out[1].copy())
+    lam: float = param('lambda', 'float', 'adaptation rate lambda_2 of K_hat, Eq. (67)', minimum=0.0, default=0.0)
+    K_hat0: float = param('K_hat0', 'float', 'initial K_hat', minimum=0.0, default=0.0)
 
 
-def make_controller(name: str, gains: Mapping[str, Any], model: np.ndarray, where: str = 'controller') -> Controller:
-    """Build a controller from the ``controller`` group of ``params/gains.yaml``.
+class NonlinearPD(_Compiled):
+    """NLPD, Eq. (80)."""
 
-    ``model`` is the packed nominal model, ``VehicleParams.packed``. The group holds
-    ``controlled_dofs`` and one sub-group per law (``bs``, ``abs``, ``nlpd``,
-    ``anlpd``); only the chosen law's sub-group is read and validated.
+    NAME = 'nlpd'
+    Gains = NonlinearPDGains
+    OBSERVER_SET = 'anlpd'
+    _law = staticmethod(nonlinear_pd_law)
+
+    @staticmethod
+    def _pack(gains) -> np.ndarray:
+        return np.ascontiguousarray(np.vstack([gains.b_p, gains.d_p, gains.mu_p, gains.b_d, gains.d_d, gains.mu_d]))
+
+
+class AdaptiveNonlinearPD(NonlinearPD):
+    """ANLPD, Eqs. (66)-(67), (70)-(71)."""
+
+    NAME = 'anlpd'
+    Gains = AdaptiveNonlinearPDGains
+    USES_DISTURBANCE = True
+
+
+def make_controller(spec: str, gains: Mapping[str, Any], model: np.ndarray, where: str = 'controller') -> Controller:
+    """Build a controller from the ``controller`` group of the params files.
+
+    ``spec`` is a registered name (``bs``, ``abs``, ``nlpd``, ``anlpd``, or a name from the
+    ``uwv.controllers`` entry points) or ``module:Class``. ``model`` is the packed nominal
+    model, ``VehicleParams.packed``. The group holds ``controlled_dofs`` and one sub-group
+    per law; only the chosen law's sub-group is read and validated (a law whose gains all
+    have defaults may have none).
     """
-    law = info(name)
-    check_keys(gains, ('controlled_dofs', name), tuple(c for c in CONTROLLERS if c != name), where)
+    cls = controller_class(spec)
+    known = set(CONTROLLERS) | {cls.NAME}
+    check_keys(gains, ('controlled_dofs',), tuple(sorted(known)), where)
     mask = dof_mask(gains['controlled_dofs'], f'{where}.controlled_dofs')
-    group = gains[name]
-    adaptive = law.uses_disturbance
-    if name in ('bs', 'abs'):
-        return Backstepping(BacksteppingGains.from_mapping(group, f'{where}.{name}', adaptive), model, mask, adaptive)
-    return NonlinearPD(NonlinearPDGains.from_mapping(group, f'{where}.{name}', adaptive), model, mask, adaptive)
+    group = sub_mapping(gains, cls.NAME, where)
+    return cls(build(cls.Gains, group, f'{where}.{cls.NAME}'), model, mask)

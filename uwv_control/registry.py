@@ -6,13 +6,23 @@ only when a controller is built), whether it reads the observer's disturbance es
 which observer gain set its runs use (Table 2 for BS/ABS, Table 4 for NLPD/ANLPD). The CLI,
 the run supervisor, the nodes, the parameter schema, the in-process runner and the analysis
 all read this table; nothing else lists the laws.
+
+Plugins: wherever a controller is named (``uwv-batch``, ``run_scenario.sh``, the
+``controller`` parameter of the nodes), ``module:Class`` names a subclass of
+``uwv_control.controllers.Controller`` importable from ``PYTHONPATH``, and an installed
+package can register a short name in the entry-point group ``uwv.controllers``
+(``pid = "my_package.pid:PidController"`` under ``[project.entry-points."uwv.controllers"]``).
+The class says the rest itself (``NAME``, ``Gains``, ``USES_DISTURBANCE``, ``OBSERVER_SET``).
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ['ControllerInfo', 'REGISTRY', 'CONTROLLERS', 'ADAPTIVE', 'PARTNER', 'info', 'observer_set_for']
+__all__ = ['ControllerInfo', 'REGISTRY', 'CONTROLLERS', 'ADAPTIVE', 'PARTNER', 'ENTRY_POINTS', 'info',
+           'controller_class', 'observer_set_for', 'label']
+
+ENTRY_POINTS = 'uwv.controllers'
 
 
 class ControllerInfo(NamedTuple):
@@ -28,9 +38,9 @@ REGISTRY: dict[str, ControllerInfo] = {
     c.name: c
     for c in (
         ControllerInfo('bs', 'uwv_control.controllers:Backstepping', False, 'abs', 'abs', 'Eq. (64)'),
-        ControllerInfo('abs', 'uwv_control.controllers:Backstepping', True, 'abs', 'bs', 'Eqs. (49)-(50)'),
+        ControllerInfo('abs', 'uwv_control.controllers:AdaptiveBackstepping', True, 'abs', 'bs', 'Eqs. (49)-(50)'),
         ControllerInfo('nlpd', 'uwv_control.controllers:NonlinearPD', False, 'anlpd', 'anlpd', 'Eq. (80)'),
-        ControllerInfo('anlpd', 'uwv_control.controllers:NonlinearPD', True, 'anlpd', 'nlpd',
+        ControllerInfo('anlpd', 'uwv_control.controllers:AdaptiveNonlinearPD', True, 'anlpd', 'nlpd',
                        'Eqs. (66)-(67), (70)-(71)'),
     )
 }
@@ -39,17 +49,61 @@ ADAPTIVE: tuple[str, ...] = tuple(n for n, c in REGISTRY.items() if c.uses_distu
 PARTNER: dict[str, str] = {n: c.partner for n, c in REGISTRY.items() if c.partner}
 
 
-def info(name: str) -> ControllerInfo:
-    """The description of a registered law; an unknown name is a ConfigError naming it."""
-    try:
-        return REGISTRY[name]
-    except KeyError:
-        from uwv_dynamics.errors import ConfigError
+def _unknown(spec: str):
+    from uwv_dynamics.errors import ConfigError
 
-        raise ConfigError(f'controller: unknown controller {name!r}; '
-                          f'expected one of {", ".join(CONTROLLERS)}') from None
+    return ConfigError(f'controller: unknown controller {spec!r}; expected one of {", ".join(CONTROLLERS)}, '
+                       f'a name registered in the {ENTRY_POINTS!r} entry points, or module:Class')
+
+
+def _entry_point(spec: str) -> str | None:
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINTS):
+        if ep.name == spec:
+            return ep.value
+    return None
+
+
+def controller_class(spec: str):
+    """The class of a registered name, an entry-point name or ``module:Class``."""
+    from uwv_dynamics.errors import ConfigError
+
+    target = REGISTRY[spec].implementation if spec in REGISTRY else _entry_point(spec) or spec
+    module, sep, attr = target.partition(':')
+    if not sep or not module or not attr:
+        raise _unknown(spec)
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise ConfigError(f'controller: cannot import {module!r} for {spec!r} ({exc}); is it on PYTHONPATH?') from None
+    cls = getattr(mod, attr, None)
+    from .controllers import Controller
+
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ConfigError(f'controller: {target!r} is not a subclass of uwv_control.controllers.Controller')
+    if not cls.NAME:
+        raise ConfigError(f'controller: {target} has no NAME (the key of its gains under controller:)')
+    return cls
+
+
+def info(spec: str) -> ControllerInfo:
+    """The description of a law: a registered one from the table (nothing imported), a
+    plugin from its class. An unknown name is a ConfigError naming the parameter."""
+    if spec in REGISTRY:
+        return REGISTRY[spec]
+    cls = controller_class(spec)
+    doc = (cls.__doc__ or '').strip().splitlines()
+    return ControllerInfo(cls.NAME, spec, bool(cls.USES_DISTURBANCE), cls.OBSERVER_SET, None, doc[0] if doc else '')
 
 
 def observer_set_for(controller: str) -> str:
     """Which observer gain set a run uses: Table 2 (abs) for BS/ABS, Table 4 for NLPD/ANLPD."""
     return info(controller).observer_set
+
+
+def label(spec: str) -> str:
+    """A file-name-safe label of a controller (``my_pid:PidController`` -> ``my_pid.PidController``)."""
+    return spec.replace(':', '.').replace('/', '_')

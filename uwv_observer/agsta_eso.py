@@ -47,19 +47,35 @@ from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.errors import DimensionError
 from uwv_dynamics.kinematics import J
 from uwv_dynamics.model import ModelArrays, earth_fixed_form, unpack_model
+from uwv_dynamics.schema import Spec
 from uwv_dynamics.small import mm, mv
-from uwv_dynamics.validation import as_float, as_vector, check_keys
+from uwv_dynamics.validation import as_vector, check_keys
 
 __all__ = [
     'EsoGains',
     'ObserverGains',
+    'OBSERVER_PARAMS',
     'eso_integrate',
     'GstaEso',
     'AgstaEso',
     'ObserverOutput',
 ]
 
-_GAIN_KEYS = ('Lambda', 'mu1', 'mu2', 'omega', 'varsigma', 'epsilon', 'beta', 'delta', 'k1_init')
+# The constants of one observer gain group (``observer.abs`` = Table 2, ``observer.anlpd`` =
+# Table 4), in EsoGains order, then the sub-step. The tables' "mu" is omega (docs/paper_choices.md).
+OBSERVER_PARAMS: tuple[Spec, ...] = (
+    Spec('Lambda', 'floats', 'Lambda of Eq. (11)', '1/s', minimum=0.0, strict_min=True),
+    Spec('mu1', 'floats', 'GSTA shape constant mu1 of Phi1/Phi2', minimum=0.0),
+    Spec('mu2', 'floats', 'GSTA shape constant mu2 of Phi1/Phi2', minimum=0.0),
+    Spec('omega', 'floats', "adaptation rate of k1, Eq. (47) (the tables' mu)", minimum=0.0, strict_min=True),
+    Spec('varsigma', 'floats', 'varsigma of Eq. (47)', minimum=0.0, strict_min=True),
+    Spec('epsilon', 'floats', 'epsilon of Eq. (48)', minimum=0.0, strict_min=True),
+    Spec('beta', 'floats', 'beta of Eq. (48)', minimum=0.0, strict_min=True),
+    Spec('delta', 'floats', 'real-sliding band delta of Eq. (47)', minimum=0.0, strict_min=True),
+    Spec('k1_init', 'floats', 'initial k1', minimum=0.0),
+    Spec('substep', 'float', 'observer integration sub-step', 's', minimum=0.0, strict_min=True, default=0.001),
+)
+_GAIN_KEYS = tuple(sp.key for sp in OBSERVER_PARAMS if sp.kind == 'floats')
 
 
 class EsoGains(NamedTuple):
@@ -91,12 +107,15 @@ class ObserverGains:
 
     @classmethod
     def from_mapping(cls, d: Mapping[str, Any], where: str, n: int = 6) -> ObserverGains:
+        """Validate a group against OBSERVER_PARAMS (each vector of ``n`` entries)."""
         check_keys(d, _GAIN_KEYS, ('substep',), where)
-        strict = {'Lambda', 'omega', 'varsigma', 'epsilon', 'beta', 'delta'}
         arrays = {}
-        for k in _GAIN_KEYS:
-            arrays[k] = as_vector(d[k], n, f'{where}.{k}', minimum=0.0, strict_min=k in strict)
-        substep = as_float(d.get('substep', 0.001), f'{where}.substep', minimum=0.0, strict_min=True)
+        for sp in OBSERVER_PARAMS:
+            if sp.kind == 'floats':
+                arrays[sp.key] = as_vector(d[sp.key], n, f'{where}.{sp.key}', minimum=sp.minimum,
+                                           strict_min=sp.strict_min)
+        sub = OBSERVER_PARAMS[-1]
+        substep = sub.read(d.get('substep', sub.default), f'{where}.substep')
         return cls(EsoGains(**arrays), substep)
 
     @property

@@ -67,28 +67,48 @@ SCHEMA: dict[str, tuple[Parameter.Type, str]] = {
     'load.floor_depth': (D, 'depth of the pool floor [m]'),
     'load.contact_width': (D, 'depth band over which the block settles on the floor [m]'),
 }
-for _law in ('bs', 'abs'):
-    SCHEMA[f'controller.{_law}.gamma'] = (DA, f'{_law.upper()} Gamma, Eq. (64)' + SIX)
-    SCHEMA[f'controller.{_law}.upsilon'] = (DA, f'{_law.upper()} Upsilon, Eq. (64)' + SIX)
-for _law in ('nlpd', 'anlpd'):
-    for _k, _d in (('b_p', 'b_p of Eq. (70)'), ('d_p', 'd_p of Eq. (70) [m, rad]'), ('mu_p', 'mu_p of Eq. (70)'),
-                   ('b_d', 'b_d of Eq. (71)'), ('d_d', 'd_d of Eq. (71) [m/s, rad/s]'), ('mu_d', 'mu_d of Eq. (71)')):
-        SCHEMA[f'controller.{_law}.{_k}'] = (DA, f'{_law.upper()} {_d}' + SIX)
-for _law, _eq in (('abs', '(50)'), ('anlpd', '(67)')):
-    SCHEMA[f'controller.{_law}.lambda'] = (D, f'adaptation rate of K_hat, Eq. {_eq}')
-    SCHEMA[f'controller.{_law}.K_hat0'] = (D, 'initial K_hat')
-for _set, _table in (('abs', 'Table 2'), ('anlpd', 'Table 4')):
-    for _k, _d in (('Lambda', 'Lambda of Eq. (11)'), ('mu1', 'GSTA shape constant mu1 of Phi1/Phi2'),
-                   ('mu2', 'GSTA shape constant mu2 of Phi1/Phi2'),
-                   ('omega', "adaptation rate of k1, Eq. (47) (the tables' mu)"),
-                   ('varsigma', 'varsigma of Eq. (47)'), ('epsilon', 'epsilon of Eq. (48)'),
-                   ('beta', 'beta of Eq. (48)'), ('delta', 'real-sliding band delta of Eq. (47)'),
-                   ('k1_init', 'initial k1')):
-        SCHEMA[f'observer.{_set}.{_k}'] = (DA, f'{_table}: {_d}' + SIX)
-    SCHEMA[f'observer.{_set}.substep'] = (D, 'observer integration sub-step [s]')
 for _dof in ('x', 'y', 'z', 'phi', 'theta', 'psi'):
     SCHEMA[f'trajectory.{_dof}.times'] = (DA, f'way-point times of {_dof} [s], increasing')
     SCHEMA[f'trajectory.{_dof}.values'] = (DA, f'way-point values of {_dof} [m or rad]')
+
+
+_ROS_TYPE = {'float': D, 'floats': DA, 'str': S, 'strings': SA, 'int': I, 'bool': B}
+
+
+def spec_entries(prefix: str, table) -> dict[str, tuple[Parameter.Type, str]]:
+    """ROS declarations for a table of ``uwv_dynamics.schema.Spec`` under ``prefix``."""
+    return {f'{prefix}.{sp.key}': (_ROS_TYPE[sp.kind], sp.description) for sp in table}
+
+
+def controller_entries(spec: str) -> dict[str, tuple[Parameter.Type, str]]:
+    """The gains of a law (registered or plugin), from its Gains dataclass's field metadata."""
+    from uwv_control.registry import controller_class
+    from uwv_dynamics.schema import specs
+
+    cls = controller_class(spec)
+    return spec_entries(f'controller.{cls.NAME}', [sp for _, sp in specs(cls.Gains)])
+
+
+def observer_entries() -> dict[str, tuple[Parameter.Type, str]]:
+    from uwv_observer.agsta_eso import OBSERVER_PARAMS
+
+    out = {}
+    for group, table in (('abs', 'Table 2'), ('anlpd', 'Table 4')):
+        for name, (ptype, desc) in spec_entries(f'observer.{group}', OBSERVER_PARAMS).items():
+            out[name] = (ptype, f'{table}: {desc}' + (SIX if ptype == DA else ''))
+    return out
+
+
+def full_schema(controller: str | None = None) -> dict[str, tuple[Parameter.Type, str]]:
+    """Every parameter the nodes know: SCHEMA, the observer groups, the gains of the four laws
+    and, for a plugin ``controller``, its gains."""
+    from uwv_control.registry import CONTROLLERS
+
+    out = dict(SCHEMA)
+    out.update(observer_entries())
+    for name in CONTROLLERS + ((controller,) if controller and controller not in CONTROLLERS else ()):
+        out.update(controller_entries(name))
+    return out
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -131,17 +151,26 @@ def declare_controller(node: Node, description: str) -> str:
     return name
 
 
-def declare_groups(node: Node, groups: tuple[str, ...]) -> dict[str, Any]:
-    """Declare every schema parameter under ``groups``; return the values as nested dicts."""
+def declare_groups(node: Node, groups: tuple[str, ...], controller: str | None = None) -> dict[str, Any]:
+    """Declare every schema parameter under ``groups`` (for ``controller`` and ``observer``, the
+    generated entries; ``controller`` adds a plugin's gains); return the values as nested dicts."""
+    schema = dict(SCHEMA)
+    if 'observer' in groups:
+        schema.update(observer_entries())
+    if 'controller' in groups:
+        from uwv_control.registry import CONTROLLERS
+
+        for name in CONTROLLERS + ((controller,) if controller and controller not in CONTROLLERS else ()):
+            schema.update(controller_entries(name))
     flat: dict[str, Any] = {}
-    for name, (ptype, description) in SCHEMA.items():
+    for name, (ptype, description) in schema.items():
         if name.split('.')[0] not in groups:
             continue
         value = declare(node, name, ptype, description)
         if value is not None:
             flat[name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, 'tolist') else value
     overrides = getattr(node, '_parameter_overrides', {})
-    unknown = sorted(k for k in overrides if k.split('.')[0] in groups and k not in SCHEMA and '.' in k)
+    unknown = sorted(k for k in overrides if k.split('.')[0] in groups and k not in schema and '.' in k)
     if unknown:
         raise ConfigError(f'{unknown[0]}: unknown parameter (not in the uwv schema; a typo?)')
     return _nest(flat)

@@ -22,11 +22,13 @@ from uwv_analysis.paper_data import PAPER
 from uwv_analysis.report import KEYS, hold_offsets, paper_markdown
 from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.errors import UWVError
+from uwv_dynamics.paramfile import load_params_file, merge
 
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
 __all__ = ['main', 'paper_rows', 'paper_markdown', 'hold_offsets']
+
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None) -> list[dict]:
     """Run the 12 cases; one dict per case with the metrics and the paper's values."""
@@ -47,12 +49,15 @@ def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='uwv-batch', description=__doc__.split('\n\n')[0])
     p.add_argument('scenario', nargs='?', default='nominal', help='nominal | parametric | load_drop | FILE.yaml')
-    p.add_argument('controller', nargs='?', default='anlpd', help='bs | abs | nlpd | anlpd')
+    p.add_argument('controller', nargs='?', default='anlpd',
+                   help='bs | abs | nlpd | anlpd | a plugin (module:Class or an entry-point name)')
     p.add_argument('--paper', action='store_true', help='run the 12 cases and print Tables 5-8')
     p.add_argument('--json', action='store_true', help='machine-readable output')
     p.add_argument('--seed', type=int, default=None, help='noise seed (default: the scenario file)')
     p.add_argument('--duration', type=float, default=None, help='run length [s] (default: the scenario file)')
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml and gains.yaml')
+    p.add_argument('--params', type=Path, action='append', default=[],
+                   help='one more ROS 2 params file merged over the others (repeatable)')
     return p
 
 
@@ -74,7 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(paper_markdown(rows))
                 print(f'12 runs in {time.perf_counter() - t0:.1f} s', file=sys.stderr)
             return 0
-        case = load_case(args.scenario, args.controller, args.params_dir, duration=args.duration, seed=args.seed)
+        overrides: dict = {}
+        for extra in args.params:
+            overrides = merge(overrides, load_params_file(extra))
+        case = load_case(args.scenario, args.controller, args.params_dir, duration=args.duration, seed=args.seed,
+                         overrides=overrides or None)
         r = run_case(case)
         m = r.metrics()
         if args.json:

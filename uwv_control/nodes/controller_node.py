@@ -28,8 +28,8 @@ class ControllerNode(UwvNode):
 
     def __init__(self) -> None:
         super().__init__(graph.CONTROLLER)
-        name = declare_controller(self, 'bs | abs | nlpd | anlpd')
-        doc = declare_groups(self, ('vehicle', 'controller'))
+        name = declare_controller(self, 'bs | abs | nlpd | anlpd | a plugin, module:Class')
+        doc = declare_groups(self, ('vehicle', 'controller'), controller=name)
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle

@@ -31,7 +31,7 @@ class ObserverNode(UwvNode):
 
     def __init__(self) -> None:
         super().__init__(graph.OBSERVER)
-        ctrl = declare_controller(self, 'bs | abs | nlpd | anlpd (selects the gain set)')
+        ctrl = declare_controller(self, 'bs | abs | nlpd | anlpd | module:Class (selects the gain set)')
         doc = declare_groups(self, ('vehicle', 'observer'))
         nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         obs = sub_mapping(doc, 'observer', '')
