@@ -1,7 +1,7 @@
 # Leonard-like ROV: the nominal model (hat quantities) of observer and controllers, and the
-# plant's model before a scenario perturbs it. Sources: ../shared/reference/vehicle_params.md
+# plant's model before a scenario perturbs it. Sources: docs/reference/vehicle_params.md
 # section 4, with the project's net buoyancy B - W = 11 N and thruster layout Option B
-# (DESIGN.md section 5). Fossen conventions: NED/FRD, magnitudes for added mass and damping.
+# (docs/design.md section 5). Fossen conventions: NED/FRD, magnitudes for added mass and damping.
 /**:
   ros__parameters:
     vehicle:

@@ -1,4 +1,4 @@
-"""The layers of DESIGN.md section 2, checked on the source tree.
+"""The layers of docs/design.md section 2, checked on the source tree.
 
 * No import cycle between the packages (a package's ``nodes`` sub-package is a unit of its
   own: the node layer sits on the ROS layer, which sits on the core).

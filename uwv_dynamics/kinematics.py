@@ -27,7 +27,6 @@ __all__ = [
     'J',
     'J_inv',
     'J_dot',
-    'eta_rate',
     'eta_rate_trig',
     'wrap_angle',
 ]
@@ -166,15 +165,3 @@ def eta_rate_trig(cphi, sphi, cth, sth, cpsi, spsi, nu: np.ndarray, out: np.ndar
     out[3] = p + (sphi * q + cphi * r) * sth / cth
     out[4] = cphi * q - sphi * r
     out[5] = (sphi * q + cphi * r) / cth
-
-
-@jit
-def eta_rate(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """eta_dot = J(eta) nu (paper Eq. 1)."""
-    cth = math.cos(eta[4])
-    check_theta(cth)
-    out = np.empty(6)
-    eta_rate_trig(
-        math.cos(eta[3]), math.sin(eta[3]), cth, math.sin(eta[4]), math.cos(eta[5]), math.sin(eta[5]), nu, out
-    )
-    return out

@@ -1,4 +1,4 @@
-"""The node graph of DESIGN.md section 3: topic names, types, who publishes and who listens."""
+"""The node graph of docs/design.md section 3: topic names, types, who publishes and who listens."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     '/uwv/wrench_cmd': ('geometry_msgs/msg/WrenchStamped', CONTROLLER, (ALLOCATOR, RECORDER)),
     '/uwv/thrusters/cmd': ('sensor_msgs/msg/JointState', ALLOCATOR, (SIM, RECORDER)),
     '/uwv/wrench_allocated': ('geometry_msgs/msg/WrenchStamped', ALLOCATOR, (OBSERVER, RECORDER)),
-    # Added topics (DESIGN.md allows them): the controller's earth-fixed output (for INT),
+    # Added topics (docs/design.md allows them): the controller's earth-fixed output (for INT),
     # and run control.
     '/uwv/controller/tau_eta': ('geometry_msgs/msg/WrenchStamped', CONTROLLER, (RECORDER,)),
     '/uwv/sim/status': ('std_msgs/msg/String', SIM, (TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
@@ -56,10 +56,6 @@ def msg_class(type_name: str):
 
     pkg, _, name = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
-
-
-def published_by(node: str) -> list[str]:
-    return [t for t, (_, pub, _) in TOPICS.items() if pub == node]
 
 
 def subscribers_of(topic: str, with_recorder: bool = True) -> tuple[str, ...]:

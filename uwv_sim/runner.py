@@ -35,7 +35,7 @@ class SimulationError(UWVError, RuntimeError):
 
 @dataclass
 class SimResult:
-    """Time histories of one run; row k is t_k. Units SI, frames as in DESIGN.md."""
+    """Time histories of one run; row k is t_k. Units SI, frames as in docs/design.md."""
 
     scenario: str
     controller: str

@@ -223,11 +223,6 @@ class Case:
     def make_observer(self) -> AgstaEso:
         return AgstaEso(self.observer_gains, self.nominal.packed)
 
-    def with_seed(self, seed: int) -> Case:
-        from dataclasses import replace
-
-        return replace(self, scenario=replace(self.scenario, seed=seed))
-
 
 def load_case(
     scenario: str | Path = 'nominal',

@@ -476,10 +476,3 @@ def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     return _finite(data, topic, 'data')
-
-
-def stamp_of(raw: bytes) -> int:
-    """header.stamp (or Clock.clock): the first two 32-bit fields after the CDR header."""
-    if len(raw) < 12:
-        raise MessageError('message shorter than a stamp')
-    return CdrReader(raw).stamp_ns()

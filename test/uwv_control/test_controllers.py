@@ -59,7 +59,7 @@ def test_nlpd_gains_continuous_at_threshold(b, d, mu):
 
 
 def test_table3_depth_stiffness():
-    """k_p3 = 20 * 0.05^(0.1 - 1) = 296 N/m in the linear region (DESIGN.md section 5)."""
+    """k_p3 = 20 * 0.05^(0.1 - 1) = 296 N/m in the linear region (docs/design.md section 5)."""
     assert nlpd_gain(20.0, 0.05, 0.1, 0.0) == pytest.approx(296.4, abs=0.1)
 
 

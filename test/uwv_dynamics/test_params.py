@@ -44,7 +44,7 @@ def test_missing_key_is_named():
 
 def test_negative_added_mass_that_would_break_spd_is_rejected():
     """M = M_RB + M_A is positive definite for valid parts; a negative added mass (the sign
-    error vehicle_params.md warns of) is rejected before it can break that."""
+    error docs/reference/vehicle_params.md warns of) is rejected before it can break that."""
     d = base()
     d['added_mass'] = [13.0, 23.0, -70.0, 0.45, 0.80, 0.60]
     with pytest.raises(ConfigError, match=r'vehicle\.added_mass: expected every entry >= 0'):

@@ -16,7 +16,7 @@ from uwv_thrusters import (
 
 
 def test_option_b_matrix_matches_reference(thrusters):
-    """vehicle_params.md section 5.2, Option B (rows X Y Z K M N)."""
+    """docs/reference/vehicle_params.md section 5.2, Option B (rows X Y Z K M N)."""
     ref = np.array([
         [1, 1, 0, 0, 0, 0],
         [0, 0, 1, 0, 0, 0],
