@@ -12,15 +12,44 @@ paper's depth-and-yaw experiments).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from uwv_dynamics._jit import jit
+from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.kinematics import J, wrap_angle
 from uwv_dynamics.model import earth_fixed_form, unpack_model
 from uwv_dynamics.small import mtv, mv
 
-__all__ = ['tracking_error', 'backstepping_law', 'nlpd_gain', 'nonlinear_pd_law']
+__all__ = ['tracking_error', 'backstepping_law', 'nlpd_gain', 'nonlinear_pd_law', 'BacksteppingRows', 'NonlinearPDRows']
+
+
+class BacksteppingRows(NamedTuple):
+    """The packed gains of BS/ABS as named rows (``Backstepping._pack`` stacks them)."""
+
+    Gamma: np.ndarray
+    Upsilon: np.ndarray
+
+
+class NonlinearPDRows(NamedTuple):
+    """The packed gains of NLPD/ANLPD as named rows (``NonlinearPD._pack`` stacks them)."""
+
+    b_p: np.ndarray
+    d_p: np.ndarray
+    mu_p: np.ndarray
+    b_d: np.ndarray
+    d_d: np.ndarray
+    mu_d: np.ndarray
+
+
+@jit_inline
+def _bs_rows(G: np.ndarray) -> BacksteppingRows:
+    return BacksteppingRows(G[0], G[1])
+
+
+@jit_inline
+def _nlpd_rows(G: np.ndarray) -> NonlinearPDRows:
+    return NonlinearPDRows(G[0], G[1], G[2], G[3], G[4], G[5])
 
 
 @jit
@@ -60,8 +89,7 @@ def backstepping_law(
     out[0] and tau to out[1]; returns ||e2|| over the controlled DOF (for Eq. 50).
     """
     p = unpack_model(P)
-    Gamma = gains[0]
-    Upsilon = gains[1]
+    Gamma, Upsilon = _bs_rows(gains)
     Jm = J(eta)
     eta_dot = mv(Jm, nu)
     e1 = tracking_error(eta, eta_d)
@@ -112,8 +140,7 @@ def nonlinear_pd_law(
     tau_eta to out[0] and tau to out[1]; returns ||e_dot|| over the controlled DOF (Eq. 67).
     """
     p = unpack_model(P)
-    b_p, d_p, mu_p = gains[0], gains[1], gains[2]
-    b_d, d_d, mu_d = gains[3], gains[4], gains[5]
+    b_p, d_p, mu_p, b_d, d_d, mu_d = _nlpd_rows(gains)
     Jm = J(eta)
     eta_dot = mv(Jm, nu)
     e = tracking_error(eta, eta_d)

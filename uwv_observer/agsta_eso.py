@@ -125,8 +125,13 @@ class ObserverGains:
 
     def k2(self, k1: np.ndarray) -> np.ndarray:
         """Eq. (48)."""
-        g = self.gains
-        return 2.0 * g.epsilon * k1 + g.beta + 4.0 * g.epsilon**2
+        return k2_of(k1, self.gains.epsilon, self.gains.beta)
+
+
+@jit_inline
+def k2_of(k1, epsilon, beta):
+    """k2 = 2 epsilon k1 + beta + 4 epsilon^2, Eq. (48) (scalars or arrays alike)."""
+    return 2.0 * epsilon * k1 + beta + 4.0 * epsilon * epsilon
 
 
 @jit
@@ -165,14 +170,12 @@ def eso_integrate(
             mu2 = g.mu2[i]
             phi1 = mu1 * r * sg + mu2 * st
             phi2 = 0.5 * mu1 * mu1 * sg + 1.5 * mu1 * mu2 * r * sg + mu2 * mu2 * st
-            eps = g.epsilon[i]
-            k2 = 2.0 * eps * kk[i] + g.beta[i] + 4.0 * eps * eps  # (48)
+            k2 = k2_of(kk[i], g.epsilon[i], g.beta[i])  # (48)
             sh[i] += h * (a - kk[i] * phi1 + ch[i])  # (14)
             ch[i] += h * (-k2 * phi2)  # (14)
             if abs(st) >= g.delta[i]:  # (47)
                 kk[i] += h * rate[i]
-    k2_out = 2.0 * g.epsilon * kk + g.beta + 4.0 * g.epsilon * g.epsilon
-    return sh, ch, kk, k2_out
+    return sh, ch, kk, k2_of(kk, g.epsilon, g.beta)
 
 
 class GstaEso:
@@ -295,7 +298,7 @@ def agsta_eso_update(
         S[_SIG_HAT] = sh
         S[_CHI_HAT] = ch
         S[_K1] = kk
-    S[_K2] = 2.0 * g.epsilon * S[_K1] + g.beta + 4.0 * g.epsilon * g.epsilon
+    S[_K2] = k2_of(S[_K1], g.epsilon, g.beta)
     S[_ETA_PREV] = eta
     S[_F_PREV] = F
     S[_SIGMA_PREV] = sigma

@@ -12,6 +12,7 @@ touch-down depth).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from uwv_thrusters.thruster_model import thrust_lag_step, thrust_setpoint
 
 from .scenarios import LoadConfig, NoiseConfig
 
-__all__ = ['Plant', 'SensorNoise', 'load_force', 'plant_advance']
+__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'plant_advance']
 
 
 @jit
@@ -56,31 +57,31 @@ def _plant_rhs(t: float, x: np.ndarray, tau: np.ndarray, p) -> np.ndarray:
 _plant_rk4 = make_rk4(_plant_rhs)
 
 
-@jit
-def plant_advance(
-    x: np.ndarray,
-    f: np.ndarray,
-    f_cmd: np.ndarray,
-    n_sub: int,
-    h: float,
-    P: np.ndarray,
-    B: np.ndarray,
-    f_min: np.ndarray,
-    f_max: np.ndarray,
-    dead_band: float,
-    time_constant: float,
-    load: np.ndarray,
-):
-    """Advance (x, thrust f) in place over n_sub sub-steps of h with the command f_cmd held.
+class ThrusterArrays(NamedTuple):
+    """What the compiled plant needs of the thrusters (from ``ThrusterConfig``)."""
 
-    ``P`` is the packed true-plant model (``VehicleParams.packed``).
+    B: np.ndarray  # (6, n) configuration matrix: body wrench = B f
+    f_min: np.ndarray  # (n,) reverse limits [N]
+    f_max: np.ndarray  # (n,) forward limits [N]
+    dead_band: float  # [N]
+    time_constant: float  # [s] first-order lag
+
+
+@jit
+def plant_advance(x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_sub: int, h: float, P: np.ndarray,
+                  thr: ThrusterArrays, load: np.ndarray) -> None:
+    """Advance (x, thrust f) in place over n_sub RK4 sub-steps of h with the command f_cmd held.
+
+    ``P`` is the packed true-plant model (``VehicleParams.packed``), ``load`` the hanging
+    block ([weight, touch depth, contact width]). The produced thrust is held within each
+    sub-step and then follows the lag.
     """
-    s = thrust_setpoint(f_cmd, f_min, f_max, dead_band)
+    s = thrust_setpoint(f_cmd, thr.f_min, thr.f_max, thr.dead_band)
     p = (unpack_model(P), load)
     for _ in range(n_sub):
-        tau = mv(B, f)
+        tau = mv(thr.B, f)
         x[:] = _plant_rk4(0.0, x, tau, h, p)
-        f[:] = thrust_lag_step(f, s, h, time_constant)
+        f[:] = thrust_lag_step(f, s, h, thr.time_constant)
 
 
 class Plant:
@@ -100,7 +101,8 @@ class Plant:
         self.load = load
         self.plant_step = plant_step
         self._load = load.as_array()
-        self._B = np.ascontiguousarray(thrusters.matrix)
+        self._thr = ThrusterArrays(np.ascontiguousarray(thrusters.matrix), thrusters.force_min, thrusters.force_max,
+                                   float(thrusters.dead_band), float(thrusters.time_constant))
         self.x = np.concatenate([eta0, nu0]).astype(float)
         self.thrust = np.zeros(thrusters.count)
 
@@ -114,21 +116,8 @@ class Plant:
 
     def advance(self, command: np.ndarray, period: float) -> None:
         n_sub = max(1, int(round(period / self.plant_step)))
-        c = self.thrusters
-        plant_advance(
-            self.x,
-            self.thrust,
-            np.ascontiguousarray(command, dtype=float),
-            n_sub,
-            period / n_sub,
-            self.vehicle.packed,
-            self._B,
-            c.force_min,
-            c.force_max,
-            c.dead_band,
-            c.time_constant,
-            self._load,
-        )
+        plant_advance(self.x, self.thrust, np.ascontiguousarray(command, dtype=float), n_sub, period / n_sub,
+                      self.vehicle.packed, self._thr, self._load)
 
     def hanging_weight(self) -> float:
         """The block's weight currently carried by the vehicle [N]."""
