@@ -60,7 +60,8 @@ def main() -> None:
     def rb_wrench_decode():
         m = TS.deserialize_cdr(wrench_raw, 'geometry_msgs/msg/WrenchStamped')
         fo, to = m.wrench.force, m.wrench.torque
-        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, np.array([fo.x, fo.y, fo.z, to.x, to.y, to.z])
+        stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        return stamp, np.array([fo.x, fo.y, fo.z, to.x, to.y, to.z])
 
     def rb_wrench_encode():
         h = Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='world_ned')

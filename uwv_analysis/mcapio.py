@@ -88,3 +88,25 @@ def iter_messages(path) -> tuple[Iterator[tuple[str, int, bytes]], bool]:
         complete = False
     # a chunk cut in the middle raises inside; what came before is kept
     return ((channels.get(cid, ''), t, data) for cid, t, data in out), complete
+
+
+def summary_counts(path) -> dict[str, int] | None:
+    """Messages per topic from the file's own summary section (the MCAP Statistics record),
+    read with the ``mcap`` library; None when the file has no usable summary (a file whose
+    writer was killed has none). ``read_bag`` compares it with what the stream held."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, 'rb') as fh:
+            summary = make_reader(fh).get_summary()
+    except (McapError, OSError, ValueError, EOFError):
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    counts: dict[str, int] = {}
+    for cid, n in summary.statistics.channel_message_counts.items():
+        ch = summary.channels.get(cid)
+        if ch is not None:
+            counts[ch.topic] = counts.get(ch.topic, 0) + int(n)
+    return counts
