@@ -7,8 +7,8 @@ What it guarantees (README, "Reliability"):
 
 * Every argument and the structure of every params file are checked before anything starts;
   a bad one is one line on stderr and exit code 2.
-* The six nodes start as processes of their own (own session: a terminal Ctrl-C reaches only
-  this supervisor). A node that exits non-zero ends the run within seconds: the others are
+* The six nodes start as processes of their own (each in a process group of its own, so a
+  terminal Ctrl-C reaches only this supervisor). A node that exits non-zero ends the run within seconds: the others are
   stopped (SIGTERM, then SIGKILL after 4 s) and the script exits non-zero with the node's own
   error as its last line (exit 2 for a configuration error, 1 otherwise). A node that leaves
   before the run is over (for example a recorder stopped by SIGTERM) is a failure too.
@@ -365,8 +365,12 @@ class Supervisor:
             if nice:
                 cmd = ['nice', '-n', str(nice), *cmd]
             with open(self.logs / f'{name}.log', 'wb') as log:
+                # A process group of its own (a terminal's Ctrl-C reaches only this supervisor), but
+                # not a session of its own: with the kernel's autogroup scheduling every session is
+                # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
+                # (measured: lockstep 3.3x instead of 3.9x real time).
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                                    env=env, cwd=ROOT, start_new_session=True)
+                                                    env=env, cwd=ROOT, process_group=0)
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
 
     def poll(self) -> list[str]:

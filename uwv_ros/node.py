@@ -82,6 +82,8 @@ class UwvNode(Node):
         self._graph_subs: dict[str, object] = {}
         self._announced = False
         self._last_sim_check = 0.0
+        self._sim_seen = False  # the simulator's status publisher has been matched once
+        self._sim_missing_since: float | None = None
         self.ready: set[str] = set()  # nodes that announced themselves
         self.drained: dict[str, dict[str, int]] = {}  # node -> its published counts
         self._drain_start: float | None = None
@@ -199,9 +201,15 @@ class UwvNode(Node):
             now = time.monotonic()
             if now - self._last_sim_check > 0.5:
                 self._last_sim_check = now
-                if self._status_sub.get_publisher_count() == 0:
-                    self.get_logger().warning('the simulator is gone; ending')
-                    self.on_done()
+                if self._status_sub.get_publisher_count() > 0:
+                    self._sim_seen, self._sim_missing_since = True, None
+                elif self._sim_seen:
+                    # gone only when missed for a whole second (not one unlucky look)
+                    if self._sim_missing_since is None:
+                        self._sim_missing_since = now
+                    elif now - self._sim_missing_since >= 1.0:
+                        self.get_logger().warning('the simulator is gone; ending')
+                        self.on_done()
 
     def close(self) -> None:
         """Called once before the node is destroyed (flush files); reports the counts."""
