@@ -30,7 +30,7 @@ import yaml
 from uwv_dynamics.errors import UWVError
 from uwv_wire import cdr
 
-from .metrics import T1, T2, integral_abs, rmse, wrap_error
+from .metrics import T1, T2, estimation_metrics, integral_abs, rmse, wrap_error
 
 __all__ = ['BagError', 'BagRun', 'read_bag', 'TOPICS']
 
@@ -38,7 +38,8 @@ UNSTAMPED = {'/uwv/observer/gains'}  # no header: aligned by order
 STATUS = '/uwv/sim/status'
 # Topics the simulator publishes once per step (whatever the mode); in lockstep every other
 # per-step topic has one message per step too.
-SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrusters/state')
+SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrusters/state',
+                   '/uwv/ground_truth/disturbance')
 
 
 class BagError(UWVError, RuntimeError):
@@ -84,6 +85,7 @@ TOPICS: dict[str, tuple[str, Callable, int | None]] = {
     '/uwv/wrench_cmd': ('tau', _wrench, None),
     '/uwv/wrench_allocated': ('tau_alloc', _wrench, None),
     '/uwv/disturbance_estimate': ('d_hat_force', _wrench, None),
+    '/uwv/ground_truth/disturbance': ('d_true_force', _wrench, None),
     '/uwv/thrusters/cmd': ('f_cmd', _efforts, None),
     '/uwv/thrusters/state': ('f_thrust', _efforts, None),
     '/uwv/observer/gains': ('gains', _gains, None),
@@ -191,6 +193,10 @@ class BagRun:
             period = float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.01
             out['int_z'] = integral_abs(self.t[ok], self.tau_eta[ok, 2], t1, t2, period)
             out['int_psi'] = integral_abs(self.t[ok], self.tau_eta[ok, 5], t1, t2, period)
+        if self.has('d_hat_force', 'd_true_force'):
+            out.update(estimation_metrics(self.t, self.series['d_hat_force'], self.series['d_true_force'], t1))
+        else:
+            out.update(est_rmse_z_n=math.nan, est_rmse_psi_nm=math.nan)
         return out
 
 

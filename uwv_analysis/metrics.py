@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-__all__ = ['T1', 'T2', 'rmse', 'integral_abs', 'wrap_error', 'tracking_metrics']
+__all__ = ['T1', 'T2', 'rmse', 'integral_abs', 'wrap_error', 'tracking_metrics', 'estimation_metrics']
 
 T1 = 3.0  # [s] Eq. (82)
 T2 = 50.0  # [s]
@@ -67,3 +67,17 @@ def tracking_metrics(
         'int_z': integral_abs(t, tau_eta[:, 2], t1, t2),
         'int_psi': integral_abs(t, tau_eta[:, 5], t1, t2),
     }
+
+
+def estimation_metrics(t: np.ndarray, d_hat_force: np.ndarray, d_true_force: np.ndarray,
+                       t_from: float = T1) -> dict[str, float]:
+    """The observer's estimation error, which no pool experiment can measure: RMSE of
+    M_eta d_hat - M_eta d (both earth-fixed forces, /uwv/disturbance_estimate against
+    /uwv/ground_truth/disturbance) for z [N] and psi [N m], from ``t_from`` on (the observer's
+    start-up transient excluded, as the INT window of Eq. 82 excludes it). NaN rows are skipped."""
+    out = {}
+    s = np.asarray(t) >= t_from
+    for key, i in (('est_rmse_z_n', 2), ('est_rmse_psi_nm', 5)):
+        e = np.asarray(d_hat_force)[s, i] - np.asarray(d_true_force)[s, i]
+        out[key] = rmse(e[np.isfinite(e)])
+    return out

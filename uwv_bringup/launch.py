@@ -77,7 +77,7 @@ options:
   --bag DIR            bag folder to create (default bags/<scenario>_<controller>_<UTC time>)
   --timeout S          lockstep: wall seconds to wait for a thruster command (default 5)
   --command-timeout S  realtime failsafe: seconds without a command before the thrusters stop
-                       (default 0.1)
+                       (default 0.25)
   --params FILE        one more ROS 2 params file, read after the others (repeatable), e.g.
                        a plugin controller's gains
   -h, --help           this text

@@ -18,6 +18,7 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     '/uwv/odom': ('nav_msgs/msg/Odometry', SIM, (OBSERVER, CONTROLLER, RECORDER)),
     '/uwv/ground_truth/odom': ('nav_msgs/msg/Odometry', SIM, (RECORDER,)),
     '/uwv/thrusters/state': ('sensor_msgs/msg/JointState', SIM, (RECORDER,)),
+    '/uwv/ground_truth/disturbance': ('geometry_msgs/msg/WrenchStamped', SIM, (RECORDER,)),
     '/uwv/reference': ('trajectory_msgs/msg/MultiDOFJointTrajectory', TRAJECTORY, (CONTROLLER, RECORDER)),
     '/uwv/disturbance_estimate': ('geometry_msgs/msg/WrenchStamped', OBSERVER, (CONTROLLER, RECORDER)),
     '/uwv/observer/gains': ('std_msgs/msg/Float64MultiArray', OBSERVER, (RECORDER,)),

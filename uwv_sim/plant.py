@@ -18,15 +18,22 @@ import numpy as np
 
 from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.integrators import make_rk4
-from uwv_dynamics.kinematics import wrap_angle
-from uwv_dynamics.model import VehicleParams, state_derivative, unpack_model
+from uwv_dynamics.kinematics import J, J_dot, wrap_angle
+from uwv_dynamics.model import (
+    VehicleParams,
+    body_acceleration,
+    earth_fixed_form,
+    regular_form,
+    state_derivative,
+    unpack_model,
+)
 from uwv_dynamics.small import mv
 from uwv_thrusters.allocation import ThrusterConfig
 from uwv_thrusters.thruster_model import thrust_lag_step, thrust_setpoint
 
 from .scenarios import LoadConfig, NoiseConfig
 
-__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'plant_advance']
+__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'plant_advance', 'true_disturbance_force']
 
 
 @jit
@@ -84,6 +91,32 @@ def plant_advance(x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_sub: int, h
         f[:] = thrust_lag_step(f, s, h, thr.time_constant)
 
 
+@jit
+def true_disturbance_force(x: np.ndarray, tau_true: np.ndarray, tau_model: np.ndarray, P_true: np.ndarray,
+                           P_nominal: np.ndarray) -> np.ndarray:
+    """M_eta_hat d: the true lumped disturbance of paper Eq. (9), as a force (earth-fixed).
+
+    Eq. (9) with the nominal model: zeta2_dot = F_bar_hat + G_hat tau_eta + d, so
+        d = eta_ddot_true - F_bar_hat(eta, nu) - J M_hat^-1 tau_model,
+    with eta_ddot_true = J nu_dot_true + J_dot nu, nu_dot_true from the true plant under the
+    wrench that really acts (``tau_true``: the produced thrust and the hanging load), and
+    ``tau_model`` the body wrench the observer is told (the allocator's output). So d holds
+    everything the nominal model leaves out: buoyancy and damping mismatch, the load, the
+    thrusters' lag, dead band and limits. Expressed as M_eta_hat d, the quantity and frame of
+    /uwv/disturbance_estimate.
+    """
+    eta = x[:6].copy()
+    nu = x[6:].copy()
+    nu_dot = body_acceleration(eta, nu, tau_true, unpack_model(P_true))
+    Jm = J(eta)
+    eta_ddot = mv(Jm, nu_dot) + mv(J_dot(eta, nu), nu)
+    pn = unpack_model(P_nominal)
+    F_bar, _G = regular_form(eta, nu, pn)
+    d = eta_ddot - F_bar - mv(Jm, mv(pn.M_inv, tau_model))
+    M_eta = earth_fixed_form(eta, nu, pn)[0]
+    return mv(M_eta, d)
+
+
 class Plant:
     """The true vehicle with its thrusters and load; ``advance(command, T)`` integrates."""
 
@@ -118,6 +151,13 @@ class Plant:
         n_sub = max(1, int(round(period / self.plant_step)))
         plant_advance(self.x, self.thrust, np.ascontiguousarray(command, dtype=float), n_sub, period / n_sub,
                       self.vehicle.packed, self._thr, self._load)
+
+    def disturbance_force(self, tau_model: np.ndarray, nominal: VehicleParams) -> np.ndarray:
+        """M_eta_hat d at the current state (see :func:`true_disturbance_force`): the produced
+        thrust and the load act on the true plant; ``tau_model`` is what the observer is told."""
+        tau_true = self._thr.B @ self.thrust + load_force(self.x, self._load)
+        return true_disturbance_force(self.x, tau_true, np.ascontiguousarray(tau_model, dtype=float),
+                                      self.vehicle.packed, nominal.packed)
 
     def hanging_weight(self) -> float:
         """The block's weight currently carried by the vehicle [N]."""

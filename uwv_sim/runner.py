@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uwv_analysis.metrics import T1, T2, tracking_metrics
+from uwv_analysis.metrics import T1, T2, estimation_metrics, tracking_metrics
 from uwv_dynamics.errors import UWVError
 from uwv_thrusters.allocation import Allocator
 
@@ -54,6 +54,7 @@ class SimResult:
     f_thrust: np.ndarray  # (N, n) thrust produced at t_k
     d_hat: np.ndarray  # (N, 6) chi_hat, acceleration
     d_hat_force: np.ndarray  # (N, 6) M_eta d_hat [N, N m]
+    d_true_force: np.ndarray  # (N, 6) M_eta_hat d, the true disturbance of Eq. (9) [N, N m]
     k1: np.ndarray  # (N, 6)
     k2: np.ndarray  # (N, 6)
     wall_time: float = 0.0
@@ -64,8 +65,11 @@ class SimResult:
         return self.x_true[:, :6]
 
     def metrics(self, t1: float = T1, t2: float = T2) -> dict[str, float]:
-        """RMSE_z [m], RMSE_psi [deg], INT_z [N s], INT_psi [N m s] (paper Sec. 5.3)."""
-        return tracking_metrics(self.t, self.eta_true, self.eta_d, self.tau_eta, t1, t2)
+        """RMSE_z [m], RMSE_psi [deg], INT_z [N s], INT_psi [N m s] (paper Sec. 5.3), and the
+        observer's estimation error est_rmse_z_n [N], est_rmse_psi_nm [N m] from t1 on."""
+        out = tracking_metrics(self.t, self.eta_true, self.eta_d, self.tau_eta, t1, t2)
+        out.update(estimation_metrics(self.t, self.d_hat_force, self.d_true_force, t1))
+        return out
 
     @property
     def realtime_factor(self) -> float:
@@ -94,7 +98,7 @@ def run_case(case: Case) -> SimResult:
         for name, width in (
             ('x_true', 12), ('eta_meas', 6), ('nu_meas', 6), ('tau_eta', 6), ('tau', 6),
             ('tau_alloc', 6), ('f_cmd', nthr), ('f_thrust', nthr), ('d_hat', 6),
-            ('d_hat_force', 6), ('k1', 6), ('k2', 6),
+            ('d_hat_force', 6), ('d_true_force', 6), ('k1', 6), ('k2', 6),
         )
     }
     tau_applied = np.zeros(6)
@@ -103,6 +107,7 @@ def run_case(case: Case) -> SimResult:
         x = plant.x.copy()
         rec['x_true'][k] = x
         rec['f_thrust'][k] = plant.thrust
+        rec['d_true_force'][k] = plant.disturbance_force(tau_applied, case.nominal)
         eta_m, nu_m = noise.measure(x)
         obs = observer.update(eta_m, nu_m, tau_applied, T)
         out = controller.step(eta_m, nu_m, eta_d[k], deta_d[k], ddeta_d[k], obs.d_hat, T)

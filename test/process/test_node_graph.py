@@ -32,6 +32,7 @@ DESIGN_TOPICS = {
     '/uwv/thrusters/cmd': 'sensor_msgs/msg/JointState',
     '/uwv/wrench_allocated': 'geometry_msgs/msg/WrenchStamped',
     '/uwv/thrusters/state': 'sensor_msgs/msg/JointState',
+    '/uwv/ground_truth/disturbance': 'geometry_msgs/msg/WrenchStamped',
 }
 DURATION = 3.0
 
@@ -118,8 +119,10 @@ def test_ros_run_equals_in_process_run(two_runs):
     dz = np.abs(b.eta_true[:, 2] - r.eta_true[:, 2]).max()
     dpsi = np.abs(b.eta_true[:, 5] - r.eta_true[:, 5]).max()
     assert dz <= 1e-6 and dpsi <= 1e-6, (dz, dpsi)
+    # the true disturbance the simulator publishes is the in-process one
+    np.testing.assert_allclose(b.series['d_true_force'], r.d_true_force, rtol=0, atol=1e-9)
     for k, v in b.metrics().items():
-        assert v == pytest.approx(r.metrics()[k], rel=1e-6, abs=1e-12)
+        assert v == pytest.approx(r.metrics()[k], rel=1e-6, abs=1e-12, nan_ok=True)
 
 
 def test_two_ros_runs_record_identical_data(two_runs):
@@ -290,7 +293,7 @@ def test_uwv_analyze_metrics_equal_in_process(two_runs):
     assert row['scenario'] == 'nominal' and row['controller'] == 'anlpd'
     ref = run_case(load_case('nominal', 'anlpd', duration=DURATION, seed=7)).metrics()
     for k, v in ref.items():
-        assert row[k] == pytest.approx(v, rel=1e-6, abs=1e-12), k
+        assert row[k] == pytest.approx(v, rel=1e-6, abs=1e-12, nan_ok=True), k  # est_*: NaN for a 3 s run
 
 
 def test_figures_from_a_short_run(two_runs, tmp_path):

@@ -1,7 +1,8 @@
 """``uwv-sim``: the plant simulator node.
 
 It integrates the scenario's true plant (thrusters, hanging load, sensor noise) and publishes
-``/clock``, ``/uwv/odom`` (measured), ``/uwv/ground_truth/odom`` and ``/uwv/thrusters/state``.
+``/clock``, ``/uwv/odom`` (measured), ``/uwv/ground_truth/odom``, ``/uwv/thrusters/state`` and
+``/uwv/ground_truth/disturbance`` (the true lumped disturbance of Eq. 9 as M_eta_hat d).
 
 Lockstep (``mode:=lockstep``, the default): step k publishes t_k, then waits for the
 ``/uwv/thrusters/cmd`` stamped t_k, applies it over [t_k, t_k+1) and publishes step k+1. A
@@ -51,7 +52,8 @@ class SimNode(UwvNode):
                                      'wall seconds to wait for every node to be ready', 120.0)
         self.command_timeout = declare(self, 'command_timeout', Parameter.Type.DOUBLE,
                                        'realtime failsafe: wall seconds without a thruster command '
-                                       'before every thruster is stopped', 0.1)
+                                       'before every thruster is stopped (an ESC timeout: 0.1-0.3 s, '
+                                       'docs/reference/realism_sources.md)', 0.25)
         for name in ('timeout', 'start_timeout', 'command_timeout'):
             value = getattr(self, name)
             if not (value > 0.0 and value < float('inf')):
@@ -62,6 +64,7 @@ class SimNode(UwvNode):
         groups = ('scenario', 'trajectory', 'noise', 'plant', 'load')
         sc = Scenario.from_mapping({k: doc[k] for k in groups if k in doc})
         self.scenario = sc
+        self.nominal = nominal
         self.plant = Plant(sc.plant.apply(nominal), self.thrusters, sc.load, sc.plant_step, sc.initial_eta,
                            sc.initial_nu)
         self.noise = SensorNoise(sc.noise, sc.seed)
@@ -76,6 +79,7 @@ class SimNode(UwvNode):
         self.pub_odom = self.graph_publisher('/uwv/odom')
         self.pub_truth = self.graph_publisher('/uwv/ground_truth/odom')
         self.pub_thrust = self.graph_publisher('/uwv/thrusters/state')
+        self.pub_dist = self.graph_publisher('/uwv/ground_truth/disturbance')
         self.pub_status = self.graph_publisher('/uwv/sim/status')
         self.graph_subscription('/uwv/thrusters/cmd', self.on_cmd, raw=True)
 
@@ -85,6 +89,8 @@ class SimNode(UwvNode):
         self.t_wait = 0.0
         self.latest_cmd = np.zeros(self.thrusters.count)
         self.stopped = np.zeros(self.thrusters.count)  # the failsafe's command
+        self.applied = np.zeros(self.thrusters.count)  # the command applied over the last period
+        self._B = np.ascontiguousarray(self.thrusters.matrix)
         self.sent_wall: dict[int, float] = {}
         self.delays: list[float] = []
         self.wall_run = 0.0
@@ -108,10 +114,15 @@ class SimNode(UwvNode):
         self.pub_clock.publish(cdr.write_clock(ns))
         self.pub_truth.publish(cdr.write_odometry(ns, x[:6], x[6:]))
         self.pub_thrust.publish(cdr.write_joint_efforts(ns, self.thrusters.names, self.plant.thrust))
+        # the true disturbance at t_k, against the wrench the observer is told for it (the
+        # command applied over [t_k-1, t_k), as allocated)
+        force = self.plant.disturbance_force(self._B @ self.applied, self.nominal)
+        self.pub_dist.publish(cdr.write_wrench(ns, force, 'world_ned'))
         self.t_wait = time.monotonic()
 
     def advance(self, command: np.ndarray) -> None:
         self.plant.advance(command, self.scenario.control_period)
+        self.applied = command
         self.k += 1
         if not np.all(np.isfinite(self.plant.x)):
             self.fail(f'the plant state became non-finite at t = {self.k * self.scenario.control_period:.3f} s', 4)
