@@ -11,7 +11,7 @@ from uwv_control.registry import CONTROLLERS
 
 from .paper_data import PAPER, PAPER_INT_RATIOS
 
-__all__ = ['KEYS', 'SCENARIOS', 'hold_offsets', 'paper_markdown']
+__all__ = ['KEYS', 'SCENARIOS', 'hold_offsets', 'paper_markdown', 'aggregate_seeds', 'orderings']
 
 KEYS = ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi')
 SCENARIOS = tuple(PAPER)  # the paper's three experiments, in its order
@@ -61,6 +61,9 @@ def paper_markdown(rows: list[dict]) -> str:
                 for k in keys:
                     if r is None:
                         cells.append('n/a')
+                    elif 'spread' in r:  # several seeds: median [min-max] / paper
+                        lo, hi = r['spread'][k]
+                        cells.append(f'{_fmt(r[k], k)} [{_fmt(lo, k)}-{_fmt(hi, k)}] / {_fmt(r["paper"][k], k)}')
                     else:
                         cells.append(f'{_fmt(r[k], k)} / {_fmt(r["paper"][k], k)}')
             out.append(f'| {scen} | ' + ' | '.join(cells) + ' |')
@@ -86,4 +89,47 @@ def paper_markdown(rows: list[dict]) -> str:
             for c in CONTROLLERS
         ]
         out.append(f'| {scen} | ' + ' | '.join(cells) + ' |')
+    if any('spread' in r for r in rows):
+        out.append('')
+        out.append(f'**Over {rows[0]["seeds"]} seeds** (cells are median [min-max]; the holds are medians)\n')
+        out.extend(f'- {line}' for line in orderings_from(rows))
     return '\n'.join(out) + '\n'
+
+
+def aggregate_seeds(rows: list[dict]) -> list[dict]:
+    """One row per (scenario, controller): the median over seeds of every number, with
+    ``spread[key] = (min, max)`` for the four paper metrics and ``runs`` the per-seed rows."""
+    import numpy as np
+
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r['scenario'], r['controller']), []).append(r)
+    out = []
+    for (scen, ctrl), rs in groups.items():
+        agg = {'scenario': scen, 'controller': ctrl, 'paper': rs[0]['paper'], 'seeds': len(rs), 'runs': rs}
+        for k, v in rs[0].items():
+            if isinstance(v, float):
+                agg[k] = float(np.median([r[k] for r in rs]))
+        agg['spread'] = {k: (min(r[k] for r in rs), max(r[k] for r in rs)) for k in KEYS}
+        out.append(agg)
+    return out
+
+
+def orderings(rows: list[dict]) -> dict[tuple[str, str, str], tuple[int, int]]:
+    """(scenario, adaptive, partner) -> (seeds in which RMSE_z(adaptive) < RMSE_z(partner), seeds)."""
+    by: dict[tuple[str, str, int], float] = {(r['scenario'], r['controller'], r['seed']): r['rmse_z_m'] for r in rows}
+    out = {}
+    for scen in SCENARIOS:
+        for ada, base in (('abs', 'bs'), ('anlpd', 'nlpd')):
+            seeds = sorted({s for (sc, c, s) in by if sc == scen and c == ada} & {s for (sc, c, s) in by
+                                                                                if sc == scen and c == base})
+            if seeds:
+                wins = sum(by[(scen, ada, s)] < by[(scen, base, s)] for s in seeds)
+                out[(scen, ada, base)] = (wins, len(seeds))
+    return out
+
+
+def orderings_from(aggregated: list[dict]) -> list[str]:
+    runs = [r for a in aggregated for r in a.get('runs', [])]
+    return [f'{scen}: RMSE_z({ada.upper()}) < RMSE_z({base.upper()}) in {w} of {n} seeds'
+            for (scen, ada, base), (w, n) in orderings(runs).items()]

@@ -1,12 +1,15 @@
 """``uwv-batch``: closed-loop runs in process, their metrics, and the paper's Tables 5-8.
 
     uwv-batch [SCENARIO] [CONTROLLER] [--seed N] [--duration S] [--json]
-    uwv-batch --paper [--json] [--seed N]
+    uwv-batch --paper [--json] [--seed N | --seeds A-B]
 
 SCENARIO is nominal, parametric, load_drop or a params file; CONTROLLER is bs, abs, nlpd or
 anlpd. ``--paper`` runs the 3 x 4 cases and prints the analog of Tables 5-8 beside the
 paper's values (Markdown), or with ``--json`` a list of objects with the keys scenario,
-controller, rmse_z_m, rmse_psi_deg, int_z, int_psi.
+controller, seed, rmse_z_m, rmse_psi_deg, int_z, int_psi and the observer's estimation error
+est_rmse_z_n, est_rmse_psi_nm. ``--seeds A-B`` (or ``1,4,7``) runs the 12 cases for every seed:
+``--json`` gives one object per scenario x controller x seed, the Markdown the median over
+seeds with the spread (min-max) and how often each adaptive law beats its partner.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from uwv_analysis.paper_data import PAPER
-from uwv_analysis.report import KEYS, hold_offsets, paper_markdown
+from uwv_analysis.report import KEYS, aggregate_seeds, hold_offsets, paper_markdown
 from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.errors import UWVError
 from uwv_dynamics.paramfile import load_params_file, merge
@@ -30,14 +33,38 @@ from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 __all__ = ['main', 'paper_rows', 'paper_markdown', 'hold_offsets']
 
 
-def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None) -> list[dict]:
-    """Run the 12 cases; one dict per case with the metrics and the paper's values."""
+def parse_seeds(text: str) -> list[int]:
+    """'1-10' -> [1, ..., 10]; '1,4,7' -> [1, 4, 7]; a bad one is a ConfigError naming --seeds."""
+    import re
+
+    from uwv_dynamics.errors import ConfigError
+
+    m = re.fullmatch(r'(\d+)-(\d+)', text.strip())
+    if m and int(m.group(1)) <= int(m.group(2)):
+        return list(range(int(m.group(1)), int(m.group(2)) + 1))
+    if re.fullmatch(r'\d+(,\d+)*', text.strip()):
+        return [int(s) for s in text.split(',')]
+    raise ConfigError(f'--seeds: expected A-B (A <= B) or a comma-separated list of integers >= 0, got {text!r}')
+
+
+def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
+               seeds: list[int] | None = None) -> list[dict]:
+    """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
+    the metrics and the paper's values."""
+    rows = []
+    for s in (seeds if seeds else [seed]):
+        rows += _paper_rows_one(s, params_dir, progress)
+    return rows
+
+
+def _paper_rows_one(seed: int | None, params_dir: Path, progress) -> list[dict]:
     rows = []
     for scen in SCENARIOS:
         for ctrl in CONTROLLERS:
-            r = run_case(load_case(scen, ctrl, params_dir, seed=seed))
+            case = load_case(scen, ctrl, params_dir, seed=seed)
+            r = run_case(case)
             m = r.metrics()
-            row = {'scenario': scen, 'controller': ctrl, **m, **hold_offsets(r)}
+            row = {'scenario': scen, 'controller': ctrl, 'seed': case.scenario.seed, **m, **hold_offsets(r)}
             row['paper'] = dict(zip(KEYS, PAPER[scen][ctrl]))
             row['realtime_factor'] = r.realtime_factor
             rows.append(row)
@@ -54,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--paper', action='store_true', help='run the 12 cases and print Tables 5-8')
     p.add_argument('--json', action='store_true', help='machine-readable output')
     p.add_argument('--seed', type=int, default=None, help='noise seed (default: the scenario file)')
+    p.add_argument('--seeds', default=None, help='with --paper: seeds A-B or a list 1,4,7 (median and spread)')
     p.add_argument('--duration', type=float, default=None, help='run length [s] (default: the scenario file)')
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml and gains.yaml')
     p.add_argument('--params', type=Path, action='append', default=[],
@@ -72,12 +100,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                       f'RMSE_psi {row["rmse_psi_deg"]:.4f} deg  ({row["realtime_factor"]:.0f}x real time)',
                       file=sys.stderr, flush=True)
 
-            rows = paper_rows(args.seed, args.params_dir, progress)
+            seeds = parse_seeds(args.seeds) if args.seeds is not None else None
+            rows = paper_rows(args.seed, args.params_dir, progress, seeds)
+            keys = ('scenario', 'controller', 'seed') + KEYS + ('est_rmse_z_n', 'est_rmse_psi_nm',
+                                                                 'hold_offset_z_m', 'final_offset_z_m')
             if args.json:
-                print(json.dumps([{k: r[k] for k in ('scenario', 'controller') + KEYS} for r in rows], indent=2))
+                print(json.dumps([{k: r[k] for k in keys} for r in rows], indent=2))
             else:
-                print(paper_markdown(rows))
-                print(f'12 runs in {time.perf_counter() - t0:.1f} s', file=sys.stderr)
+                print(paper_markdown(aggregate_seeds(rows) if seeds and len(seeds) > 1 else rows))
+                print(f'{len(rows)} runs in {time.perf_counter() - t0:.1f} s', file=sys.stderr)
             return 0
         overrides: dict = {}
         for extra in args.params:

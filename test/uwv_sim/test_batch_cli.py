@@ -31,3 +31,32 @@ def test_bad_arguments_one_line_error(args, text):
     assert text in out.stderr
     assert 'Traceback' not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_paper_over_seeds_json_has_one_object_per_case_and_seed():
+    out = run('--paper', '--seeds', '2-3', '--json', timeout=600)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert len(rows) == 24
+    scenarios, controllers = ('nominal', 'parametric', 'load_drop'), ('bs', 'abs', 'nlpd', 'anlpd')
+    assert {(r['scenario'], r['controller'], r['seed']) for r in rows} == {
+        (s, c, k) for s in scenarios for c in controllers for k in (2, 3)}
+    for r in rows:
+        assert set(r) >= {'rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi', 'est_rmse_z_n', 'est_rmse_psi_nm'}
+    a = {(r['scenario'], r['controller'], r['seed']): r['rmse_z_m'] for r in rows}
+    assert a[('parametric', 'bs', 2)] != a[('parametric', 'bs', 3)]  # the seed reaches the noise
+
+
+def test_seeds_median_matches_the_runs():
+    from uwv_analysis.report import aggregate_seeds
+
+    rows = [{'scenario': 'nominal', 'controller': 'bs', 'seed': s, 'paper': {}, 'rmse_z_m': v, 'rmse_psi_deg': v,
+             'int_z': v, 'int_psi': v} for s, v in ((1, 1.0), (2, 5.0), (3, 2.0))]
+    (agg,) = aggregate_seeds(rows)
+    assert agg['rmse_z_m'] == 2.0 and agg['spread']['int_z'] == (1.0, 5.0) and agg['seeds'] == 3
+
+
+@pytest.mark.parametrize('text', ['3-1', 'a-b', '1,,2', ''])
+def test_bad_seeds_are_one_line_errors(text):
+    out = run('--paper', '--seeds', text)
+    assert out.returncode == 2 and '--seeds: expected' in out.stderr and 'Traceback' not in out.stderr
