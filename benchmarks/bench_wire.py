@@ -10,6 +10,11 @@ decodes and encodes a known number of each type (counted from the nodes), so the
 per step with rosbags is compared with the time of one step of the pipeline (measured by
 bench_pipeline.py: about 1600 us at 620 steps/s), which decides whether the nodes may use the
 library (issue 8: unless the pipeline is more than 5 % slower for it).
+
+The whole pipeline with the library instead (``UWV_WIRE=rosbags`` selects uwv_wire.typestore
+in every node): ``UWV_WIRE=rosbags scripts/run_scenario.sh`` against the default, alternating.
+Measured 2026-12-14 on this 2-core machine, 60 s nominal ANLPD: 3.90x and 3.72x real time
+with uwv_wire.cdr, 3.07x and 2.94x with rosbags: 21 % slower, so the nodes keep uwv_wire.cdr.
 """
 
 from __future__ import annotations

@@ -476,3 +476,8 @@ def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     return _finite(data, topic, 'data')
+
+
+def clock_ns(raw: bytes) -> int:
+    """The stamp of a serialised rosgraph_msgs/Clock."""
+    return CdrReader(raw).stamp_ns()

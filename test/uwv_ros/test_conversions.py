@@ -138,3 +138,33 @@ def test_writers_produce_what_rclpy_reads(rng):
         m = deserialize_message(cdr.write_gains(g), Float64MultiArray)
         np.testing.assert_array_equal(np.asarray(m.data), g)
         assert [d.label for d in m.layout.dim] == ['k1_k2', 'dof']
+
+
+def test_our_codec_and_rosbags_typestore_give_identical_bytes_and_numbers():
+    """uwv_wire.cdr (the nodes' default) against uwv_wire.typestore (rosbags' generic
+    serialisation, UWV_WIRE=rosbags): the same bytes written, the same numbers read."""
+    from uwv_wire import typestore as ts
+
+    rng = np.random.default_rng(4)
+    names = ['H1', 'H2', 'H3', 'V1', 'V2', 'V3']
+    for _ in range(100):
+        ns = int(rng.integers(0, 10**12))
+        eta = np.concatenate([rng.normal(size=3), rng.uniform(-1, 1, 3)])
+        nu = rng.normal(size=6)
+        for name, args in (('write_odometry', (ns, eta, nu)), ('write_wrench', (ns, nu, 'world_ned')),
+                           ('write_joint_efforts', (ns, names, nu)), ('write_clock', (ns,)),
+                           ('write_reference', (ns, eta, nu, -nu)), ('write_gains', (rng.normal(size=12),))):
+            assert getattr(cdr, name)(*args) == getattr(ts, name)(*args), name
+        for reader, raw in ((cdr.odometry, cdr.write_odometry(ns, eta, nu)),
+                            (cdr.reference, cdr.write_reference(ns, eta, nu, -nu))):
+            for a, b in zip(reader(raw), getattr(ts, reader.__name__)(raw)):
+                np.testing.assert_array_equal(a, b)
+        raw = cdr.write_wrench(ns, nu, 'base_link_frd')
+        assert cdr.wrench_stamped(raw, 't')[0] == ts.wrench_stamped(raw, 't')[0]
+        np.testing.assert_array_equal(cdr.joint_efforts(cdr.write_joint_efforts(ns, names, nu), 6, 't')[1],
+                                      ts.joint_efforts(cdr.write_joint_efforts(ns, names, nu), 6, 't')[1])
+        assert ts.clock_ns(cdr.write_clock(ns)) == cdr.clock_ns(cdr.write_clock(ns)) == ns
+    bad = cdr.write_wrench(1, [0, 0, float('nan'), 0, 0, 0], 'w')
+    for mod in (cdr, ts):
+        with pytest.raises(cdr.MessageError, match='non-finite'):
+            mod.wrench_stamped(bad, '/uwv/wrench_cmd')

@@ -23,7 +23,7 @@ from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_controller, declare_groups
-from uwv_wire import cdr
+from uwv_wire.codec import wire as cdr
 
 
 class ObserverNode(UwvNode):

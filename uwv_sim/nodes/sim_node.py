@@ -35,7 +35,7 @@ from uwv_ros.params import declare, declare_groups
 from uwv_sim.plant import Plant, SensorNoise
 from uwv_sim.scenarios import Scenario
 from uwv_thrusters.allocation import ThrusterConfig
-from uwv_wire import cdr
+from uwv_wire.codec import wire as cdr
 
 
 class SimNode(UwvNode):

@@ -11,7 +11,7 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_groups
 from uwv_sim.trajectory import Trajectory
-from uwv_wire import cdr
+from uwv_wire.codec import wire as cdr
 
 
 class TrajectoryNode(UwvNode):
@@ -28,7 +28,7 @@ class TrajectoryNode(UwvNode):
         self.last_ns = -1
 
     def on_clock(self, msg) -> None:
-        ns = cdr.CdrReader(msg).stamp_ns()
+        ns = cdr.clock_ns(msg)
         if ns == self.last_ns:
             return
         self.last_ns = ns

@@ -15,7 +15,7 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_groups
 from uwv_thrusters.allocation import Allocator, ThrusterConfig
-from uwv_wire import cdr
+from uwv_wire.codec import wire as cdr
 
 
 class AllocatorNode(UwvNode):
