@@ -40,6 +40,7 @@ from uwv_wire.cdr import MessageError
 from . import graph
 from .params import declare
 
+TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
@@ -188,8 +189,15 @@ class UwvNode(Node):
         print(f'{self.node_name}: {message}', file=sys.stderr, flush=True)
         self.finish(code)
 
+    def steady_timer(self, period: float, callback):
+        """A timer on the wall clock (steady), whatever ``use_sim_time`` says."""
+        from rclpy.clock import Clock, ClockType
+
+        return self.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
     def tick(self) -> None:
-        """Called by the main loop between callbacks."""
+        """Housekeeping, on a steady TICK_PERIOD timer: announce readiness once every endpoint
+        is matched, drain at the end of the run, notice a simulator that is gone."""
         if not self._announced and self.endpoints_matched():
             self._announced = True
             self._ready_pub.publish(String(data=self.node_name))
@@ -275,9 +283,11 @@ def run(node_factory, args=None) -> None:
         name = node.node_name
         executor = _executor(os.environ.get('UWV_EXECUTOR', 'events'))
         executor.add_node(node)
+        node.steady_timer(TICK_PERIOD, node.tick)
+        # the executor runs the callbacks (subscriptions and timers); the loop only watches
+        # for the end (a finished node, or a signal, noticed within 0.1 s)
         while not stop and not node.finished:
-            executor.spin_once(timeout_sec=0.05)
-            node.tick()
+            executor.spin_once(timeout_sec=0.1)
         code = node.exit_code
         if stop and not node.finished:
             node.get_logger().info(f'stopped by signal {stop[0]}')

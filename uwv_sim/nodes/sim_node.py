@@ -213,26 +213,31 @@ class SimNode(UwvNode):
                 self.get_logger().info(f'all nodes ready after {now - self.t_start:.2f} s; running {self.mode}')
                 self.state = 'running'
                 self.t_run0 = now
-                self.next_tick = now
                 self.last_cmd_wall = now
                 self.publish_step()
+                if self.mode == 'realtime':  # the plant on a wall-clock timer, as a vehicle's
+                    self.steady_timer(self.scenario.control_period, self.realtime_step)
             elif now - self.t_start > self.start_timeout:
                 self.fail(f'nodes not ready after {self.start_timeout:g} s: '
                           + (', '.join(sorted(missing)) or f'(own topics unmatched: {", ".join(self.unmatched())})'), 5)
         elif self.state == 'running':
-            if self.mode == 'lockstep':
-                if now - self.t_wait > self.timeout:
-                    self.fail(f'no /uwv/thrusters/cmd stamped {self.stamp(self.k) * 1e-9:.3f} s within '
-                              f'{self.timeout:g} s: the topic went silent (is uwv_allocator, uwv_controller '
-                              f'or uwv_observer still running?)', 3)
-            elif now >= self.next_tick + self.scenario.control_period:
-                self.next_tick += self.scenario.control_period
-                if self.failsafe_since is None and now - self.last_cmd_wall > self.command_timeout:
-                    self.failsafe_since = now
-                    self.failsafe_episodes += 1
-                    self.get_logger().error(f'failsafe: no /uwv/thrusters/cmd for {now - self.last_cmd_wall:.2f} s '
-                                            f'(command_timeout {self.command_timeout:g} s): every thruster stopped')
-                self.advance(self.latest_cmd if self.failsafe_since is None else self.stopped)
+            if self.mode == 'lockstep' and now - self.t_wait > self.timeout:
+                self.fail(f'no /uwv/thrusters/cmd stamped {self.stamp(self.k) * 1e-9:.3f} s within '
+                          f'{self.timeout:g} s: the topic went silent (is uwv_allocator, uwv_controller '
+                          f'or uwv_observer still running?)', 3)
+
+    def realtime_step(self) -> None:
+        """One control period of the realtime plant (a steady timer): the latest command is
+        held, or every thruster is stopped when none has come for ``command_timeout``."""
+        if self.state != 'running' or self.finished:
+            return
+        now = time.monotonic()
+        if self.failsafe_since is None and now - self.last_cmd_wall > self.command_timeout:
+            self.failsafe_since = now
+            self.failsafe_episodes += 1
+            self.get_logger().error(f'failsafe: no /uwv/thrusters/cmd for {now - self.last_cmd_wall:.2f} s '
+                                    f'(command_timeout {self.command_timeout:g} s): every thruster stopped')
+        self.advance(self.latest_cmd if self.failsafe_since is None else self.stopped)
 
 
 def main(args=None) -> None:
