@@ -18,22 +18,23 @@ import numpy as np
 
 from uwv_dynamics._jit import jit, jit_inline
 from uwv_dynamics.integrators import make_rk4
-from uwv_dynamics.kinematics import J, J_dot, wrap_angle
+from uwv_dynamics.kinematics import J_inv, wrap_angle
 from uwv_dynamics.model import (
     VehicleParams,
     body_acceleration,
-    earth_fixed_form,
-    regular_form,
+    coriolis_force,
+    restoring,
     state_derivative,
     unpack_model,
 )
-from uwv_dynamics.small import mv
+from uwv_dynamics.small import mtv, mv
 from uwv_thrusters.allocation import ThrusterConfig
 from uwv_thrusters.thruster_model import thrust_lag_step, thrust_setpoint
 
 from .scenarios import LoadConfig, NoiseConfig
 
-__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'plant_advance', 'true_disturbance_force']
+__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'plant_advance', 'true_disturbance_force',
+           'true_disturbance_series']
 
 
 @jit
@@ -98,23 +99,36 @@ def true_disturbance_force(x: np.ndarray, tau_true: np.ndarray, tau_model: np.nd
 
     Eq. (9) with the nominal model: zeta2_dot = F_bar_hat + G_hat tau_eta + d, so
         d = eta_ddot_true - F_bar_hat(eta, nu) - J M_hat^-1 tau_model,
-    with eta_ddot_true = J nu_dot_true + J_dot nu, nu_dot_true from the true plant under the
-    wrench that really acts (``tau_true``: the produced thrust and the hanging load), and
-    ``tau_model`` the body wrench the observer is told (the allocator's output). So d holds
-    everything the nominal model leaves out: buoyancy and damping mismatch, the load, the
-    thrusters' lag, dead band and limits. Expressed as M_eta_hat d, the quantity and frame of
-    /uwv/disturbance_estimate.
+    with eta_ddot_true from the true plant under the wrench that really acts (``tau_true``:
+    the produced thrust and the hanging load), and ``tau_model`` the body wrench the observer
+    is told (the allocator's output). So d holds everything the nominal model leaves out:
+    buoyancy and damping mismatch, the load, the thrusters' lag, dead band and limits.
+    Multiplied by M_eta_hat and written in body terms (paper Eq. 3, Fossen Eq. 7.190):
+        M_eta_hat d = J^-T [M_hat nu_dot_true + C_hat(nu) nu + D_hat(nu) nu + g_hat(eta) - tau_model],
+    the quantity and frame of /uwv/disturbance_estimate (test/uwv_sim/test_true_disturbance.py
+    checks it against the earth-fixed form).
     """
-    eta = x[:6].copy()
-    nu = x[6:].copy()
+    eta = x[:6]
+    nu = x[6:]
     nu_dot = body_acceleration(eta, nu, tau_true, unpack_model(P_true))
-    Jm = J(eta)
-    eta_ddot = mv(Jm, nu_dot) + mv(J_dot(eta, nu), nu)
     pn = unpack_model(P_nominal)
-    F_bar, _G = regular_form(eta, nu, pn)
-    d = eta_ddot - F_bar - mv(Jm, mv(pn.M_inv, tau_model))
-    M_eta = earth_fixed_form(eta, nu, pn)[0]
-    return mv(M_eta, d)
+    r = mv(pn.M, nu_dot) + coriolis_force(pn.M, nu) + restoring(eta, pn.W, pn.B, pn.r_g, pn.r_b) - tau_model
+    for i in range(6):
+        r[i] += (pn.D_lin[i] + pn.D_quad[i] * abs(nu[i])) * nu[i]
+    return mtv(J_inv(eta), r)
+
+
+@jit
+def true_disturbance_series(X: np.ndarray, F_thrust: np.ndarray, Tau_model: np.ndarray, B: np.ndarray,
+                            load: np.ndarray, P_true: np.ndarray, P_nominal: np.ndarray) -> np.ndarray:
+    """:func:`true_disturbance_force` for every row of a run at once (the in-process runner):
+    row k takes the state X[k], the produced thrust F_thrust[k] and the wrench Tau_model[k]
+    the observer was told for step k."""
+    out = np.empty((X.shape[0], 6))
+    for k in range(X.shape[0]):
+        tau_true = mv(B, F_thrust[k]) + load_force(X[k], load)
+        out[k] = true_disturbance_force(X[k], tau_true, Tau_model[k], P_true, P_nominal)
+    return out
 
 
 class Plant:

@@ -23,7 +23,7 @@ from uwv_analysis.metrics import T1, T2, estimation_metrics, tracking_metrics
 from uwv_dynamics.errors import UWVError
 from uwv_thrusters.allocation import Allocator
 
-from .plant import Plant, SensorNoise
+from .plant import Plant, SensorNoise, true_disturbance_series
 from .scenarios import Case, load_case
 
 __all__ = ['SimResult', 'run_case', 'run', 'SimulationError']
@@ -98,7 +98,7 @@ def run_case(case: Case) -> SimResult:
         for name, width in (
             ('x_true', 12), ('eta_meas', 6), ('nu_meas', 6), ('tau_eta', 6), ('tau', 6),
             ('tau_alloc', 6), ('f_cmd', nthr), ('f_thrust', nthr), ('d_hat', 6),
-            ('d_hat_force', 6), ('d_true_force', 6), ('k1', 6), ('k2', 6),
+            ('d_hat_force', 6), ('k1', 6), ('k2', 6),
         )
     }
     tau_applied = np.zeros(6)
@@ -107,7 +107,6 @@ def run_case(case: Case) -> SimResult:
         x = plant.x.copy()
         rec['x_true'][k] = x
         rec['f_thrust'][k] = plant.thrust
-        rec['d_true_force'][k] = plant.disturbance_force(tau_applied, case.nominal)
         eta_m, nu_m = noise.measure(x)
         obs = observer.update(eta_m, nu_m, tau_applied, T)
         out = controller.step(eta_m, nu_m, eta_d[k], deta_d[k], ddeta_d[k], obs.d_hat, T)
@@ -128,6 +127,12 @@ def run_case(case: Case) -> SimResult:
             raise SimulationError(
                 f'{sc.name}/{case.controller_name}: the plant state became non-finite at t = {t[k]:.3f} s'
             )
+    # the true disturbance of step k, against the wrench the observer was told for it (the one
+    # allocated at k-1), in one compiled call: the simulator node computes the same per step
+    told = np.vstack([np.zeros((1, 6)), rec['tau_alloc'][:-1]])
+    rec['d_true_force'] = true_disturbance_series(rec['x_true'], rec['f_thrust'], told,
+                                                  np.ascontiguousarray(case.thrusters.matrix), sc.load.as_array(),
+                                                  case.plant_vehicle.packed, case.nominal.packed)
     wall = time.perf_counter() - start
     return SimResult(
         scenario=sc.name,

@@ -25,6 +25,26 @@ def test_zero_when_the_plant_is_the_model_and_the_thrusters_are_ideal(vehicle, r
         assert np.abs(f).max() < 1e-9 * (1 + np.abs(tau).max())
 
 
+def test_body_form_equals_the_earth_fixed_definition_of_eq_9(vehicle, rng):
+    """M_eta_hat (eta_ddot_true - F_bar_hat - J M_hat^-1 tau_model), formed in the earth-fixed
+    frame, equals the kernel's body form J^-T [M_hat nu_dot + C nu + D nu + g - tau_model]."""
+    from uwv_dynamics.kinematics import J, J_dot
+    from uwv_dynamics.model import body_acceleration, earth_fixed_form, regular_form
+
+    true = vehicle.replaced(buoyancy=vehicle.buoyancy + 11.0, damping_linear=vehicle.damping_linear * 1.9)
+    for _ in range(100):
+        eta, nu = random_state(rng)
+        eta[4] *= 0.5
+        tau_true, tau_model = rng.normal(0, 20, 6), rng.normal(0, 20, 6)
+        nu_dot = body_acceleration(eta, nu, tau_true, true.arrays)
+        eta_ddot = J(eta) @ nu_dot + J_dot(eta, nu) @ nu
+        F_bar, _ = regular_form(eta, nu, vehicle.arrays)
+        d = eta_ddot - F_bar - J(eta) @ vehicle.arrays.M_inv @ tau_model
+        ref = earth_fixed_form(eta, nu, vehicle.arrays)[0] @ d
+        got = true_disturbance_force(np.concatenate([eta, nu]), tau_true, tau_model, true.packed, vehicle.packed)
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
+
+
 def test_a_buoyancy_change_at_rest_is_exactly_minus_the_change(vehicle):
     true = vehicle.replaced(buoyancy=vehicle.buoyancy + 11.0)
     x = np.zeros(12)
