@@ -1,7 +1,8 @@
 """6-DOF Fossen model of a marine craft in NED/FRD (paper Eqs. 1-3 and 9)."""
 
-# Names are imported on first use (PEP 562), so that importing a light submodule (errors,
-# validation, a params reader) does not load numpy kernels and numba it does not need.
+# Names are imported on first use (uwv_dynamics._lazy).
+from ._lazy import lazy_exports
+
 _EXPORTS = {
     'ConfigError': 'errors',
     'DimensionError': 'errors',
@@ -27,15 +28,4 @@ _EXPORTS = {
     'state_derivative': 'model',
     'load_params_file': 'paramfile',
 }
-__all__ = list(_EXPORTS)
-
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-    import importlib
-
-    value = getattr(importlib.import_module(f'.{module}', __name__), name)
-    globals()[name] = value
-    return value
+__getattr__, __all__ = lazy_exports(__name__, _EXPORTS)
