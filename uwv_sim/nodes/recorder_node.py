@@ -61,7 +61,6 @@ class RecorderNode(UwvNode):
         self.writer.open()
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
-        self.count = 0
         self.clock_ns = 0
         self.written: dict[str, int] = {}
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
@@ -81,7 +80,6 @@ class RecorderNode(UwvNode):
             else:
                 ns = self.clock_ns
             self.writer.write(conn, ns, raw)
-            self.count += 1
             self.written[topic] = self.written.get(topic, 0) + 1
         return cb
 
@@ -106,7 +104,7 @@ class RecorderNode(UwvNode):
         if missing:
             self.get_logger().error('the bag lacks messages: ' + '; '.join(missing))
         self.writer.close()
-        print(f'uwv_recorder: {self.count} messages written to {self.path}', flush=True)
+        print(f'uwv_recorder: {sum(self.written.values())} messages written to {self.path}', flush=True)
         print(f'uwv_recorder: written {json.dumps(self.written)}', flush=True)
 
 
