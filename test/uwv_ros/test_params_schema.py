@@ -3,8 +3,6 @@ nodes, and every declared key is read by the core (a bad value there is an error
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 
 pytest.importorskip('rclpy')
@@ -12,7 +10,7 @@ pytest.importorskip('rclpy')
 from uwv_control.registry import CONTROLLERS  # noqa: E402
 from uwv_dynamics.errors import ConfigError  # noqa: E402
 from uwv_dynamics.paramfile import load_params_file, merge  # noqa: E402
-from uwv_ros.params import full_schema  # noqa: E402
+from uwv_ros.params import _nest, full_schema  # noqa: E402
 from uwv_sim.scenarios import PARAMS_DIR, load_case  # noqa: E402
 
 
@@ -25,13 +23,8 @@ def _flat(d, prefix=''):
 
 
 def _set(doc: dict, key: str, value) -> dict:
-    out = copy.deepcopy(doc)
-    d = out
-    parts = key.split('.')
-    for p in parts[:-1]:
-        d = d.setdefault(p, {})
-    d[parts[-1]] = value
-    return out
+    """doc with one dotted key set (a new mapping; doc is left as it is)."""
+    return merge(doc, _nest({key: value}))
 
 
 def test_every_key_of_the_params_files_is_declared():
