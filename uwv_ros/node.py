@@ -249,11 +249,8 @@ def _shutdown(node) -> None:
             pass
         done.set()
 
-    import time as _t
-    t0 = _t.monotonic()
     threading.Thread(target=work, daemon=True).start()
-    ok = done.wait(3.0)
-    print(f'SHUTDOWN {ok} {_t.monotonic() - t0:.3f}', file=sys.stderr, flush=True)
+    done.wait(3.0)
 
 
 def run(node_factory, args=None) -> None:
@@ -305,8 +302,6 @@ def run(node_factory, args=None) -> None:
         print(f'{name}: crashed: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
         code = 1
     finally:
-        import time as _t
-        print(f'CLOSE-START {_t.time():.3f}', file=sys.stderr, flush=True)
         if node is not None:
             try:
                 node.close()
