@@ -67,6 +67,22 @@ class GraphPublisher:
         return self.pub.wait_for_all_acked(timeout)
 
 
+class TracedPublisher(GraphPublisher):
+    """A GraphPublisher that also notes when each publish starts and ends (UWV_TRACE)."""
+
+    __slots__ = ('trace',)
+
+    def __init__(self, topic: str, pub, trace: list) -> None:
+        super().__init__(topic, pub)
+        self.trace = trace
+
+    def publish(self, msg) -> None:
+        self.trace.append((time.monotonic_ns(), 'P', self.topic))
+        self.pub.publish(msg)
+        self.count += 1
+        self.trace.append((time.monotonic_ns(), 'p', self.topic))
+
+
 class UwvNode(Node):
     """A node of the graph: typed parameters, the ready protocol, clean failure."""
 
@@ -79,6 +95,9 @@ class UwvNode(Node):
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
         self._graph_pubs: dict[str, GraphPublisher] = {}
+        # developer aid: UWV_TRACE=DIR writes DIR/<node>.trace (monotonic ns, event, topic) for
+        # every publish and every callback of the graph (benchmarks/trace_step.py reads them)
+        self.trace: list | None = [] if os.environ.get('UWV_TRACE') else None
         self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: dict[str, object] = {}
         self._announced = False
@@ -97,7 +116,8 @@ class UwvNode(Node):
     def graph_publisher(self, topic: str, skip: tuple[str, ...] = ()):
         """A publisher of the graph; ``skip`` names subscribers not to wait for at start."""
         type_name = graph.TOPICS[topic][0]
-        pub = GraphPublisher(topic, self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic)))
+        raw = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
+        pub = GraphPublisher(topic, raw) if self.trace is None else TracedPublisher(topic, raw, self.trace)
         self._graph_pubs[topic] = pub
         self._skip[topic] = skip
         return pub
@@ -107,9 +127,21 @@ class UwvNode(Node):
 
     def graph_subscription(self, topic: str, callback, raw: bool = False):
         type_name = graph.TOPICS[topic][0]
+        if self.trace is not None:
+            callback = self._traced(topic, callback)
         sub = self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
         return sub
+
+    def _traced(self, topic: str, callback):
+        trace = self.trace
+
+        def traced(msg) -> None:
+            trace.append((time.monotonic_ns(), 'R', topic))
+            callback(msg)
+            trace.append((time.monotonic_ns(), 'r', topic))
+
+        return traced
 
     def endpoints_matched(self) -> bool:
         return not self.unmatched()
@@ -221,6 +253,11 @@ class UwvNode(Node):
 
     def close(self) -> None:
         """Called once before the node is destroyed (flush files); reports the counts."""
+        if self.trace is not None:
+            out = os.path.join(os.environ['UWV_TRACE'], f'{self.node_name}.trace')
+            os.makedirs(os.environ['UWV_TRACE'], exist_ok=True)
+            with open(out, 'w') as fh:
+                fh.writelines(f'{t} {e} {topic}\n' for t, e, topic in self.trace)
         print(f'{self.node_name}: published {json.dumps(self.published())}', flush=True)
 
 
