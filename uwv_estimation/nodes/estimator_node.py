@@ -8,8 +8,11 @@ observed and stay 0).
 Lockstep (the default): the odometry for t_k is computed from exactly the readings published at
 step k, which the sensors' schedules (``sensors.*.rate`` and ``delay``, whole control periods)
 name: the depth reading sampled at t_k - d_depth if one is due, the IMU reading sampled at
-t_k - d_imu if one is due. The step waits until /clock t_k and those readings have all come,
-in whatever order they arrive, so the result is the in-process runner's to the last bit.
+t_k - d_imu if one is due. The step waits until those readings have all come, in whatever
+order they arrive, so the result is the in-process runner's to the last bit. A reading names
+its own step (its sample time plus its sensor's delay), so a step with a reading due goes as
+soon as the last one is in, without waiting for /clock (one delivery less on the critical
+path); a step with none due goes on /clock t_k.
 
 Realtime (``mode:=realtime``): on each /clock tick, the readings that have arrived so far.
 On a vehicle, the drivers publish the two sensor topics and /clock is the control tick.
@@ -67,6 +70,7 @@ class EstimatorNode(UwvNode):
         parsed = self.parse(cdr.fluid_pressure, msg, '/uwv/sensors/depth')
         if parsed is not None:
             self.depth[parsed[0]] = DepthReading(*parsed)
+            self._tick_of(parsed[0], self.depth_schedule)
             self.process()
 
     def on_imu(self, msg) -> None:
@@ -74,7 +78,17 @@ class EstimatorNode(UwvNode):
         if parsed is not None:
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
+            self._tick_of(ns, self.imu_schedule)
             self.process()
+
+    def _tick_of(self, stamp_ns: int, schedule) -> None:
+        """Lockstep: a reading sampled at ``stamp_ns`` is published at step sample + delay."""
+        if self.mode != 'lockstep':
+            return
+        ns = (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
+        if ns > self.last_ns and ns not in self.ticks:
+            self.ticks.append(ns)
+            self.ticks.sort()
 
     def _take(self, store: dict, schedule, k: int) -> list | None:
         """Lockstep: the reading due at step k (a list of 0 or 1), or None while it is missing."""
