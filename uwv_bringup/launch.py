@@ -45,16 +45,16 @@ ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
 PROG = 'run_scenario'
 
-# (node name, console script, nice level); the recorder is off the critical path and yields
-# the CPU to the pipeline, which keeps lockstep runs fast on a 2-core machine.
+# (node name, console script, module of its main(), nice level); the recorder is off the
+# critical path and yields the CPU to the pipeline, which keeps lockstep runs fast on 2 cores.
 NODES = (
-    ('uwv_recorder', 'uwv-recorder', 19),
-    ('uwv_allocator', 'uwv-allocator', 0),
-    ('uwv_controller', 'uwv-controller', 0),
-    ('uwv_observer', 'uwv-observer', 0),
-    ('uwv_estimator', 'uwv-estimator', 0),
-    ('uwv_trajectory', 'uwv-trajectory', 0),
-    ('uwv_sim', 'uwv-sim', 0),
+    ('uwv_recorder', 'uwv-recorder', 'uwv_sim.nodes.recorder_node', 19),
+    ('uwv_allocator', 'uwv-allocator', 'uwv_thrusters.nodes.allocator_node', 0),
+    ('uwv_controller', 'uwv-controller', 'uwv_control.nodes.controller_node', 0),
+    ('uwv_observer', 'uwv-observer', 'uwv_observer.nodes.observer_node', 0),
+    ('uwv_estimator', 'uwv-estimator', 'uwv_estimation.nodes.estimator_node', 0),
+    ('uwv_trajectory', 'uwv-trajectory', 'uwv_sim.nodes.trajectory_node', 0),
+    ('uwv_sim', 'uwv-sim', 'uwv_sim.nodes.sim_node', 0),
 )
 SIM = 'uwv_sim'
 # Top-level parameter groups of the params files (a typo here would be ignored by every node).
@@ -243,21 +243,33 @@ class DomainLock:
 
 
 HEARTBEAT_NS = 100_000_000  # [ns] reliable writers' heartbeat period (Fast DDS default: 3 s)
+ANNOUNCE_NS = 250_000_000  # [ns] participant announcement period (Fast DDS default: 3 s)
 
 
 def partition_profile(path: Path, partition: str) -> None:
     """A Fast DDS profile that puts every publisher and subscriber in ``partition``.
 
-    It also shortens the reliable writers' heartbeat period from Fast DDS's 3 s to 100 ms: a
-    reader acknowledges the last samples of a run only when it hears a heartbeat, so the
-    end-of-run drain (wait until every sample is acknowledged) took 3 s with the default.
+    It also shortens two of Fast DDS's 3 s periods, which a run would otherwise wait for:
+    * the reliable writers' heartbeat, to 100 ms: a reader acknowledges the last samples of a
+      run only when it hears a heartbeat, so the end-of-run drain (wait until every sample is
+      acknowledged) took 3 s;
+    * the participants' announcement, to 250 ms: a participant whose first announcements went
+      out before a peer was listening is found only at its next one, so the start barrier took
+      3 s in about half the runs (0.3 s otherwise). It also sends 10 initial announcements
+      50 ms apart (default: 5, 100 ms).
     """
     qos = f'<qos><partition><names><name>{partition}</name></names></partition></qos>'
     times = (f'<times><heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_NS}</nanosec></heartbeatPeriod>'
              '</times>')
+    discovery = ('<rtps><builtin><discovery_config>'
+                 '<initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>50000000</nanosec></period>'
+                 '</initialAnnouncements>'
+                 f'<leaseAnnouncement><sec>0</sec><nanosec>{ANNOUNCE_NS}</nanosec></leaseAnnouncement>'
+                 '</discovery_config></builtin></rtps>')
     path.write_text(
         '<?xml version="1.0" encoding="UTF-8" ?>\n'
         '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+        f'  <participant profile_name="uwv_run_participant" is_default_profile="true">{discovery}</participant>\n'
         f'  <publisher profile_name="uwv_run_publisher" is_default_profile="true">{qos}{times}</publisher>\n'
         f'  <subscriber profile_name="uwv_run_subscriber" is_default_profile="true">{qos}</subscriber>\n'
         '</profiles>\n'
@@ -339,6 +351,103 @@ def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict 
     return problems
 
 
+def preload(opts: Options) -> float:
+    """The shared warm-up before forking the nodes: import every node's module and load the
+    compiled numba kernels once, here, so that the seven children inherit them instead of each
+    importing numpy, numba and rclpy and loading the kernels on two cores at the same time
+    (docs/design.md, "Start-up"). Returns the seconds it took. A failure here is not the
+    run's: the node that meets the same problem reports it with its own error."""
+    import importlib
+
+    t0 = time.monotonic()
+    for _name, _exe, module, _nice in NODES:
+        importlib.import_module(module)
+    try:  # one short in-process run of this scenario and controller calls every kernel
+        from uwv_sim.runner import run_case
+        from uwv_sim.scenarios import load_case
+
+        controller = opts.controller if opts.controller in CONTROLLERS else 'anlpd'
+        run_case(load_case(opts.scenario_file, controller, duration=0.03))
+    except Exception:  # noqa: BLE001 - see the docstring
+        pass
+    return time.monotonic() - t0
+
+
+class ForkedNode:
+    """A node process forked from the supervisor, with the part of ``subprocess.Popen``'s
+    interface the supervisor uses (pid, poll, wait, send_signal, returncode)."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+
+    @classmethod
+    def start(cls, module: str, argv: list[str], log_path: Path, env: dict[str, str], nice: int) -> ForkedNode:
+        import importlib
+
+        main_fn = importlib.import_module(module).main
+        sys.stdout.flush()
+        sys.stderr.flush()
+        log_fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        pid = os.fork()
+        if pid:
+            os.close(log_fd)
+            return cls(pid)
+        code = 1
+        try:  # the child: never returns into the supervisor's code
+            os.setpgid(0, 0)  # a process group of its own, as the exec path (see start())
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_DFL)
+            devnull = os.open(os.devnull, os.O_RDONLY)
+            os.dup2(devnull, 0)
+            os.dup2(log_fd, 1)
+            os.dup2(log_fd, 2)
+            sys.stdout = open(1, 'w', buffering=1, closefd=False)
+            sys.stderr = open(2, 'w', buffering=1, closefd=False)
+            if nice:
+                os.nice(nice)
+            os.chdir(ROOT)
+            os.environ.clear()
+            os.environ.update(env)
+            sys.argv = argv
+            main_fn(argv)  # uwv_ros.node.run: ends the process with the node's exit code
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 1
+        except BaseException:  # noqa: BLE001 - report, then leave with a failure
+            import traceback
+
+            traceback.print_exc()
+        finally:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:
+                self.returncode = 255
+                return self.returncode
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if end is not None and time.monotonic() > end:
+                raise subprocess.TimeoutExpired(str(self.pid), timeout)
+            time.sleep(0.01)
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, sig)
+
+
 class Supervisor:
     def __init__(self, opts: Options) -> None:
         self.opts = opts
@@ -379,12 +488,22 @@ class Supervisor:
         return []
 
     def start(self, env: dict[str, str]) -> None:
+        """Start every node: forked from this process after one shared warm-up (the default),
+        or each as a fresh ``uwv-<node>`` executable (``UWV_START=exec``)."""
+        forked = os.environ.get('UWV_START', 'fork') != 'exec'
+        if forked:
+            preload(self.opts)
         bindir = Path(sys.executable).parent
-        for name, exe, nice in NODES:
-            cmd = [str(bindir / exe), *self.ros_args(), *self.node_args(name)]
+        for name, exe, module, nice in NODES:
+            args = [*self.ros_args(), *self.node_args(name)]
+            log_path = self.logs / f'{name}.log'
+            if forked:
+                self.procs[name] = ForkedNode.start(module, [str(bindir / exe), *args], log_path, env, nice)
+                continue
+            cmd = [str(bindir / exe), *args]
             if nice:
                 cmd = ['nice', '-n', str(nice), *cmd]
-            with open(self.logs / f'{name}.log', 'wb') as log:
+            with open(log_path, 'wb') as log:
                 # A process group of its own (a terminal's Ctrl-C reaches only this supervisor), but
                 # not a session of its own: with the kernel's autogroup scheduling every session is
                 # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
@@ -583,4 +702,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    rc = main()
+    # Leave without the interpreter's teardown of the preloaded modules (numba, LLVM, rclpy),
+    # which took 1-2 s at every exit; everything of the run is closed and flushed by now.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
