@@ -57,6 +57,8 @@ NODES = (
     ('uwv_sim', 'uwv-sim', 'uwv_sim.nodes.sim_node', 0),
 )
 SIM = 'uwv_sim'
+RECORDER = 'uwv_recorder'
+COMPOSED = 'uwv_composed'  # --composed: the process running every node but the recorder
 # Top-level parameter groups of the params files (a typo here would be ignored by every node).
 GROUPS = ('vehicle', 'thrusters', 'sensors', 'estimator', 'realism', 'controller', 'observer', 'scenario',
           'trajectory', 'noise', 'plant', 'load')
@@ -78,6 +80,8 @@ options:
   --duration S         run length [s] (> 0), overrides scenario.duration
   --seed N             noise seed (integer >= 0), overrides scenario.seed
   --realtime           pace the simulator on the wall clock (default: lockstep)
+  --composed           run the six nodes of the loop in one process (ROS 2 composition; the
+                       recorder keeps its own); the default is one process per node
   --bag DIR            bag folder to create (default bags/<scenario>_<controller>_<UTC time>)
   --timeout S          lockstep: wall seconds to wait for a thruster command (default 5)
   --command-timeout S  realtime failsafe: seconds without a command before the thrusters stop
@@ -104,6 +108,7 @@ class Options:
     timeout: float = 5.0
     command_timeout: float | None = None
     params: list[Path] = field(default_factory=list)
+    composed: bool = False
     scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
     scenario_name: str = 'nominal'
 
@@ -152,6 +157,8 @@ def parse_args(argv: list[str]) -> Options:
             continue
         if arg == '--realtime':
             opts.realtime = True
+        elif arg == '--composed':
+            opts.composed = True
         elif arg.startswith('-'):
             raise UsageError(f'unknown option {arg} (see --help)')
         else:
@@ -297,9 +304,12 @@ def _log_lines(path: Path) -> list[str]:
         return []
 
 
-def _error_line(name: str, lines: list[str]) -> str | None:
-    """The node's own one-line error: its last line that starts with '<name>: '."""
-    own = [ln for ln in lines if ln.startswith(f'{name}: ') and not ln.startswith(f'{name}: published ')]
+def _error_line(name: str | tuple[str, ...], lines: list[str]) -> str | None:
+    """The node's own one-line error: its last line that starts with '<name>: ' (any of the
+    names, for a composed process)."""
+    names = (name,) if isinstance(name, str) else name
+    own = [ln for ln in lines if any(ln.startswith(f'{n}: ') and not ln.startswith(f'{n}: published ')
+                                     for n in names)]
     return own[-1] if own else (lines[-1] if lines else None)
 
 
@@ -362,6 +372,7 @@ def preload(opts: Options) -> float:
     t0 = time.monotonic()
     for _name, _exe, module, _nice in NODES:
         importlib.import_module(module)
+    importlib.import_module('uwv_bringup.composed')
     try:  # one short in-process run of this scenario and controller calls every kernel
         from uwv_sim.runner import run_case
         from uwv_sim.scenarios import load_case
@@ -382,10 +393,12 @@ class ForkedNode:
         self.returncode: int | None = None
 
     @classmethod
-    def start(cls, module: str, argv: list[str], log_path: Path, env: dict[str, str], nice: int) -> ForkedNode:
+    def start(cls, target: str, argv: list[str], log_path: Path, env: dict[str, str], nice: int) -> ForkedNode:
+        """Fork; the child runs ``module:function`` (a node's main) with ``argv``."""
         import importlib
 
-        main_fn = importlib.import_module(module).main
+        module, _, function = target.partition(':')
+        main_fn = getattr(importlib.import_module(module), function)
         sys.stdout.flush()
         sys.stderr.flush()
         log_fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
@@ -454,6 +467,8 @@ class Supervisor:
         self.bag = opts.bag
         self.logs = Path(str(opts.bag) + '.logs')
         self.procs: dict[str, subprocess.Popen] = {}
+        # process name -> the nodes it runs (one each, or the composed six)
+        self.members: dict[str, tuple[str, ...]] = {}
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stopping = False
@@ -488,29 +503,49 @@ class Supervisor:
         return []
 
     def start(self, env: dict[str, str]) -> None:
-        """Start every node: forked from this process after one shared warm-up (the default),
-        or each as a fresh ``uwv-<node>`` executable (``UWV_START=exec``)."""
+        """Start the nodes: forked from this process after one shared warm-up (the default),
+        or each process as a fresh executable (``UWV_START=exec``); one process per node, or
+        with ``--composed`` the six nodes of the loop in one process and the recorder in its own."""
         forked = os.environ.get('UWV_START', 'fork') != 'exec'
         if forked:
             preload(self.opts)
         bindir = Path(sys.executable).parent
-        for name, exe, module, nice in NODES:
-            args = [*self.ros_args(), *self.node_args(name)]
-            log_path = self.logs / f'{name}.log'
+        loop = tuple(n for n, *_ in NODES if n != RECORDER)
+        groups = [(RECORDER, (RECORDER,))] + ([(COMPOSED, loop)] if self.opts.composed else [(n, (n,)) for n in loop])
+        by_name = {n: (exe, module, nice) for n, exe, module, nice in NODES}
+        for proc, members in groups:
+            self.members[proc] = members
+            log_path = self.logs / f'{proc}.log'
+            if len(members) == 1:
+                exe, module, nice = by_name[proc]
+                argv = [str(bindir / exe), *self.ros_args(), *self.node_args(proc)]
+                target = f'{module}:main'
+            else:
+                nice = 0
+                node_args = json.dumps({n: ['--ros-args', *self.node_args(n)] for n in members if self.node_args(n)})
+                argv = [COMPOSED, ','.join(by_name[n][1] for n in members), node_args, *self.ros_args()]
+                target = 'uwv_bringup.composed:main'
             if forked:
-                self.procs[name] = ForkedNode.start(module, [str(bindir / exe), *args], log_path, env, nice)
+                self.procs[proc] = ForkedNode.start(target, argv, log_path, env, nice)
                 continue
-            cmd = [str(bindir / exe), *args]
-            if nice:
-                cmd = ['nice', '-n', str(nice), *cmd]
+            if len(members) > 1:
+                argv = [sys.executable, '-m', 'uwv_bringup.composed', *argv[1:]]
+            cmd = ['nice', '-n', str(nice), *argv] if nice else argv
             with open(log_path, 'wb') as log:
                 # A process group of its own (a terminal's Ctrl-C reaches only this supervisor), but
                 # not a session of its own: with the kernel's autogroup scheduling every session is
                 # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
                 # (measured: lockstep 3.3x instead of 3.9x real time).
-                self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                self.procs[proc] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                                     env=env, cwd=ROOT, process_group=0)
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+
+    def proc_of(self, node: str) -> str:
+        return next(p for p, members in self.members.items() if node in members)
+
+    def node_lines(self, node: str) -> list[str]:
+        """The log lines of the process that runs ``node``."""
+        return _log_lines(self.logs / f'{self.proc_of(node)}.log')
 
     def poll(self) -> list[str]:
         """Names of the nodes that ended since the last call."""
@@ -567,7 +602,7 @@ class Supervisor:
                 return 130
             for name in self.poll():
                 rc = self.codes[name]
-                if name == SIM and rc in (0, CODE_FAILSAFE):
+                if SIM in self.members[name] and rc in (0, CODE_FAILSAFE):
                     sim_done_at = time.monotonic()
                     continue
                 if rc == 0 and (sim_done_at is not None or self.run_over()):
@@ -584,7 +619,7 @@ class Supervisor:
 
     def run_over(self) -> bool:
         """The simulator has ended the run (its summary line, written before its 'done')."""
-        return any(ln.startswith(f'{SIM}: {{') for ln in _log_lines(self.logs / f'{SIM}.log'))
+        return any(ln.startswith(f'{SIM}: {{') for ln in self.node_lines(SIM))
 
     def node_failed(self, name: str, rc: int) -> int:
         # Give the others a moment: a node that died often takes its peers with it, and the
@@ -601,24 +636,25 @@ class Supervisor:
         self.stop_all()
         self.write_codes()
         _say(f'FAILED: {what}; bag up to that point in {self.bag}')
-        last = _error_line(name, _log_lines(self.logs / f'{name}.log'))
+        last = _error_line(self.members.get(name, name), _log_lines(self.logs / f'{name}.log'))
         if last:
             print(last, file=sys.stderr, flush=True)
         return CODE_CONFIG if rc == CODE_CONFIG else 1
 
     def finished(self) -> int:
         self.write_codes()
-        lines = {name: _log_lines(self.logs / f'{name}.log') for name in self.procs}
+        nodes = [n for members in self.members.values() for n in members]
+        lines = {name: self.node_lines(name) for name in nodes}
         summary = _json_after(f'{SIM}: ', [ln for ln in lines[SIM] if ln.startswith(f'{SIM}: {{')])
         published = {}
-        for name in self.procs:
+        for name in nodes:
             counts = _json_after(f'{name}: published ', lines[name])
             if counts:
                 published[name] = counts
         if summary is not None:
             print('run: ' + json.dumps({k: v for k, v in summary.items() if k != 'published'}), file=sys.stderr)
         problems = completeness(self.bag, published, summary, not self.opts.realtime)
-        missing_reports = [n for n in self.procs if n != 'uwv_recorder' and n not in published]
+        missing_reports = [n for n in nodes if n != RECORDER and n not in published]
         if missing_reports:
             problems.append(f'no publication counts from {", ".join(missing_reports)}')
         code = 0
@@ -631,7 +667,7 @@ class Supervisor:
                 print(f'  {p}', file=sys.stderr)
             _say('FAILED: bag does not match the publishers: ' + '; '.join(problems))
             code = 1
-        if self.codes.get(SIM) == CODE_FAILSAFE:
+        if self.codes.get(self.proc_of(SIM)) == CODE_FAILSAFE:
             _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
             code = 1
         return code

@@ -87,7 +87,8 @@ class UwvNode(Node):
     """A node of the graph: typed parameters, the ready protocol, clean failure."""
 
     def __init__(self, name: str) -> None:
-        super().__init__(name, namespace='uwv')
+        own = NODE_ARGS.get(name)
+        super().__init__(name, namespace='uwv', **({'cli_args': own} if own else {}))
         self.node_name = name
         self.finished = False
         self.exit_code = 0
@@ -271,15 +272,15 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
-def _shutdown(node) -> None:
-    """Destroy the node and shut rclpy down, giving up (not hanging) after 3 s."""
+def _shutdown(nodes) -> None:
+    """Destroy the nodes and shut rclpy down, giving up (not hanging) after 3 s."""
     import threading
 
     done = threading.Event()
 
     def work() -> None:
         try:
-            if node is not None:
+            for node in nodes:
                 node.destroy_node()
             rclpy.try_shutdown()
         except Exception:  # noqa: BLE001 - best effort at exit
@@ -290,15 +291,33 @@ def _shutdown(node) -> None:
     done.wait(3.0)
 
 
+# Composed mode: node name -> that node's own command-line arguments ('--ros-args', '-p', ...)
+# (in a process of its own, a node takes them from the process's command line).
+NODE_ARGS: dict[str, list[str]] = {}
+
+
 def run(node_factory, args=None) -> None:
-    """Main loop shared by every node: init, spin, clean exit with the node's exit code.
+    """Main loop of a node in a process of its own: init, spin, clean exit with the node's
+    exit code. See :func:`serve`."""
+    serve([node_factory], args)
+
+
+def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = None) -> None:
+    """Run nodes in this process on one executor: init, spin, clean exit.
+
+    One factory is the usual one-node process. Several are the composed mode (as ROS 2 composes
+    components): the nodes share one context, so one DDS participant, whose writers hand samples
+    to the readers of the same process directly. ``node_args`` gives each node its own
+    arguments. The process ends when every node has finished, or at once when one fails
+    (its exit code is the process's), or on SIGINT/SIGTERM.
 
     The executor is ``events`` (rclpy.experimental.EventsExecutor, faster) unless
-    ``UWV_EXECUTOR=single``. After the node has closed, rclpy is shut down properly (so Fast
+    ``UWV_EXECUTOR=single``. After the nodes have closed, rclpy is shut down properly (so Fast
     DDS removes its shared-memory segments), under a 3 s watchdog that ends the process
     anyway if that shutdown hangs, as the events executor rarely does.
     """
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    NODE_ARGS.update(node_args or {})
     stop: list[int] = []
 
     def on_signal(signum, _frame):
@@ -306,9 +325,9 @@ def run(node_factory, args=None) -> None:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    node = None
+    nodes: list[UwvNode] = []
     code = 0
-    name = getattr(node_factory, 'NODE_NAME', 'uwv')
+    name = 'uwv'
     prof = None
     if os.environ.get('UWV_PROFILE'):  # developer aid: UWV_PROFILE=DIR writes DIR/<node>.prof
         import cProfile
@@ -316,19 +335,27 @@ def run(node_factory, args=None) -> None:
         prof = cProfile.Profile()
         prof.enable()
     try:
-        node = node_factory()
-        name = node.node_name
         executor = _executor(os.environ.get('UWV_EXECUTOR', 'events'))
-        executor.add_node(node)
-        node.steady_timer(TICK_PERIOD, node.tick)
+        for factory in node_factories:
+            name = getattr(factory, 'NODE_NAME', 'uwv')
+            node = factory()
+            nodes.append(node)
+            executor.add_node(node)
+            node.steady_timer(TICK_PERIOD, node.tick)
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
-        # for the end (a finished node, or a signal, noticed within 0.1 s)
-        while not stop and not node.finished:
+        # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
+        while not stop:
             executor.spin_once(timeout_sec=0.1)
-        code = node.exit_code
-        if stop and not node.finished:
-            node.get_logger().info(f'stopped by signal {stop[0]}')
-            code = 128 + stop[0]
+            failed = [n for n in nodes if n.finished and n.exit_code]
+            if failed or all(n.finished for n in nodes):
+                break
+        failed = [n for n in nodes if n.finished and n.exit_code]
+        code = failed[0].exit_code if failed else 0
+        if stop and not all(n.finished for n in nodes):
+            for n in nodes:
+                if not n.finished:
+                    n.get_logger().info(f'stopped by signal {stop[0]}')
+            code = code or 128 + stop[0]
     except ConfigError as exc:
         print(f'{name}: {exc}', file=sys.stderr, flush=True)
         code = 2
@@ -339,19 +366,19 @@ def run(node_factory, args=None) -> None:
         print(f'{name}: crashed: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
         code = 1
     finally:
-        if node is not None:
+        for node in nodes:
             try:
                 node.close()
             except Exception as exc:  # noqa: BLE001
-                print(f'{name}: error while closing: {exc}', file=sys.stderr, flush=True)
+                print(f'{node.node_name}: error while closing: {exc}', file=sys.stderr, flush=True)
                 code = code or 1
-        _shutdown(node)
+        _shutdown(nodes)
         if prof is not None:
             prof.disable()
-            out = os.path.join(os.environ['UWV_PROFILE'], f'{name}.prof')
+            stem = nodes[0].node_name if len(nodes) == 1 else 'composed'
+            out = os.path.join(os.environ['UWV_PROFILE'], f'{stem}.prof')
             os.makedirs(os.environ['UWV_PROFILE'], exist_ok=True)
             prof.dump_stats(out)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
-

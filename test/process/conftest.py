@@ -90,10 +90,10 @@ class Run:
 
     def wait_running(self, timeout: float = 90.0) -> None:
         """Until the simulator has started stepping."""
-        log = self.logs / 'uwv_sim.log'
+        logs = [self.logs / 'uwv_sim.log', self.logs / 'uwv_composed.log']  # its own, or --composed
         end = time.monotonic() + timeout
         while time.monotonic() < end:
-            if log.exists() and 'all nodes ready' in log.read_text():
+            if any(log.exists() and 'all nodes ready' in log.read_text() for log in logs):
                 return
             if self.proc.poll() is not None:
                 raise AssertionError(f'run ended early: {self.proc.returncode}')
