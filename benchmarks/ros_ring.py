@@ -1,10 +1,17 @@
-"""A bare 4-process ping ring over DDS on this host: the yardstick for the lockstep pipeline.
+"""A bare ping ring over DDS on this host: the yardstick for the lockstep pipeline.
 
-    python benchmarks/ros_ring.py [--cycles N] [--executor events|single]
+    python benchmarks/ros_ring.py [--cycles N] [--executor events|single] [--types KIND]
 
-Process 0 publishes a Header on /ring/1; process i forwards /ring/i to /ring/(i+1) mod 4; process
-0 sends the next ping when the previous one comes back. Prints cycles per second. Every
-process sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and inherits one ROS_DOMAIN_ID.
+Process i receives on /ring/hop<i> and publishes on /ring/hop<i+1 mod n>; process 0 sends the
+next ping when the previous one has come back. Prints cycles per second. The message types
+(``--types``) are
+* ``critical`` (the default, issue 11's yardstick): 4 processes passing the critical path's
+  types of the six-node graph, Odometry -> Odometry -> WrenchStamped -> Float64MultiArray,
+  each received as a Python message (rclpy deserializes it) and a new one published;
+* ``pipeline``: 5 processes with today's critical path, Imu -> Odometry -> WrenchStamped ->
+  WrenchStamped -> JointState (sim -> estimator -> observer -> controller -> allocator);
+* ``header``: 4 processes forwarding one std_msgs/Header (the lightest ring).
+Every process sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and inherits one ROS_DOMAIN_ID.
 """
 
 from __future__ import annotations
@@ -16,28 +23,76 @@ import subprocess
 import sys
 import time
 
+# the type each hop carries: hop i is published by process i - 1 and read by process i
+KINDS = {
+    'header': ('std_msgs/Header',) * 4,
+    'critical': ('std_msgs/Float64MultiArray', 'nav_msgs/Odometry', 'nav_msgs/Odometry',
+                 'geometry_msgs/WrenchStamped'),
+    'pipeline': ('sensor_msgs/JointState', 'sensor_msgs/Imu', 'nav_msgs/Odometry', 'geometry_msgs/WrenchStamped',
+                 'geometry_msgs/WrenchStamped'),
+}
 
-def member(index: int, n: int, cycles: int, executor: str) -> None:
+
+def _cls(name: str):
+    import importlib
+
+    pkg, typ = name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), typ)
+
+
+def _filled(name: str):
+    """A message of this type as the pipeline fills it (stamp, frame, the arrays)."""
+    msg = _cls(name)()
+    if hasattr(msg, 'header'):
+        msg.header.frame_id = 'world_ned'
+    if name == 'std_msgs/Float64MultiArray':
+        msg.data = [0.1] * 12
+    elif name == 'sensor_msgs/JointState':
+        msg.name = [f'thruster_{i}' for i in range(6)]
+        msg.effort = [1.0] * 6
+    elif name == 'nav_msgs/Odometry':
+        msg.child_frame_id = 'base_link_frd'
+    return msg
+
+
+def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header', paced: float = 0.0) -> None:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
-    from std_msgs.msg import Header
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     import signal
 
-    signal.signal(signal.SIGTERM, lambda *_: os._exit(0))
+    stop: list[int] = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     node = rclpy.create_node(f'ring{index}')
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(Header, f'/ring/hop{(index + 1) % n}', qos)
+    types = KINDS[kind]
+    out_type = types[(index + 1) % n]
+    pub = node.create_publisher(_cls(out_type), f'/ring/hop{(index + 1) % n}', qos)
     state = {'count': 0, 't0': None, 'done': False}
-    msg = Header()
+    msg = _filled(out_type)
 
-    def on_msg(m: Header) -> None:
+    def on_msg(m) -> None:
         if index != 0:
-            pub.publish(m)
+            if kind == 'header':
+                pub.publish(m)
+            else:  # a new message of the next type, stamped as the one received
+                if hasattr(msg, 'header'):
+                    msg.header.stamp = getattr(m, 'header', msg.header).stamp
+                pub.publish(msg)
             return
         state['count'] += 1
+        if paced:  # one ping per period from a timer: note the round trip
+            state.setdefault('rtt', []).append(time.perf_counter() - state['sent'])
+            if state['count'] >= cycles + 50:
+                import statistics
+
+                r = sorted(state['rtt'][50:])
+                print(json.dumps({'cycles': len(r), 'p50_ms': statistics.median(r) * 1e3,
+                                  'p99_ms': r[int(0.99 * len(r))] * 1e3, 'max_ms': r[-1] * 1e3}), flush=True)
+                state['done'] = True
+            return
         if state['count'] == 50:
             state['t0'] = time.perf_counter()
         if state['count'] >= cycles + 50:
@@ -47,7 +102,7 @@ def member(index: int, n: int, cycles: int, executor: str) -> None:
             return
         pub.publish(msg)
 
-    node.create_subscription(Header, f'/ring/hop{index}', on_msg, qos)
+    node.create_subscription(_cls(types[index]), f'/ring/hop{index}', on_msg, qos)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
 
@@ -63,21 +118,35 @@ def member(index: int, n: int, cycles: int, executor: str) -> None:
                                                or node.count_publishers('/ring/hop0') < 1):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
-        pub.publish(msg)
+        if paced:
+            from rclpy.clock import Clock, ClockType
+
+            def ping() -> None:
+                state['sent'] = time.perf_counter()
+                pub.publish(msg)
+
+            node.create_timer(1.0 / paced, ping, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            pub.publish(msg)
     try:
-        while not state['done'] and time.monotonic() < deadline:
+        while not state['done'] and not stop and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
     except Exception:  # noqa: BLE001 - terminated by the parent when the ring is done
         pass
+    node.destroy_node()  # so that Fast DDS removes this process's shared-memory segments
+    rclpy.try_shutdown()
     os._exit(0)
 
 
-def ring(cycles: int = 3000, executor: str = 'events', n: int = 4) -> float:
-    """Run the ring; return cycles per second."""
+def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', paced: float = 0.0):
+    """Run the ring; return cycles per second, or with ``paced`` (pings per second from a
+    wall-clock timer) the round-trip times {p50_ms, p99_ms, max_ms}."""
+    n = len(KINDS[kind])
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     procs = [subprocess.Popen([sys.executable, __file__, '--member', str(i), '--n', str(n), '--cycles', str(cycles),
-                               '--executor', executor], env=env, stdout=subprocess.PIPE, text=True)
+                               '--executor', executor, '--types', kind, '--paced', str(paced)],
+                             env=env, stdout=subprocess.PIPE, text=True)
              for i in range(n)]
     try:
         out, _ = procs[0].communicate(timeout=150)
@@ -89,7 +158,11 @@ def ring(cycles: int = 3000, executor: str = 'events', n: int = 4) -> float:
                 p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 p.kill()
-    return json.loads(out.strip().splitlines()[-1])['cycles_per_s']
+        exe = os.path.join(os.path.dirname(sys.executable), 'fastdds')  # segments of killed members
+        if os.path.exists(exe):
+            subprocess.run([exe, 'shm', 'clean'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=20)
+    result = json.loads(out.strip().splitlines()[-1])
+    return result if paced else result['cycles_per_s']
 
 
 def main() -> None:
@@ -98,11 +171,19 @@ def main() -> None:
     ap.add_argument('--executor', default='events', choices=['events', 'single'])
     ap.add_argument('--member', type=int, default=None)
     ap.add_argument('--n', type=int, default=4)
+    ap.add_argument('--types', default='critical', choices=sorted(KINDS))
+    ap.add_argument('--paced', type=float, default=0.0, help='pings per second from a timer (round-trip times)')
     a = ap.parse_args()
     if a.member is not None:
-        member(a.member, a.n, a.cycles, a.executor)
+        member(a.member, a.n, a.cycles, a.executor, a.types, a.paced)
         return
-    print(f'{a.n}-process ring, {a.executor} executor: {ring(a.cycles, a.executor, a.n):.0f} cycles/s')
+    if a.paced:
+        r = ring(a.cycles, a.executor, a.types, a.paced)
+        print(f'{len(KINDS[a.types])}-process {a.types} ring at {a.paced:g} Hz: round trip p50 {r["p50_ms"]:.2f} ms, '
+              f'p99 {r["p99_ms"]:.2f} ms, max {r["max_ms"]:.2f} ms')
+        return
+    print(f'{len(KINDS[a.types])}-process {a.types} ring, {a.executor} executor: '
+          f'{ring(a.cycles, a.executor, a.types):.0f} cycles/s')
 
 
 if __name__ == '__main__':
