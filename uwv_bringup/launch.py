@@ -361,26 +361,43 @@ def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict 
     return problems
 
 
-def preload(opts: Options) -> float:
-    """The shared warm-up before forking the nodes: import every node's module and load the
-    compiled numba kernels once, here, so that the seven children inherit them instead of each
-    importing numpy, numba and rclpy and loading the kernels on two cores at the same time
-    (docs/design.md, "Start-up"). Returns the seconds it took. A failure here is not the
-    run's: the node that meets the same problem reports it with its own error."""
+def preload() -> float:
+    """The shared warm-up before forking the nodes (README, "Start-up"): import every node's
+    module, the type support of every message and service a node uses, and numba's own
+    registries (numba imports them, scipy.linalg among them, when a process loads its first
+    cached kernel: 1.1 s of CPU in each of five nodes), once, here, so that the children
+    inherit them instead of doing it all on two cores at the same time. Our kernels are
+    left for each node to load in its own process, in parallel: loading all of them here
+    first was measured no faster for one process per node and 0.3 s slower composed. Nothing
+    here starts a thread (rclpy is not initialised), so forking afterwards is safe. Returns
+    the seconds it took."""
     import importlib
 
     t0 = time.monotonic()
     for _name, _exe, module, _nice in NODES:
         importlib.import_module(module)
     importlib.import_module('uwv_bringup.composed')
-    try:  # one short in-process run of this scenario and controller calls every kernel
-        from uwv_sim.runner import run_case
-        from uwv_sim.scenarios import load_case
+    from numba.core.registry import cpu_target
+    from rclpy.type_support import check_for_type_support
 
-        controller = opts.controller if opts.controller in CONTROLLERS else 'anlpd'
-        run_case(load_case(opts.scenario_file, controller, duration=0.03))
-    except Exception:  # noqa: BLE001 - see the docstring
-        pass
+    cpu_target.target_context.refresh()
+    cpu_target.typing_context.refresh()
+    import rcl_interfaces.msg
+    import rcl_interfaces.srv
+    import rosgraph_msgs.msg
+    import std_msgs.msg
+    import type_description_interfaces.srv
+
+    from uwv_ros import graph
+
+    classes = {graph.msg_class(spec[0]) for spec in graph.TOPICS.values()}
+    classes |= {rcl_interfaces.msg.ParameterEvent, rcl_interfaces.msg.Log, rosgraph_msgs.msg.Clock,
+                std_msgs.msg.String, type_description_interfaces.srv.GetTypeDescription}
+    classes |= {getattr(rcl_interfaces.srv, n) for n in ('DescribeParameters', 'GetParameters', 'GetParameterTypes',
+                                                          'ListParameters', 'SetParameters',
+                                                          'SetParametersAtomically')}
+    for cls in classes:
+        check_for_type_support(cls)
     return time.monotonic() - t0
 
 
@@ -508,7 +525,7 @@ class Supervisor:
         with ``--composed`` the six nodes of the loop in one process and the recorder in its own."""
         forked = os.environ.get('UWV_START', 'fork') != 'exec'
         if forked:
-            preload(self.opts)
+            preload()
         bindir = Path(sys.executable).parent
         loop = tuple(n for n, *_ in NODES if n != RECORDER)
         groups = [(RECORDER, (RECORDER,))] + ([(COMPOSED, loop)] if self.opts.composed else [(n, (n,)) for n in loop])

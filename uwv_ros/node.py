@@ -272,8 +272,14 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
+SHUTDOWN_WAIT = 1.0  # [s] how long the exit waits for rclpy's shutdown before leaving anyway
+
+
 def _shutdown(nodes) -> None:
-    """Destroy the nodes and shut rclpy down, giving up (not hanging) after 3 s."""
+    """Destroy the nodes and shut rclpy down, giving up (not hanging) after SHUTDOWN_WAIT.
+
+    A shutdown that hangs (the events executor rarely does) leaves this process's Fast DDS
+    shared-memory segments behind; the run's supervisor removes those of dead processes."""
     import threading
 
     done = threading.Event()
@@ -288,7 +294,7 @@ def _shutdown(nodes) -> None:
         done.set()
 
     threading.Thread(target=work, daemon=True).start()
-    done.wait(3.0)
+    done.wait(SHUTDOWN_WAIT)
 
 
 # Composed mode: node name -> that node's own command-line arguments ('--ros-args', '-p', ...)
@@ -313,8 +319,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
 
     The executor is ``events`` (rclpy.experimental.EventsExecutor, faster) unless
     ``UWV_EXECUTOR=single``. After the nodes have closed, rclpy is shut down properly (so Fast
-    DDS removes its shared-memory segments), under a 3 s watchdog that ends the process
-    anyway if that shutdown hangs, as the events executor rarely does.
+    DDS removes its shared-memory segments), under a SHUTDOWN_WAIT watchdog that ends the
+    process anyway if that shutdown hangs, as the events executor rarely does.
     """
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     NODE_ARGS.update(node_args or {})
