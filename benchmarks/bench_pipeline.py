@@ -1,23 +1,32 @@
-"""Speed of the ROS 2 pipeline, as ratios measured in one run.
+"""Speed of the ROS 2 pipeline, as ratios measured in one run (issue 11).
 
-    scripts/_env.sh is sourced by the caller; run:  python benchmarks/bench_pipeline.py
+    scripts/_env.sh is sourced by the caller; run:  python benchmarks/bench_pipeline.py [--quick]
 
-1. A bare 4-process ping ring (benchmarks/ros_ring.py, events executor): cycles/s.
-2. A 60 s lockstep nominal ANLPD run through the seven processes (scripts/run_scenario.sh):
-   simulated s per wall s, and steps/s divided by the ring's cycles/s.
-3. A realtime run at 100 Hz (20 s): the p50/p99 delay from the simulator publishing a step's sensor
-   readings to it receiving the matching thruster command (through estimator, observer,
-   controller and allocator).
+1. The yardsticks (benchmarks/ros_ring.py, events executor): the issue's 4-process ring with the
+   critical path's types, the lighter Header ring, and a 5-process ring with today's critical
+   path (sim -> estimator -> observer -> controller -> allocator); and that 5-process ring
+   paced at 100 Hz from a timer (the floor of the realtime delay on this machine).
+2. A 60 s lockstep nominal ANLPD run (scripts/run_scenario.sh), one process per node and
+   composed: the stepping (steps per wall second while stepping) and end to end (steps per
+   wall second of the whole command, start-up, shutdown and metrics included), each divided
+   by the critical ring's cycles/s.
+3. Realtime runs at 100 Hz (20 s), one process per node and composed, quiet and with a
+   second (lockstep) run going: the delay from the simulator publishing a step's sensor
+   readings to it receiving the matching thruster command, p50 / p99 / max.
+4. The in-process runner on the same case, for the ROS / in-process ratio.
 Not a timed test: the numbers are reported.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,30 +35,76 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_ring import ring  # noqa: E402
 
 
-def run_case(bag: Path, *args: str) -> dict:
+def start_case(bag: Path, *args: str) -> tuple[subprocess.Popen, float]:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
-    out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), *args, '--bag', str(bag)], cwd=ROOT,
-                         env=env, capture_output=True, text=True, timeout=900)
-    if out.returncode != 0:
-        raise SystemExit(f'run failed: {out.stderr}')
-    line = next(ln for ln in (Path(str(bag) + '.logs') / 'uwv_sim.log').read_text().splitlines()
-                if ln.startswith('uwv_sim: {'))
-    return json.loads(line.split(': ', 1)[1])
+    env.pop('ROS_DOMAIN_ID', None)  # the supervisor reserves a free one per run
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_scenario.sh'), *args, '--bag', str(bag)], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, time.monotonic()
+
+
+def finish_case(proc: subprocess.Popen, t0: float, bag: Path) -> dict:
+    _out, err = proc.communicate(timeout=900)
+    whole = time.monotonic() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f'run failed: {err}')
+    line = next(ln for ln in err.splitlines() if ln.startswith('run: {'))
+    summary = json.loads(line.split(': ', 1)[1])
+    summary['whole_time'] = whole
+    return summary
+
+
+def run_case(bag: Path, *args: str) -> dict:
+    return finish_case(*start_case(bag, *args), bag)
 
 
 def main() -> None:
-    cps = ring(3000, 'events')
-    print(f'bare 4-process ring (events executor): {cps:.0f} cycles/s')
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true', help='20 s lockstep runs, no second-run realtime case')
+    a = ap.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))  # the rings' domain
+    duration = '20' if a.quick else '60'
+    cps = ring(3000, 'events', 'critical')
+    header = ring(3000, 'events', 'header')
+    five = ring(3000, 'events', 'pipeline')
+    paced = ring(1500, 'events', 'pipeline', paced=100.0)
+    print(f'rings (events executor): critical 4-process {cps:.0f} cycles/s (the yardstick), '
+          f'Header 4-process {header:.0f}, pipeline 5-process {five:.0f}; '
+          f'5-process paced at 100 Hz: round trip p50 {paced["p50_ms"]:.2f} ms, p99 {paced["p99_ms"]:.2f} ms, '
+          f'max {paced["max_ms"]:.2f} ms')
     with tempfile.TemporaryDirectory() as tmp:
-        s = run_case(Path(tmp) / 'lockstep', 'nominal', 'anlpd')
-        steps_per_s = s['steps'] / s['wall_time']
-        print(f'lockstep nominal/anlpd, 60 s: {s["realtime_factor"]:.2f}x real time, {steps_per_s:.0f} steps/s, '
-              f'steps/s / ring cycles/s = {steps_per_s / cps:.2f}; odom->cmd p50 {s["delay_p50_ms"]:.2f} ms')
-        r = run_case(Path(tmp) / 'realtime', 'nominal', 'anlpd', '--realtime', '--duration', '20')
-        print(f'realtime 100 Hz, 20 s: odom->cmd delay p50 {r["delay_p50_ms"]:.2f} ms, p99 {r["delay_p99_ms"]:.2f} ms, '
-              f'max {r["delay_max_ms"]:.2f} ms; {r["commands_missing"]} of {r["steps"]} commands still in flight '
-              f'at the end')
+        for label, extra in (('one process per node', ()), ('composed', ('--composed',))):
+            s = run_case(Path(tmp) / f'lockstep{len(extra)}', 'nominal', 'anlpd', '--duration', duration, *extra)
+            stepping = s['steps'] / s['wall_time']
+            end_to_end = s['steps'] / s['whole_time']
+            print(f'lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '
+                  f'steps/s = {stepping / cps:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
+                  f'{end_to_end:.0f} steps/s = {end_to_end / cps:.2f} x ring; stepping / 5-process ring '
+                  f'{stepping / five:.2f}')
+        cases = [('one process per node', (), False), ('composed', ('--composed',), False)]
+        if not a.quick:
+            cases += [('one process per node, second run going', (), True),
+                      ('composed, second run going', ('--composed',), True)]
+        for i, (label, extra, loaded) in enumerate(cases):
+            other = start_case(Path(tmp) / f'load{i}', 'nominal', 'bs', '--duration', '60') if loaded else None
+            if other is not None:
+                time.sleep(4.0)  # the other run is stepping by now
+            r = run_case(Path(tmp) / f'realtime{i}', 'nominal', 'anlpd', '--realtime', '--duration', '20', *extra)
+            if other is not None:
+                other[0].send_signal(signal.SIGINT)  # the supervisor stops its nodes, exits 130
+                other[0].communicate(timeout=60)
+            print(f'realtime 100 Hz, 20 s, {label}: sensors->command delay p50 {r["delay_p50_ms"]:.2f} ms, '
+                  f'p99 {r["delay_p99_ms"]:.2f} ms, max {r["delay_max_ms"]:.2f} ms; '
+                  f'{r["commands_missing"]} of {r["steps"]} commands missing')
+    from uwv_sim import load_case
+    from uwv_sim import run_case as run_inprocess
+
+    run_inprocess(load_case('nominal', 'anlpd', duration=1.0))
+    t0 = time.perf_counter()
+    run_inprocess(load_case('nominal', 'anlpd', duration=float(duration)))
+    per_s = float(duration) * 100 / (time.perf_counter() - t0)
+    print(f'in-process, same case: {per_s:.0f} steps/s ({per_s / 100:.0f}x real time); '
+          f'ROS stepping / in-process = {stepping / per_s:.3f}')
 
 
 if __name__ == '__main__':
