@@ -251,6 +251,8 @@ class DomainLock:
 
 HEARTBEAT_NS = 100_000_000  # [ns] reliable writers' heartbeat period (Fast DDS default: 3 s)
 ANNOUNCE_NS = 250_000_000  # [ns] participant announcement period (Fast DDS default: 3 s)
+WRITER_SAMPLES = 20_000  # samples a reliable KEEP_ALL writer may hold unacknowledged (default 400)
+BLOCK_S = 5  # [s] how long a publish may wait for room in that history (default 0.1 s)
 
 
 def partition_profile(path: Path, partition: str) -> None:
@@ -264,7 +266,17 @@ def partition_profile(path: Path, partition: str) -> None:
       out before a peer was listening is found only at its next one, so the start barrier took
       3 s in about half the runs (0.3 s otherwise). It also sends 10 initial announcements
       50 ms apart (default: 5, 100 ms).
+    And it gives a reliable KEEP_ALL writer room for WRITER_SAMPLES unacknowledged samples (the
+    default is 400, 0.6 s of a composed run) and lets a publish wait BLOCK_S for room (default
+    0.1 s): a recorder that falls behind, under load, then slows the run (backpressure, the bag
+    stays complete) instead of failing it with 'cannot publish data'.
     """
+    blocking = (f'<reliability><max_blocking_time><sec>{BLOCK_S}</sec><nanosec>0</nanosec></max_blocking_time>'
+                '</reliability>')
+    qos_pub = f'<qos><partition><names><name>{partition}</name></names></partition>{blocking}</qos>'
+    limits = (f'<topic><resourceLimitsQos><max_samples>{WRITER_SAMPLES}</max_samples><max_instances>1</max_instances>'
+              f'<max_samples_per_instance>{WRITER_SAMPLES}</max_samples_per_instance>'
+              '<allocated_samples>100</allocated_samples></resourceLimitsQos></topic>')
     qos = f'<qos><partition><names><name>{partition}</name></names></partition></qos>'
     times = (f'<times><heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_NS}</nanosec></heartbeatPeriod>'
              '</times>')
@@ -277,7 +289,8 @@ def partition_profile(path: Path, partition: str) -> None:
         '<?xml version="1.0" encoding="UTF-8" ?>\n'
         '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
         f'  <participant profile_name="uwv_run_participant" is_default_profile="true">{discovery}</participant>\n'
-        f'  <publisher profile_name="uwv_run_publisher" is_default_profile="true">{qos}{times}</publisher>\n'
+        '  <publisher profile_name="uwv_run_publisher" is_default_profile="true">'
+        f'{limits}{qos_pub}{times}</publisher>\n'
         f'  <subscriber profile_name="uwv_run_subscriber" is_default_profile="true">{qos}</subscriber>\n'
         '</profiles>\n'
     )

@@ -165,3 +165,20 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     assert longest * 0.01 >= 2.0, longest
     summary = b.summary
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
+
+
+def test_recorder_stalled_for_seconds_slows_the_run_and_the_bag_is_complete(start_run):
+    """Backpressure, not failure: with Fast DDS's default writer history (400 samples, 0.1 s of
+    blocking) a recorder 3 s behind made every publisher fail with 'cannot publish data'."""
+    run = start_run('nominal', 'bs', '--duration', '20')
+    run.wait_running()
+    time.sleep(0.5)
+    recorder = run.pids()['uwv_recorder']
+    os.kill(recorder, signal.SIGSTOP)
+    try:
+        time.sleep(3.0)
+    finally:
+        os.kill(recorder, signal.SIGCONT)
+    assert run.wait(timeout=120) == 0, run.stderr
+    bag = read_bag(run.bag)
+    assert bag.t.size == 2000 and not bag.incomplete
