@@ -167,9 +167,13 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
 
 
-def test_recorder_stalled_for_seconds_slows_the_run_and_the_bag_is_complete(start_run):
-    """Backpressure, not failure: with Fast DDS's default writer history (400 samples, 0.1 s of
-    blocking) a recorder 3 s behind made every publisher fail with 'cannot publish data'."""
+def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
+    """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
+    of blocking) every publisher failed with 'cannot publish data'. With the run profile's
+    20,000 samples the publishers go on; but 3 s of samples overflow the recorder's
+    shared-memory port (512 descriptors), after which Fast DDS may stop delivering some
+    writers' samples to it. Either way the run must not pass with a short bag: exit 0 with
+    every message, or exit 1 naming what the bag lacks."""
     run = start_run('nominal', 'bs', '--duration', '20')
     run.wait_running()
     time.sleep(0.5)
@@ -179,6 +183,11 @@ def test_recorder_stalled_for_seconds_slows_the_run_and_the_bag_is_complete(star
         time.sleep(3.0)
     finally:
         os.kill(recorder, signal.SIGCONT)
-    assert run.wait(timeout=120) == 0, run.stderr
+    rc = run.wait(timeout=120)
+    assert 'cannot publish data' not in run.stderr
     bag = read_bag(run.bag)
-    assert bag.t.size == 2000 and not bag.incomplete
+    if rc == 0:
+        assert bag.t.size == 2000 and not bag.incomplete
+    else:
+        assert rc == 1, run.stderr
+        assert 'bag does not match the publishers' in run.stderr.strip().splitlines()[-1]
