@@ -728,6 +728,7 @@ def main(argv: list[str] | None = None) -> int:
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env['PYTHONUNBUFFERED'] = '1'
+        env['UWV_FAST_EXIT'] = '1'  # the nodes skip rclpy's shutdown at exit (uwv_ros.node.serve)
         lock = DomainLock()
         given = env.get('ROS_DOMAIN_ID', '').strip()
         if given:

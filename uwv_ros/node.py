@@ -196,7 +196,9 @@ class UwvNode(Node):
                 self.get_logger().warning(f'not every sample acknowledged after {ACK_TIMEOUT:g} s: {late}')
             self._drained_sent = True
             self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'))
+            self.get_logger().info(f'drained: every sample acknowledged after {waited:.2f} s')
         if self.drain_complete():
+            self.get_logger().info(f'leaving: every node drained, {waited:.2f} s after the run ended')
             self.finish(self.exit_code)
         elif waited > DRAIN_TIMEOUT:
             missing = sorted(self.peers() - set(self.drained))
@@ -378,7 +380,14 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             except Exception as exc:  # noqa: BLE001
                 print(f'{node.node_name}: error while closing: {exc}', file=sys.stderr, flush=True)
                 code = code or 1
-        _shutdown(nodes)
+        # Under the run's supervisor (UWV_FAST_EXIT=1) the process leaves without rclpy's
+        # shutdown: every node of the run leaves at the same moment, and a participant that is
+        # destroyed after its peers have gone waits about 1 s per gone peer in Fast DDS (with
+        # the GIL held, so no watchdog can cut it short): measured, 1 run in 4-8 took 1-3 s
+        # longer. The data is safe by then (the drain), and the supervisor removes the
+        # shared-memory segments of gone processes. A node started on its own shuts down fully.
+        if os.environ.get('UWV_FAST_EXIT') != '1':
+            _shutdown(nodes)
         if prof is not None:
             prof.disable()
             stem = nodes[0].node_name if len(nodes) == 1 else 'composed'
