@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,3 +68,16 @@ def test_composed_bad_parameter_is_a_configuration_error_naming_it(start_run, tm
     assert rc == 2, run.stderr
     assert run.stderr.strip().splitlines()[-1].startswith('uwv_observer: '), run.stderr
     assert 'Lambda' in run.stderr.strip().splitlines()[-1]
+
+
+def _segments() -> set[str]:
+    return {p.name for p in Path('/dev/shm').glob('fastrtps_*')} if Path('/dev/shm').is_dir() else set()
+
+
+def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
+    """The nodes leave without rclpy's shutdown under the supervisor (UWV_FAST_EXIT); the
+    supervisor then removes the Fast DDS segments of its gone processes."""
+    before = _segments()
+    run = start_run('nominal', 'bs', '--duration', '0.5')
+    assert run.wait(timeout=120) == 0, run.stderr
+    assert not (_segments() - before)
