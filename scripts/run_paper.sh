@@ -2,7 +2,7 @@
 # Run the paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into
 # bags/, one progress line per case.
 #
-#   scripts/run_paper.sh [--out DIR] [--seed N] [--composed] [--jobs N]
+#   scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--composed] [--jobs N]
 #
 # Each case is a full scripts/run_scenario.sh run (lockstep), on a ROS domain and DDS
 # partition of its own. --composed runs each case's six loop nodes in one process;
@@ -13,8 +13,11 @@ cd "$UWV_ROOT"
 out="bags/paper_$(date -u +%Y%m%dT%H%M%SZ)"; extra=(); jobs=1
 while [ $# -gt 0 ]; do
   case "$1" in
+    --out|--seed|--duration|--jobs)
+      [ $# -ge 2 ] || { echo "run_paper: $1: expected a value" >&2; exit 2; };;&
     --out) out="$2"; shift 2;;
     --seed) extra+=(--seed "$2"); shift 2;;
+    --duration) extra+=(--duration "$2"); shift 2;;
     --composed) extra+=(--composed); shift;;
     --jobs)
       [[ "${2:-}" =~ ^[1-9][0-9]*$ ]] || { echo "run_paper: --jobs: expected an integer >= 1, got '${2:-}'" >&2; exit 2; }

@@ -1,0 +1,101 @@
+"""scripts/run_paper.sh as users run it: the 12 cases, two at a time, composed, short; a bad
+argument; every case failing."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import time
+
+import pytest
+
+from test.process.conftest import ROOT
+from uwv_analysis.bagio import read_bag
+
+pytestmark = [pytest.mark.process, pytest.mark.ros]
+
+PAPER = ROOT / 'scripts' / 'run_paper.sh'
+CASES = [(s, c) for s in ('nominal', 'parametric', 'load_drop') for c in ('bs', 'abs', 'nlpd', 'anlpd')]
+
+
+def _run(ros_env, *args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
+    return subprocess.run(['bash', str(PAPER), *args], cwd=ROOT, env=ros_env, capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def test_twelve_short_cases_two_at_a_time_composed(ros_env, tmp_path):
+    out = tmp_path / 'paper'
+    res = _run(ros_env, '--out', str(out), '--duration', '0.3', '--composed', '--jobs', '2')
+    assert res.returncode == 0, res.stdout + res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith('[')]
+    assert sorted(int(re.match(r'\[\s*(\d+)/12\]', ln).group(1)) for ln in lines) == list(range(1, 13))
+    assert all('RMSE_z' in ln and 'FAILED' not in ln for ln in lines), res.stdout
+    assert '12 cases in' in res.stdout and '0 failed' in res.stdout
+    for scenario, controller in CASES:
+        bag = read_bag(out / f'{scenario}_{controller}')
+        assert bag.t.size == 30 and not bag.incomplete, (scenario, controller)
+
+
+def test_every_case_failing_is_counted_and_the_script_fails(ros_env, tmp_path):
+    t0 = time.monotonic()
+    res = _run(ros_env, '--out', str(tmp_path / 'paper'), '--seed', 'abc', '--jobs', '3', timeout=120)
+    assert res.returncode == 1
+    assert res.stdout.count('FAILED (see ') == 12
+    assert '12 failed' in res.stdout
+    assert time.monotonic() - t0 < 60.0
+    err = (tmp_path / 'paper' / 'nominal_bs.stderr').read_text()
+    assert "--seed: expected an integer >= 0, got 'abc'" in err
+
+
+@pytest.mark.parametrize('args, text', [
+    (['--jobs', '0'], "--jobs: expected an integer >= 1, got '0'"),
+    (['--duration'], '--duration: expected a value'),
+    (['--frobnicate'], 'unknown argument --frobnicate'),
+])
+def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, text):
+    res = _run(ros_env, '--out', str(tmp_path / 'paper'), *args, timeout=60)
+    assert res.returncode == 2
+    assert text in res.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / 'paper').exists()
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
+    """A terminal's Ctrl-C (SIGINT to the script's process group) while two cases run."""
+    import os
+    import signal
+
+    out = tmp_path / 'paper'
+    proc = subprocess.Popen(['bash', str(PAPER), '--out', str(out), '--jobs', '2'], cwd=ROOT, env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and len(list(out.glob('*.logs/pids'))) < 2:
+            time.sleep(0.1)
+        time.sleep(2.0)  # both cases stepping
+        pids = [int(line.split()[1]) for f in out.glob('*.logs/pids') for line in f.read_text().splitlines()]
+        assert len(pids) >= 8
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        proc.communicate(timeout=60)
+        assert proc.returncode == 130
+        assert time.monotonic() - t0 < 15.0
+        time.sleep(0.5)
+        assert not [p for p in pids if _alive(p)]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        for f in out.glob('*.logs/pids'):  # the nodes have process groups of their own
+            for line in f.read_text().splitlines():
+                pid = int(line.split()[1])
+                if _alive(pid):
+                    os.kill(pid, signal.SIGKILL)
