@@ -1,6 +1,11 @@
-"""Where one lockstep step's time goes: the median timeline of a traced run.
+"""Where one step's time goes: the median timeline of a traced run, or its hops.
 
-    UWV_TRACE=DIR scripts/run_scenario.sh ... ;  python benchmarks/trace_step.py DIR
+    UWV_TRACE=DIR scripts/run_scenario.sh ... ;  python benchmarks/trace_step.py DIR [--hops]
+
+``--hops`` (lockstep or realtime): for every step, the time from the simulator publishing the
+IMU reading to the estimator publishing /uwv/odom, to the observer publishing its estimate,
+the controller its wrench, the allocator the thruster command, and the simulator receiving
+it; p50 / p99 / max of each hop and of the whole path [ms].
 
 Every node writes DIR/<node>.trace (monotonic ns, event, topic) when UWV_TRACE is set: P/p at
 the start/end of a publish, R/r at the start/end of a subscription callback. The clock is the
@@ -30,8 +35,41 @@ def load(folder: Path) -> dict[str, list[tuple[int, str, str]]]:
     return out
 
 
+HOPS = [('uwv_estimator', 'P', '/uwv/odom'), ('uwv_observer', 'P', '/uwv/disturbance_estimate'),
+        ('uwv_controller', 'P', '/uwv/wrench_cmd'), ('uwv_allocator', 'P', '/uwv/thrusters/cmd'),
+        ('uwv_sim', 'R', '/uwv/thrusters/cmd')]
+
+
+def hops(traces: dict[str, list[tuple[int, str, str]]]) -> None:
+    starts = [t for t, e, topic in traces['uwv_sim'] if e == 'P' and topic == '/uwv/sensors/imu']
+    events = {k: sorted(t for t, e, topic in traces[k[0]] if e == k[1] and topic == k[2]) for k in HOPS}
+    rows = []
+    for s in starts[len(starts) // 10:-2]:
+        prev, seg = s, []
+        for k in HOPS:
+            i = bisect.bisect_left(events[k], prev)
+            if i >= len(events[k]):
+                break
+            seg.append((events[k][i] - prev) / 1e6)
+            prev = events[k][i]
+        if len(seg) == len(HOPS):
+            rows.append(seg)
+
+    def stats(v: list[float]) -> str:
+        v = sorted(v)
+        return f'p50 {statistics.median(v):6.2f}  p99 {v[int(0.99 * (len(v) - 1))]:6.2f}  max {v[-1]:6.2f}'
+
+    print(f'{len(rows)} steps; hop -> ms')
+    for j, (node, _e, topic) in enumerate(HOPS):
+        print(f'  to {node:15s} {topic:28s} {stats([r[j] for r in rows])}')
+    print(f'  {"whole path":47s} {stats([sum(r) for r in rows])}')
+
+
 def main(argv: list[str]) -> None:
     traces = load(Path(argv[0]))
+    if '--hops' in argv[1:]:
+        hops(traces)
+        return
     sim = traces['uwv_sim']
     # a step starts at the sim's first publish after it received a command (or the first one)
     starts = []
