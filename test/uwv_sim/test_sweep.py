@@ -77,6 +77,8 @@ def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
     spec_file.write_text(yaml.safe_dump(spec))
     out = tmp_path / 's'
     env = dict(os.environ)
+    shm = Path('/dev/shm')
+    sems_before = set(shm.glob('sem.mp-*')) if shm.is_dir() else set()
     proc = subprocess.Popen([sys.executable, '-m', 'uwv_sim.sweep', str(spec_file), '--out', str(out), '--workers',
                              '1', '--no-progress'], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -90,6 +92,10 @@ def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep, its cluster and its workers
     finally:
         proc.wait(timeout=30)
+        # the killed processes' multiprocessing semaphores (their resource tracker died with
+        # them): remove the ones that appeared during the run, so the suite leaves none behind
+        for sem in (set(shm.glob('sem.mp-*')) - sems_before) if shm.is_dir() else ():
+            sem.unlink(missing_ok=True)
     before = [json.loads(x) for x in journal.read_text().splitlines() if x.strip()]
     n_total = len(cases(load_spec(spec)))
     assert 3 <= len(before) < n_total
