@@ -32,6 +32,15 @@ def compiled_kernels():
     warm_up()
 
 
+def alive(pid: int) -> bool:
+    """Whether a process with this PID still exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 @contextlib.contextmanager
 def reserve_domain(offset: int = 0):
     """A ROS_DOMAIN_ID in [120, 220) that no other uwv test holds (a lock file), while inside."""

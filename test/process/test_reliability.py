@@ -17,20 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test.process.conftest import ROOT, SCRIPT
+from test.process.conftest import ROOT, SCRIPT, alive
 from uwv_analysis.bagio import SIM_STEP_TOPICS, TOPICS, read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
 PER_STEP = sorted(set(SIM_STEP_TOPICS) | set(TOPICS))
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def _pids(bag: Path) -> dict[str, int]:
@@ -74,7 +66,7 @@ def test_bad_start_ends_nonzero_within_seconds_with_the_error_last(ros_env, tmp_
     last = out.stderr.strip().splitlines()[-1]
     assert text in last, out.stderr
     assert 'Traceback' not in out.stderr
-    assert not any(_alive(p) for p in _pids(bag).values())
+    assert not any(alive(p) for p in _pids(bag).values())
 
 
 def test_recorder_stopped_by_sigterm_mid_run_fails_the_run_naming_it(start_run):
@@ -105,7 +97,7 @@ def test_stalled_observer_ends_the_run_naming_the_silent_topic(start_run):
     assert rc == 1 and time.monotonic() - t0 < 20.0
     assert 'uwv_sim died (exit code 3)' in run.stderr
     assert 'no /uwv/thrusters/cmd stamped' in run.stderr.strip().splitlines()[-1]
-    assert not any(_alive(p) for p in run.pids().values())
+    assert not any(alive(p) for p in run.pids().values())
 
 
 def _other_domain(ros_domain: int):

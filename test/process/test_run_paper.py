@@ -3,13 +3,15 @@ argument; every case failing."""
 
 from __future__ import annotations
 
+import os
 import re
+import signal
 import subprocess
 import time
 
 import pytest
 
-from test.process.conftest import ROOT
+from test.process.conftest import ROOT, alive
 from uwv_analysis.bagio import read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
@@ -59,21 +61,8 @@ def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, te
     assert not (tmp_path / 'paper').exists()
 
 
-def _alive(pid: int) -> bool:
-    import os
-
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
     """A terminal's Ctrl-C (SIGINT to the script's process group) while two cases run."""
-    import os
-    import signal
-
     out = tmp_path / 'paper'
     proc = subprocess.Popen(['bash', str(PAPER), '--out', str(out), '--jobs', '2'], cwd=ROOT, env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -90,12 +79,12 @@ def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
         assert proc.returncode == 130
         assert time.monotonic() - t0 < 15.0
         time.sleep(0.5)
-        assert not [p for p in pids if _alive(p)]
+        assert not [p for p in pids if alive(p)]
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         for f in out.glob('*.logs/pids'):  # the nodes have process groups of their own
             for line in f.read_text().splitlines():
                 pid = int(line.split()[1])
-                if _alive(pid):
+                if alive(pid):
                     os.kill(pid, signal.SIGKILL)
