@@ -124,7 +124,10 @@ class UwvNode(Node):
         return pub
 
     def _expected(self, topic: str) -> int:
-        return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in self._skip.get(topic, ())])
+        skip = self._skip.get(topic, ())
+        if topic == '/clock':  # nodes of this process whose only /clock reader was their TimeSource
+            skip = (*skip, *_CLOCK_SHARED)
+        return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip])
 
     def graph_subscription(self, topic: str, callback, raw: bool = False):
         type_name = graph.TOPICS[topic][0]
@@ -217,6 +220,7 @@ class UwvNode(Node):
     def finish(self, code: int = 0) -> None:
         self.exit_code = code
         self.finished = True
+        _ENDED.append(self)
 
     def fail(self, message: str, code: int = 3) -> None:
         """Log one line and end the node with a non-zero exit code."""
@@ -274,6 +278,8 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
+_ENDED: list = []  # nodes that called finish() since the main loop last looked
+_CLOCK_SHARED: set[str] = set()  # nodes of this process reading /clock through another's TimeSource
 SHUTDOWN_WAIT = 1.0  # [s] how long the exit waits for rclpy's shutdown before leaving anyway
 
 
@@ -302,6 +308,28 @@ def _shutdown(nodes) -> None:
 # Composed mode: node name -> that node's own command-line arguments ('--ros-args', '-p', ...)
 # (in a process of its own, a node takes them from the process's command line).
 NODE_ARGS: dict[str, list[str]] = {}
+
+
+def _share_time_source(nodes) -> None:
+    """Composed mode: one /clock subscription for the process instead of one per node.
+
+    rclpy gives every node a TimeSource of its own, each subscribing to /clock when
+    use_sim_time is set: six deliveries and six Python callbacks per step in one process, about
+    a tenth of its CPU. Here the first node's TimeSource drives every node's ROS clock, as
+    rclpy's TimeSource.attach_clock is made for; the others let go of their /clock readers.
+    Every node keeps ``use_sim_time: true`` and sim time; only a change of ``use_sim_time`` at
+    run time on a node other than the first is not followed (nothing here changes it)."""
+    shared = getattr(nodes[0], '_time_source', None)
+    if shared is None or not shared.ros_time_is_active:
+        return
+    for node in nodes[1:]:
+        own = getattr(node, '_time_source', None)
+        if own is None or not own.ros_time_is_active:
+            continue
+        own.detach_node()
+        shared.attach_clock(node.get_clock())
+        if '/clock' not in node._graph_subs:  # the start barrier expects no reader of it now
+            _CLOCK_SHARED.add(node.node_name)
 
 
 def run(node_factory, args=None) -> None:
@@ -350,13 +378,19 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             nodes.append(node)
             executor.add_node(node)
             node.steady_timer(TICK_PERIOD, node.tick)
+        if len(nodes) > 1 and os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
+            _share_time_source(nodes)
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
         # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
+        # (this loop runs once per callback: its test must cost next to nothing; measured, the
+        # scan of every node's state it replaces slowed composed lockstep by 15 %)
+        spin_once = executor.spin_once
         while not stop:
-            executor.spin_once(timeout_sec=0.1)
-            failed = [n for n in nodes if n.finished and n.exit_code]
-            if failed or all(n.finished for n in nodes):
-                break
+            spin_once(timeout_sec=0.1)
+            if _ENDED:
+                _ENDED.clear()
+                if any(n.exit_code for n in nodes if n.finished) or all(n.finished for n in nodes):
+                    break
         failed = [n for n in nodes if n.finished and n.exit_code]
         code = failed[0].exit_code if failed else 0
         if stop and not all(n.finished for n in nodes):

@@ -81,3 +81,58 @@ def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     run = start_run('nominal', 'bs', '--duration', '0.5')
     assert run.wait(timeout=120) == 0, run.stderr
     assert not (_segments() - before)
+
+
+SHARED_CLOCK_SCRIPT = r'''
+import json, sys, time
+import rclpy
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from uwv_ros import node as un
+
+rclpy.init()
+nodes = [un.UwvNode(name) for name in ('uwv_observer', 'uwv_controller', 'uwv_allocator')]
+for n in nodes:
+    n.set_parameters([Parameter('use_sim_time', value=True)])
+if sys.argv[1] == 'shared':
+    un._share_time_source(nodes)
+src = rclpy.create_node('clock_source')
+pub = src.create_publisher(Clock, '/clock', 10)
+ex = rclpy.executors.SingleThreadedExecutor()
+for n in (*nodes, src):
+    ex.add_node(n)
+end = time.monotonic() + 10.0
+while time.monotonic() < end and pub.get_subscription_count() < (1 if sys.argv[1] == 'shared' else 3):
+    ex.spin_once(timeout_sec=0.05)
+time.sleep(0.5)
+for _ in range(20):
+    ex.spin_once(timeout_sec=0.01)
+readers = pub.get_subscription_count()
+msg = Clock()
+msg.clock.sec, msg.clock.nanosec = 12, 340_000_000
+end = time.monotonic() + 10.0
+while time.monotonic() < end and any(n.get_clock().now().nanoseconds != 12_340_000_000 for n in nodes):
+    pub.publish(msg)
+    ex.spin_once(timeout_sec=0.05)
+print(json.dumps([readers, [n.get_clock().now().nanoseconds for n in nodes], sorted(un._CLOCK_SHARED)]))
+'''
+
+
+@pytest.mark.parametrize('mode, readers, shared', [('own', 3, []),
+                                                   ('shared', 1, ['uwv_allocator', 'uwv_controller'])])
+def test_composed_nodes_share_one_clock_reader_and_all_follow_sim_time(ros_env, mode, readers, shared):
+    """Composed mode: the first node's TimeSource drives every node's ROS clock (one /clock
+    reader for the process instead of one per node), and each node still reads sim time."""
+    import json
+    import subprocess
+    import sys
+
+    from test.process.conftest import ROOT
+
+    res = subprocess.run([sys.executable, '-c', SHARED_CLOCK_SCRIPT, mode], cwd=ROOT, env=ros_env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    got_readers, stamps, names = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got_readers == readers
+    assert stamps == [12_340_000_000] * 3
+    assert names == shared
