@@ -1,0 +1,206 @@
+"""The paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into bags.
+
+    scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--composed] [--jobs N]
+
+Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
+``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
+its bag in DIR/<scenario>_<controller>. This process imports everything once (the supervisor's
+warm-up, and the analysis that prints each case's metrics), then *forks* one supervisor per case,
+N at a time: a case does not pay the interpreter's start and the imports again (about 1.4 s of
+CPU each). One progress line per case, in the order they finish; a failed case's messages are in
+DIR/<scenario>_<controller>.stderr. Ctrl-C (SIGINT or SIGTERM) stops every running case: each
+supervisor stops its nodes and closes its bag, and the script exits 130.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import selectors
+import signal
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+SCENARIOS = ('nominal', 'parametric', 'load_drop')
+CONTROLLERS = ('bs', 'abs', 'nlpd', 'anlpd')
+CODE_USAGE = 2
+CODE_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    pass
+
+
+def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
+    """(output folder, arguments for every case's supervisor, jobs)."""
+    out = Path('bags') / f'paper_{datetime.now(UTC):%Y%m%dT%H%M%SZ}'
+    extra: list[str] = []
+    jobs = 1
+    args = list(argv)
+    while args:
+        arg = args.pop(0)
+        if arg in ('--out', '--seed', '--duration', '--jobs'):
+            if not args:
+                raise UsageError(f'{arg}: expected a value')
+            value = args.pop(0)
+            if arg == '--out':
+                out = Path(value)
+            elif arg == '--jobs':
+                if not re.fullmatch(r'[1-9][0-9]*', value):
+                    raise UsageError(f"--jobs: expected an integer >= 1, got '{value}'")
+                jobs = int(value)
+            else:  # checked by each case's supervisor, as run_scenario.sh checks them
+                extra += [arg, value]
+        elif arg == '--composed':
+            extra.append(arg)
+        else:
+            raise UsageError(f'unknown argument {arg}')
+    return out, extra, jobs
+
+
+def _metrics_line(stdout: str) -> str:
+    z = re.search(r'RMSE_z\s+(\S+)', stdout)
+    psi = re.search(r'RMSE_psi\s+(\S+)', stdout)
+    return f'RMSE_z {z.group(1) if z else "?"} m  RMSE_psi {psi.group(1) if psi else "?"} deg'
+
+
+class Case:
+    """One case's supervisor, forked from this process."""
+
+    def __init__(self, index: int, scenario: str, controller: str, out: Path, extra: list[str]) -> None:
+        self.index, self.scenario, self.controller = index, scenario, controller
+        self.bag = out / f'{scenario}_{controller}'
+        self.argv = [scenario, controller, '--bag', str(self.bag), *extra]
+        self.pid = 0
+        self.fd = -1
+        self.output = b''
+        self.t0 = 0.0
+
+    def start(self) -> None:
+        read_end, write_end = os.pipe()
+        stderr = os.open(f'{self.bag}.stderr', os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self.t0 = time.monotonic()
+        pid = os.fork()
+        if pid == 0:  # the case's supervisor: stdout to our pipe, stderr to its file
+            code = 1
+            try:
+                os.close(read_end)
+                os.dup2(write_end, 1)
+                os.dup2(stderr, 2)
+                os.close(write_end)
+                os.close(stderr)
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                from uwv_bringup import launch
+
+                code = launch.main(self.argv)
+            except BaseException:  # noqa: BLE001 - reported in the case's .stderr
+                import traceback
+
+                traceback.print_exc()
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(code)
+        os.close(write_end)
+        os.close(stderr)
+        os.set_blocking(read_end, False)
+        self.pid, self.fd = pid, read_end
+
+    def read(self) -> bool:
+        """Take what the case has printed; True if there was something (there may be more)."""
+        try:
+            chunk = os.read(self.fd, 65536)
+        except BlockingIOError:
+            return False
+        self.output += chunk
+        return bool(chunk)
+
+    def line(self, code: int) -> str:
+        head = f'[{self.index:2d}/12] {self.scenario:<10s} {self.controller:<5s}'
+        if code != 0:
+            return f'{head} FAILED (see {self.bag}.stderr)'
+        Path(f'{self.bag}.stderr').unlink(missing_ok=True)
+        return f'{head} {time.monotonic() - self.t0:5.1f} s  {_metrics_line(self.output.decode(errors="replace"))}'
+
+
+def _exit_code(status: int) -> int:
+    return os.waitstatus_to_exitcode(status)
+
+
+def run(out: Path, extra: list[str], jobs: int) -> int:
+    from uwv_bringup import launch
+
+    launch.preload()
+    import uwv_analysis.bagio  # noqa: F401 - each case prints its metrics from its bag
+
+    out.mkdir(parents=True, exist_ok=True)
+    todo = [Case(i + 1, s, c, out, extra) for i, (s, c) in
+            enumerate((s, c) for s in SCENARIOS for c in CONTROLLERS)]
+    running: dict[int, Case] = {}
+    stop: list[int] = []
+
+    def on_signal(signum, _frame) -> None:
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    sel = selectors.DefaultSelector()
+    failed = 0
+    t_start = time.monotonic()
+    while todo or running:
+        if stop:
+            break
+        while todo and len(running) < jobs:
+            case = todo.pop(0)
+            case.start()
+            running[case.pid] = case
+            sel.register(case.fd, selectors.EVENT_READ, case)
+        for key, _ in sel.select(timeout=0.1):
+            key.data.read()
+        while running:
+            pid, status = os.waitpid(-1, os.WNOHANG)
+            if pid == 0:
+                break
+            case = running.pop(pid, None)
+            if case is None:
+                continue
+            while case.read():
+                pass
+            sel.unregister(case.fd)
+            os.close(case.fd)
+            code = _exit_code(status)
+            failed += code != 0
+            print(case.line(code), flush=True)
+    if stop:
+        # every running case's supervisor stops its nodes and closes its bag
+        for pid in running:
+            try:
+                os.kill(pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        for pid in list(running):
+            os.waitpid(pid, 0)
+        return CODE_INTERRUPTED
+    print(f'run_paper: 12 cases in {time.monotonic() - t_start:.0f} s, {failed} failed; bags in {out}', flush=True)
+    return 1 if failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        out, extra, jobs = parse_args(sys.argv[1:] if argv is None else argv)
+    except UsageError as exc:
+        print(f'run_paper: {exc}', file=sys.stderr, flush=True)
+        return CODE_USAGE
+    return run(out, extra, jobs)
+
+
+if __name__ == '__main__':
+    rc = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)  # as the supervisor: no teardown of the preloaded modules (1-2 s)
