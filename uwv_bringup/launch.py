@@ -502,6 +502,7 @@ class Supervisor:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stopping = False
+        self.shm_clean = ShmClean()
 
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
@@ -672,6 +673,7 @@ class Supervisor:
         return CODE_CONFIG if rc == CODE_CONFIG else 1
 
     def finished(self) -> int:
+        self.shm_clean.start()  # every node has ended: clean while the bag is read
         self.write_codes()
         nodes = [n for members in self.members.values() for n in members]
         lines = {name: self.node_lines(name) for name in nodes}
@@ -707,17 +709,39 @@ class Supervisor:
         (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
 
 
-def shm_clean() -> None:
-    """Remove the Fast DDS shared-memory segments of processes that are gone (a node killed
-    hard leaves its own behind); segments still in use by a live process are left alone."""
-    exe = Path(sys.executable).parent / 'fastdds'
-    if not exe.exists():
-        return
-    try:
-        subprocess.run([str(exe), 'shm', 'clean'], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL, timeout=20)
-    except (subprocess.TimeoutExpired, OSError):
-        pass
+class ShmClean:
+    """Removes the Fast DDS shared-memory segments of processes that are gone (a node killed
+    hard leaves its own behind; segments still in use by a live process are left alone), with
+    Fast DDS's own tool (``fastdds shm clean``). ``start()`` once every node has ended, so the
+    tool (0.1 s, a Python start) runs while the bag is read for the summary; ``wait()`` before
+    leaving starts it if nothing did."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen | None = None
+        self.started = False
+
+    def start(self) -> None:
+        if self.started:
+            return
+        self.started = True
+        exe = Path(sys.executable).parent / 'fastdds'
+        if not exe.exists():
+            return
+        try:
+            self.proc = subprocess.Popen([str(exe), 'shm', 'clean'], stdin=subprocess.DEVNULL,
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        except OSError:
+            self.proc = None
+
+    def wait(self) -> None:
+        self.start()
+        if self.proc is None:
+            return
+        try:
+            self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -764,7 +788,7 @@ def main(argv: list[str] | None = None) -> int:
         sup.stop_all()
         raise
     finally:
-        shm_clean()
+        sup.shm_clean.wait()
     return code
 
 
