@@ -1,13 +1,17 @@
 """The paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into bags.
 
-    scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--composed] [--jobs N]
+    scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--no-composed] [--jobs N]
 
 Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
 ``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
-its bag in DIR/<scenario>_<controller>. This process imports everything once (the supervisor's
-warm-up, and the analysis that prints each case's metrics), then *forks* one supervisor per case,
-N at a time: a case does not pay the interpreter's start and the imports again (about 1.4 s of
-CPU each). One progress line per case, in the order they finish; a failed case's messages are in
+its bag in DIR/<scenario>_<controller>. By default a case runs composed (the six loop nodes in
+one process, the recorder in its own: ``run_scenario.sh --composed``) and as many cases run at
+once as the machine has cores, since lockstep bags are bit-identical in every mode;
+``--no-composed`` gives each node its process, as on a vehicle, and ``--jobs N`` sets how many
+cases run at once. This process imports everything once (the supervisor's warm-up, and the
+analysis that prints each case's metrics), then *forks* one supervisor per case: a case does
+not pay the interpreter's start and the imports again (about 1.4 s of CPU each). One progress
+line per case, in the order they finish; a failed case's messages are in
 DIR/<scenario>_<controller>.stderr. Ctrl-C (SIGINT or SIGTERM) stops every running case: each
 supervisor stops its nodes and closes its bag, and the script exits 130.
 """
@@ -37,7 +41,8 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
     """(output folder, arguments for every case's supervisor, jobs)."""
     out = Path('bags') / f'paper_{datetime.now(UTC):%Y%m%dT%H%M%SZ}'
     extra: list[str] = []
-    jobs = 1
+    composed = True
+    jobs = default_jobs()
     args = list(argv)
     while args:
         arg = args.pop(0)
@@ -53,11 +58,17 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
                 jobs = int(value)
             else:  # checked by each case's supervisor, as run_scenario.sh checks them
                 extra += [arg, value]
-        elif arg == '--composed':
-            extra.append(arg)
+        elif arg in ('--composed', '--no-composed'):
+            composed = arg == '--composed'
         else:
             raise UsageError(f'unknown argument {arg}')
-    return out, extra, jobs
+    return out, [*extra, *(['--composed'] if composed else [])], jobs
+
+
+def default_jobs() -> int:
+    """As many cases at once as there are cores (a composed case keeps about 1.5 busy; on
+    this 2-core machine two at a time took 89-94 s against 103 s one at a time)."""
+    return max(1, min(len(CONTROLLERS) * len(SCENARIOS), os.cpu_count() or 1))
 
 
 def _metrics_line(stdout: str) -> str:

@@ -1,5 +1,6 @@
-"""scripts/run_paper.sh as users run it: the 12 cases, two at a time, composed, short; a bad
-argument; every case failing."""
+"""scripts/run_paper.sh as users run it: the 12 cases short with the defaults (composed, as
+many at once as there are cores); a bad argument; every case failing; Ctrl-C with one process
+per node."""
 
 from __future__ import annotations
 
@@ -25,9 +26,9 @@ def _run(ros_env, *args: str, timeout: float = 300.0) -> subprocess.CompletedPro
                           timeout=timeout, stdin=subprocess.DEVNULL)
 
 
-def test_twelve_short_cases_two_at_a_time_composed(ros_env, tmp_path):
+def test_twelve_short_cases_with_the_defaults(ros_env, tmp_path):
     out = tmp_path / 'paper'
-    res = _run(ros_env, '--out', str(out), '--duration', '0.3', '--composed', '--jobs', '2')
+    res = _run(ros_env, '--out', str(out), '--duration', '0.3')
     assert res.returncode == 0, res.stdout + res.stderr
     lines = [ln for ln in res.stdout.splitlines() if ln.startswith('[')]
     assert sorted(int(re.match(r'\[\s*(\d+)/12\]', ln).group(1)) for ln in lines) == list(range(1, 13))
@@ -36,6 +37,8 @@ def test_twelve_short_cases_two_at_a_time_composed(ros_env, tmp_path):
     for scenario, controller in CASES:
         bag = read_bag(out / f'{scenario}_{controller}')
         assert bag.t.size == 30 and not bag.incomplete, (scenario, controller)
+        pids = (out / f'{scenario}_{controller}.logs' / 'pids').read_text().split()[::2]
+        assert pids == ['uwv_recorder', 'uwv_composed']  # composed by default
 
 
 def test_every_case_failing_is_counted_and_the_script_fails(ros_env, tmp_path):
@@ -64,8 +67,9 @@ def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, te
 def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
     """A terminal's Ctrl-C (SIGINT to the script's process group) while two cases run."""
     out = tmp_path / 'paper'
-    proc = subprocess.Popen(['bash', str(PAPER), '--out', str(out), '--jobs', '2'], cwd=ROOT, env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(['bash', str(PAPER), '--out', str(out), '--jobs', '2', '--no-composed'], cwd=ROOT,
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     try:
         end = time.monotonic() + 90
         while time.monotonic() < end and len(list(out.glob('*.logs/pids'))) < 2:
