@@ -25,17 +25,20 @@ from __future__ import annotations
 import json
 import os
 import signal
+import struct
 import sys
 import time
 
 import rclpy
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
-from uwv_wire.cdr import MessageError
+from uwv_wire.cdr import MessageError, clock_ns
 
 from . import graph
 from .params import declare
@@ -101,6 +104,7 @@ class UwvNode(Node):
         self.trace: list | None = [] if os.environ.get('UWV_TRACE') else None
         self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: dict[str, object] = {}
+        self._clock_feed: list | None = None  # clocks our /clock subscription sets (_share_clock)
         self._announced = False
         self._last_sim_check = 0.0
         self._sim_seen = False  # the simulator's status publisher has been matched once
@@ -133,9 +137,29 @@ class UwvNode(Node):
         type_name = graph.TOPICS[topic][0]
         if self.trace is not None:
             callback = self._traced(topic, callback)
+        if topic == '/clock' and raw and self._clock_feed is None:
+            callback = self._feeding_clocks(callback)
         sub = self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
         return sub
+
+    def _feeding_clocks(self, callback):
+        """The /clock callback, which first sets the ROS time of the clocks in ``_clock_feed``
+        (filled by :func:`_share_clock`; until then, and with UWV_SHARED_CLOCK=0, empty)."""
+        feed = self._clock_feed = []
+
+        def fed(msg) -> None:
+            if feed:
+                try:
+                    now = Time(nanoseconds=clock_ns(msg), clock_type=ClockType.ROS_TIME)
+                except (MessageError, struct.error, ValueError):
+                    now = None  # malformed: the callback itself rejects it
+                if now is not None:
+                    for clock in feed:
+                        clock.set_ros_time_override(now)
+            callback(msg)
+
+        return fed
 
     def _traced(self, topic: str, callback):
         trace = self.trace
@@ -310,24 +334,34 @@ def _shutdown(nodes) -> None:
 NODE_ARGS: dict[str, list[str]] = {}
 
 
-def _share_time_source(nodes) -> None:
-    """Composed mode: one /clock subscription for the process instead of one per node.
+def _share_clock(nodes) -> None:
+    """One /clock reader per process instead of one per node, and none of its own where a node
+    of the process subscribes to /clock anyway.
 
-    rclpy gives every node a TimeSource of its own, each subscribing to /clock when
-    use_sim_time is set: six deliveries and six Python callbacks per step in one process, about
-    a tenth of its CPU. Here the first node's TimeSource drives every node's ROS clock, as
-    rclpy's TimeSource.attach_clock is made for; the others let go of their /clock readers.
-    Every node keeps ``use_sim_time: true`` and sim time; only a change of ``use_sim_time`` at
-    run time on a node other than the first is not followed (nothing here changes it)."""
-    shared = getattr(nodes[0], '_time_source', None)
-    if shared is None or not shared.ros_time_is_active:
+    rclpy gives every node a TimeSource of its own, which subscribes to /clock when
+    use_sim_time is set; the estimator, the trajectory and the recorder read /clock themselves
+    as well. That is two deliveries per step in each of those processes, and six (plus two) in
+    the composed one, each with a Python callback. Here, when a node of the process has its own
+    /clock subscription, that subscription sets the ROS time of every node's clock (the
+    TimeSources let go of their readers); otherwise, with several nodes, the first node's
+    TimeSource drives every node's clock (rclpy's TimeSource.attach_clock). Every node keeps
+    ``use_sim_time: true`` and reads sim time; only a change of ``use_sim_time`` at run time
+    is not followed (nothing here changes it). ``UWV_SHARED_CLOCK=0`` leaves rclpy's way."""
+    active = [n for n in nodes if getattr(n, '_time_source', None) is not None and n._time_source.ros_time_is_active]
+    if not active:
         return
-    for node in nodes[1:]:
-        own = getattr(node, '_time_source', None)
-        if own is None or not own.ros_time_is_active:
-            continue
-        own.detach_node()
-        shared.attach_clock(node.get_clock())
+    feeder = next((n for n in nodes if n._clock_feed is not None), None)
+    if feeder is None and len(active) < 2:
+        return
+    shared = None if feeder is not None else active[0]._time_source
+    for node in active:
+        if node is not feeder and shared is not None and node._time_source is shared:
+            continue  # the TimeSource that stays
+        node._time_source.detach_node()
+        if feeder is not None:
+            feeder._clock_feed.append(node.get_clock())
+        else:
+            shared.attach_clock(node.get_clock())
         if '/clock' not in node._graph_subs:  # the start barrier expects no reader of it now
             _CLOCK_SHARED.add(node.node_name)
 
@@ -378,8 +412,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             nodes.append(node)
             executor.add_node(node)
             node.steady_timer(TICK_PERIOD, node.tick)
-        if len(nodes) > 1 and os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
-            _share_time_source(nodes)
+        if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
+            _share_clock(nodes)
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
         # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
         # (this loop runs once per callback: its test must cost next to nothing; measured, the

@@ -90,19 +90,32 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from uwv_ros import node as un
 
+
+class Reader(un.UwvNode):  # a node with a /clock subscription of its own, as the estimator's
+    def __init__(self, name):
+        super().__init__(name)
+        self.seen = []
+        self.graph_subscription('/clock', lambda raw: self.seen.append(self.get_clock().now().nanoseconds), raw=True)
+
+
 rclpy.init()
-nodes = [un.UwvNode(name) for name in ('uwv_observer', 'uwv_controller', 'uwv_allocator')]
+mode = sys.argv[1]
+if mode == 'fed':
+    nodes = [un.UwvNode('uwv_observer'), Reader('uwv_estimator'), un.UwvNode('uwv_controller')]
+else:
+    nodes = [un.UwvNode(name) for name in ('uwv_observer', 'uwv_controller', 'uwv_allocator')]
 for n in nodes:
     n.set_parameters([Parameter('use_sim_time', value=True)])
-if sys.argv[1] == 'shared':
-    un._share_time_source(nodes)
+if mode != 'own':
+    un._share_clock(nodes)
 src = rclpy.create_node('clock_source')
 pub = src.create_publisher(Clock, '/clock', 10)
 ex = rclpy.executors.SingleThreadedExecutor()
 for n in (*nodes, src):
     ex.add_node(n)
+want = {'own': 3, 'shared': 1, 'fed': 1}[mode]
 end = time.monotonic() + 10.0
-while time.monotonic() < end and pub.get_subscription_count() < (1 if sys.argv[1] == 'shared' else 3):
+while time.monotonic() < end and pub.get_subscription_count() < want:
     ex.spin_once(timeout_sec=0.05)
 time.sleep(0.5)
 for _ in range(20):
@@ -114,15 +127,20 @@ end = time.monotonic() + 10.0
 while time.monotonic() < end and any(n.get_clock().now().nanoseconds != 12_340_000_000 for n in nodes):
     pub.publish(msg)
     ex.spin_once(timeout_sec=0.05)
-print(json.dumps([readers, [n.get_clock().now().nanoseconds for n in nodes], sorted(un._CLOCK_SHARED)]))
+seen = nodes[1].seen[-1] if mode == 'fed' and nodes[1].seen else None
+print(json.dumps([readers, [n.get_clock().now().nanoseconds for n in nodes], sorted(un._CLOCK_SHARED), seen]))
 '''
 
 
-@pytest.mark.parametrize('mode, readers, shared', [('own', 3, []),
-                                                   ('shared', 1, ['uwv_allocator', 'uwv_controller'])])
-def test_composed_nodes_share_one_clock_reader_and_all_follow_sim_time(ros_env, mode, readers, shared):
-    """Composed mode: the first node's TimeSource drives every node's ROS clock (one /clock
-    reader for the process instead of one per node), and each node still reads sim time."""
+@pytest.mark.parametrize('mode, readers, shared', [
+    ('own', 3, []),
+    ('shared', 1, ['uwv_allocator', 'uwv_controller']),
+    ('fed', 1, ['uwv_controller', 'uwv_observer']),
+])
+def test_one_clock_reader_per_process_and_every_node_follows_sim_time(ros_env, mode, readers, shared):
+    """Nodes of one process read /clock once: through a node's own /clock subscription when
+    one has it ('fed': the callback already sees the new time), else through the first node's
+    TimeSource ('shared'); rclpy's way ('own') is one TimeSource reader per node."""
     import json
     import subprocess
     import sys
@@ -132,7 +150,9 @@ def test_composed_nodes_share_one_clock_reader_and_all_follow_sim_time(ros_env, 
     res = subprocess.run([sys.executable, '-c', SHARED_CLOCK_SCRIPT, mode], cwd=ROOT, env=ros_env,
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    got_readers, stamps, names = json.loads(res.stdout.strip().splitlines()[-1])
+    got_readers, stamps, names, seen = json.loads(res.stdout.strip().splitlines()[-1])
     assert got_readers == readers
     assert stamps == [12_340_000_000] * 3
     assert names == shared
+    if mode == 'fed':
+        assert seen == 12_340_000_000
