@@ -202,8 +202,12 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in ('-h', '--help'):
+        print(__doc__.strip())
+        return 0
     try:
-        out, extra, jobs = parse_args(sys.argv[1:] if argv is None else argv)
+        out, extra, jobs = parse_args(argv)
     except UsageError as exc:
         print(f'run_paper: {exc}', file=sys.stderr, flush=True)
         return CODE_USAGE

@@ -64,6 +64,12 @@ def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, te
     assert not (tmp_path / 'paper').exists()
 
 
+def test_help_is_exit_0_and_runs_nothing(ros_env, tmp_path):
+    res = _run(ros_env, '--help', timeout=60)
+    assert res.returncode == 0
+    assert '--no-composed' in res.stdout and '--jobs N' in res.stdout
+
+
 def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
     """A terminal's Ctrl-C (SIGINT to the script's process group) while two cases run."""
     out = tmp_path / 'paper'
