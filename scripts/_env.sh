@@ -3,16 +3,17 @@
 set -euo pipefail
 UWV_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 UWV_VENV="${UWV_VENV:-$UWV_ROOT/.venv}"
-UWV_PYTHON_BIN="${UWV_PYTHON_BIN:-}"
-if [ -z "$UWV_PYTHON_BIN" ]; then
-  for cand in python3.11 python3; do
-    if command -v "$cand" >/dev/null 2>&1 && "$cand" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
-      UWV_PYTHON_BIN="$cand"; break
-    fi
-  done
-fi
 stamp="$UWV_VENV/.uwv-installed"
 if [ ! -x "$UWV_VENV/bin/python" ] || [ ! -f "$stamp" ] || [ "$UWV_ROOT/pyproject.toml" -nt "$stamp" ]; then
+  # looked for only when the venv is (re)made: a pyenv shim takes 0.2 s to answer
+  UWV_PYTHON_BIN="${UWV_PYTHON_BIN:-}"
+  if [ -z "$UWV_PYTHON_BIN" ]; then
+    for cand in python3.11 python3; do
+      if command -v "$cand" >/dev/null 2>&1 && "$cand" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
+        UWV_PYTHON_BIN="$cand"; break
+      fi
+    done
+  fi
   if [ -z "$UWV_PYTHON_BIN" ]; then
     echo "uwv: Python 3.11 is required (the ROS 2 Jazzy wheels on PyPI are built for it)" >&2
     exit 2
