@@ -149,7 +149,6 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
     launch.preload()
     import uwv_analysis.bagio  # noqa: F401 - each case prints its metrics from its bag
 
-    out.mkdir(parents=True, exist_ok=True)
     todo = [Case(i + 1, s, c, out, extra) for i, (s, c) in
             enumerate((s, c) for s in SCENARIOS for c in CONTROLLERS)]
     running: dict[int, Case] = {}
@@ -208,6 +207,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         out, extra, jobs = parse_args(argv)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UsageError(f'--out {out}: cannot create the folder ({exc.strerror})') from None
     except UsageError as exc:
         print(f'run_paper: {exc}', file=sys.stderr, flush=True)
         return CODE_USAGE
