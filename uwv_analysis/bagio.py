@@ -98,28 +98,34 @@ def _blocks(topic: str, raw: bytes) -> list[tuple[int, int]] | None:
         return None
     kind = TOPICS[topic][1]
     probe = {_odom: cdr.odometry_blocks, _wrench: cdr.wrench_blocks, _ref: cdr.reference_blocks,
-             _efforts: cdr.effort_blocks}.get(kind)
+             _efforts: cdr.effort_blocks, _gains: cdr.float64_multiarray_blocks}.get(kind)
     try:
         return probe(raw) if probe else None
     except (cdr.MessageError, struct.error):
         return None
 
 
-def _bulk(topic: str, datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+def _bulk(topic: str, datas: list[bytes], log_times: list[int]) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Decode the messages of the topic's common layout at once.
 
-    Returns (stamps, rows, indices of the messages left for one-by-one decoding)."""
+    Returns (stamps, rows, indices of the messages left for one-by-one decoding). The stamp is
+    the header's, or for an unstamped topic the log time."""
     first = datas[0]
     blocks = _blocks(topic, first)
     if not blocks:
         return np.empty(0, np.int64), np.empty((0, 0)), list(range(len(datas)))
     length = len(first)
-    const_end = blocks[0][0]  # frame strings and counts, which must match the first message
-    same = [k for k, d in enumerate(datas) if len(d) == length and d[12:const_end] == first[12:const_end]]
+    # everything before the first value (frame strings, counts, layout) must match the first
+    # message; a header's stamp (bytes 4-12) may differ
+    begin, const_end = (4 if topic in UNSTAMPED else 12), blocks[0][0]
+    same = [k for k, d in enumerate(datas) if len(d) == length and d[begin:const_end] == first[begin:const_end]]
     rest = sorted(set(range(len(datas))) - set(same))
     buf = np.frombuffer(b''.join(datas[k] for k in same), dtype=np.uint8).reshape(len(same), length)
-    stamps = (buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
-              + buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64))
+    if topic in UNSTAMPED:
+        stamps = np.asarray(log_times, dtype=np.int64)[same]
+    else:
+        stamps = (buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
+                  + buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64))
     cols = [np.ascontiguousarray(buf[:, off:off + 8 * n]).view('<f8') for off, n in blocks]
     return stamps, np.concatenate(cols, axis=1), rest
 
@@ -270,7 +276,7 @@ def read_bag(path: str | Path) -> BagRun:
             d.append(data)
             lt.append(log_time)
     for topic, (msgs, log_times) in datas.items():
-        stamps, rows, rest = _bulk(topic, msgs)
+        stamps, rows, rest = _bulk(topic, msgs, log_times)
         extra_st, extra_rows = [], []
         for k in rest:
             try:

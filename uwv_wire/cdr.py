@@ -176,6 +176,20 @@ def effort_blocks(raw: bytes) -> list[tuple[int, int]]:
     return [(_a8(p + 4), m)]
 
 
+def float64_multiarray_blocks(raw: bytes) -> list[tuple[int, int]]:
+    """data of a std_msgs/Float64MultiArray (after the layout's dims and data_offset)."""
+    r = CdrReader(raw)
+    for _ in range(r.u32()):  # layout.dim: label, size, stride
+        r.string()
+        r.u32()
+        r.u32()
+    r.u32()  # data_offset
+    n = r.u32()
+    if n:
+        r.align(8)
+    return [(r.pos, n)]
+
+
 def _little(raw: bytes) -> bool:
     return len(raw) >= 16 and raw[1] == 1
 
