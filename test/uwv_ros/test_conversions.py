@@ -168,3 +168,21 @@ def test_our_codec_and_rosbags_typestore_give_identical_bytes_and_numbers():
     for mod in (cdr, ts):
         with pytest.raises(cdr.MessageError, match='non-finite'):
             mod.wrench_stamped(bad, '/uwv/wrench_cmd')
+
+
+@pytest.mark.parametrize('labels', [(('k1_k2', 2, 12), ('dof', 6, 6)), (), (('x', 3, 3),)])
+def test_float64_multiarray_blocks_find_the_data_that_rclpy_writes(rng, labels):
+    """The bulk reader's offset of the data, on rclpy's own bytes, for several layouts."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    for n in (12, 1, 0):
+        g = rng.uniform(-2, 2, n)
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=lab, size=s, stride=st) for lab, s, st in labels]
+        msg.data = g.tolist()
+        raw = serialize_message(msg)
+        ((off, count),) = cdr.float64_multiarray_blocks(raw)
+        assert count == n
+        np.testing.assert_array_equal(np.frombuffer(raw[off:off + 8 * n], '<f8'), g)
+        if labels == (('k1_k2', 2, 12), ('dof', 6, 6)) and n == 12:
+            assert raw == cdr.write_gains(g)
