@@ -46,7 +46,8 @@ PARAMS = ROOT / 'params'
 PROG = 'run_scenario'
 
 # (node name, console script, module of its main(), nice level); the recorder is off the
-# critical path and yields the CPU to the pipeline, which keeps lockstep runs fast on 2 cores.
+# critical path and yields the CPU to the pipeline, which keeps lockstep runs fast on 2 cores
+# (one process per node; composed it runs at nice 0, see recorder_nice).
 NODES = (
     ('uwv_recorder', 'uwv-recorder', 'uwv_sim.nodes.recorder_node', 19),
     ('uwv_allocator', 'uwv-allocator', 'uwv_thrusters.nodes.allocator_node', 0),
@@ -414,6 +415,21 @@ def preload() -> float:
     return time.monotonic() - t0
 
 
+def recorder_nice(composed: bool) -> int:
+    """The recorder's nice level: 19 beside one process per node, where it must yield the two
+    cores to the five processes of the critical path (measured: lockstep 3.2-3.4x real time at
+    19 against 2.8-2.9x at 0); 0 composed, where the loop is one process and the recorder has the
+    other core (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice
+    recorder until its shared-memory port overflowed and the bags came out short (run_paper
+    --jobs 3: 2 of 12 cases failed at 19, none at 0). ``UWV_RECORDER_NICE`` sets it."""
+    given = os.environ.get('UWV_RECORDER_NICE', '').strip()
+    if not given:
+        return 0 if composed else 19
+    if not re.fullmatch(r'\d+', given) or int(given) > 19:
+        raise UsageError(f'UWV_RECORDER_NICE: expected an integer in [0, 19], got {given!r}')
+    return int(given)
+
+
 class ForkedNode:
     """A node process forked from the supervisor, with the part of ``subprocess.Popen``'s
     interface the supervisor uses (pid, poll, wait, send_signal, returncode)."""
@@ -503,6 +519,7 @@ class Supervisor:
         self.interrupted = 0
         self.stopping = False
         self.shm_clean = ShmClean()
+        self.recorder_nice = recorder_nice(opts.composed)
 
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
@@ -549,6 +566,8 @@ class Supervisor:
             log_path = self.logs / f'{proc}.log'
             if len(members) == 1:
                 exe, module, nice = by_name[proc]
+                if proc == RECORDER:
+                    nice = self.recorder_nice
                 argv = [str(bindir / exe), *self.ros_args(), *self.node_args(proc)]
                 target = f'{module}:main'
             else:
@@ -748,6 +767,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
+        recorder_nice(opts.composed)  # checks UWV_RECORDER_NICE
         check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

@@ -156,3 +156,17 @@ def test_one_clock_reader_per_process_and_every_node_follows_sim_time(ros_env, m
     assert names == shared
     if mode == 'fed':
         assert seen == 12_340_000_000
+
+
+def _nice(pid: int) -> int:
+    with open(f'/proc/{pid}/stat') as fh:
+        return int(fh.read().rsplit(')', 1)[1].split()[16])  # field 19 of proc(5)
+
+
+def test_recorder_yields_beside_one_process_per_node_and_not_composed(start_run):
+    """nice 19 beside the five processes of the critical path; 0 composed (launch.recorder_nice)."""
+    for extra, want in (((), 19), (('--composed',), 0)):
+        run = start_run('nominal', 'bs', '--duration', '4', *extra, bag=f'nice{want}')
+        run.wait_running()
+        assert _nice(run.pids()['uwv_recorder']) == want
+        assert run.wait(timeout=120) == 0, run.stderr
