@@ -149,8 +149,6 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
     launch.preload()
     import uwv_analysis.bagio  # noqa: F401 - each case prints its metrics from its bag
 
-    if jobs > 1:  # several runs at once must not starve a recorder (launch.recorder_nice)
-        os.environ.setdefault('UWV_RECORDER_NICE', '0')
 
     todo = [Case(i + 1, s, c, out, extra) for i, (s, c) in
             enumerate((s, c) for s in SCENARIOS for c in CONTROLLERS)]
