@@ -117,11 +117,12 @@ def _bulk(topic: str, datas: list[bytes], log_times: list[int]) -> tuple[np.ndar
     length = len(first)
     # everything before the first value (frame strings, counts, layout) must match the first
     # message; a header's stamp (bytes 4-12) may differ
-    begin, const_end = (4 if topic in UNSTAMPED else 12), blocks[0][0]
+    unstamped = topic in UNSTAMPED
+    begin, const_end = (4 if unstamped else 12), blocks[0][0]
     same = [k for k, d in enumerate(datas) if len(d) == length and d[begin:const_end] == first[begin:const_end]]
     rest = sorted(set(range(len(datas))) - set(same))
     buf = np.frombuffer(b''.join(datas[k] for k in same), dtype=np.uint8).reshape(len(same), length)
-    if topic in UNSTAMPED:
+    if unstamped:
         stamps = np.asarray(log_times, dtype=np.int64)[same]
     else:
         stamps = (buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64) * 1_000_000_000

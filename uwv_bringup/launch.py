@@ -424,7 +424,7 @@ def recorder_nice(composed: bool) -> int:
     --jobs 3: 2 of 12 cases failed at 19, none at 0). ``UWV_RECORDER_NICE`` sets it."""
     given = os.environ.get('UWV_RECORDER_NICE', '').strip()
     if not given:
-        return 0 if composed else 19
+        return 0 if composed else next(nice for name, _exe, _module, nice in NODES if name == RECORDER)
     if not re.fullmatch(r'\d+', given) or int(given) > 19:
         raise UsageError(f'UWV_RECORDER_NICE: expected an integer in [0, 19], got {given!r}')
     return int(given)
@@ -508,7 +508,7 @@ class ForkedNode:
 
 
 class Supervisor:
-    def __init__(self, opts: Options) -> None:
+    def __init__(self, opts: Options, recorder_nice_level: int) -> None:
         self.opts = opts
         self.bag = opts.bag
         self.logs = Path(str(opts.bag) + '.logs')
@@ -519,7 +519,7 @@ class Supervisor:
         self.interrupted = 0
         self.stopping = False
         self.shm_clean = ShmClean()
-        self.recorder_nice = recorder_nice(opts.composed)
+        self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
 
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
@@ -767,7 +767,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
-        recorder_nice(opts.composed)  # checks UWV_RECORDER_NICE
+        rec_nice = recorder_nice(opts.composed)
         check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -785,7 +785,7 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         _say(str(exc))
         return 2
-    sup = Supervisor(opts)
+    sup = Supervisor(opts, rec_nice)
     sup.logs.mkdir(parents=True, exist_ok=True)
     partition = f'uwv_{uuid.uuid4().hex[:12]}'
     profile = sup.logs / 'fastdds_profile.xml'

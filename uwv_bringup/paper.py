@@ -139,16 +139,11 @@ class Case:
         return f'{head} {time.monotonic() - self.t0:5.1f} s  {_metrics_line(self.output.decode(errors="replace"))}'
 
 
-def _exit_code(status: int) -> int:
-    return os.waitstatus_to_exitcode(status)
-
-
 def run(out: Path, extra: list[str], jobs: int) -> int:
     from uwv_bringup import launch
 
     launch.preload()
     import uwv_analysis.bagio  # noqa: F401 - each case prints its metrics from its bag
-
 
     todo = [Case(i + 1, s, c, out, extra) for i, (s, c) in
             enumerate((s, c) for s in SCENARIOS for c in CONTROLLERS)]
@@ -184,7 +179,7 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
                 pass
             sel.unregister(case.fd)
             os.close(case.fd)
-            code = _exit_code(status)
+            code = os.waitstatus_to_exitcode(status)
             failed += code != 0
             print(case.line(code), flush=True)
     if stop:

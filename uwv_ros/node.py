@@ -355,8 +355,8 @@ def _share_clock(nodes) -> None:
         return
     shared = None if feeder is not None else active[0]._time_source
     for node in active:
-        if node is not feeder and shared is not None and node._time_source is shared:
-            continue  # the TimeSource that stays
+        if node._time_source is shared:
+            continue  # the TimeSource that stays (none when a subscription feeds the clocks)
         node._time_source.detach_node()
         if feeder is not None:
             feeder._clock_feed.append(node.get_clock())

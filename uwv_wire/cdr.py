@@ -547,13 +547,8 @@ def joint_efforts_any(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
 def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
     """data of a std_msgs/Float64MultiArray."""
     try:
-        r = CdrReader(raw)
-        for _ in range(r.u32()):  # layout.dim
-            r.string()
-            r.u32()
-            r.u32()
-        r.u32()  # data_offset
-        data = r.doubles(r.u32())
+        ((p, n),) = float64_multiarray_blocks(raw)
+        data = struct.unpack_from(f'{"<" if raw[1] == 1 else ">"}{n}d', raw, p)
     except struct.error:
         raise MessageError(f'{topic}: truncated message') from None
     return _finite(data, topic, 'data')
