@@ -257,8 +257,9 @@ def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run):
     assert b.t.size > 50
 
 
-def test_realtime_mode_reports_command_delay(start_run):
-    run = start_run('nominal', 'bs', '--duration', '3', '--realtime')
+def test_realtime_mode_reports_command_delay(start_run, tmp_path):
+    trace = tmp_path / 'trace'
+    run = start_run('nominal', 'bs', '--duration', '3', '--realtime', env_extra={'UWV_TRACE': str(trace)})
     rc = run.wait()
     assert rc == 0, run.stderr
     line = next(ln for ln in (run.logs / 'uwv_sim.log').read_text().splitlines() if ln.startswith('uwv_sim: {'))
@@ -266,6 +267,31 @@ def test_realtime_mode_reports_command_delay(start_run):
     assert summary['mode'] == 'realtime'
     assert 0.0 < summary['delay_p99_ms'] < 100.0
     assert 0.8 < summary['realtime_factor'] < 1.2  # paced by the wall clock
+    # The ground truth is published after the step's command (off the sensors -> command path),
+    # still once per step with the step's stamp; the odometry once per step.
+    with AnyReader([run.bag]) as reader:
+        stamps: dict[str, list[int]] = {}
+        for conn, t, _raw in reader.messages():
+            stamps.setdefault(conn.topic, []).append(t)
+    steps = [k * 10_000_000 for k in range(300)]
+    for topic in ('/uwv/ground_truth/odom', '/uwv/thrusters/state', '/uwv/ground_truth/disturbance', '/uwv/odom'):
+        assert sorted(stamps[topic]) == steps, topic
+    # The estimator goes on the IMU reading that names the step, not on /clock: /uwv/odom is
+    # published inside the IMU callback (trace events R ... P ... r) in nearly every step.
+    events = [ln.split(' ', 2) for ln in (trace / 'uwv_estimator.trace').read_text().splitlines()]
+    inside, callback = 0, None
+    for _t, ev, topic in events:
+        if ev == 'R':
+            callback = topic
+        elif ev == 'r':
+            callback = None
+        elif ev == 'P' and topic == '/uwv/odom':
+            inside += callback == '/uwv/sensors/imu'
+    assert inside >= 0.95 * 300, inside
+    sim = [ln.split(' ', 2) for ln in (trace / 'uwv_sim.trace').read_text().splitlines()]
+    order = [topic for _t, ev, topic in sim if ev in 'PR' and topic in ('/uwv/thrusters/cmd', '/uwv/ground_truth/odom')]
+    after = sum(a == '/uwv/thrusters/cmd' and b == '/uwv/ground_truth/odom' for a, b in zip(order, order[1:]))
+    assert after >= 0.9 * 300, after  # the truth of step k follows the command of step k
 
 
 # -- offline analysis of the recorded bags (issue 4) ------------------------------------

@@ -14,8 +14,10 @@ its own step (its sample time plus its sensor's delay), so a step with a reading
 soon as the last one is in, without waiting for /clock (one delivery less on the critical
 path); a step with none due goes on /clock t_k.
 
-Realtime (``mode:=realtime``): on each /clock tick, the readings that have arrived so far.
-On a vehicle, the drivers publish the two sensor topics and /clock is the control tick.
+Realtime (``mode:=realtime``): the step t_k goes as soon as the IMU reading that names it has
+come (the IMU is read every control period), or on /clock t_k if that comes first, with the
+readings that have arrived so far; a reading that comes after its step is used in the next.
+On a vehicle, the drivers publish the two sensor topics and the IMU stream is the control tick.
 """
 
 from __future__ import annotations
@@ -78,14 +80,24 @@ class EstimatorNode(UwvNode):
         if parsed is not None:
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
-            self._tick_of(ns, self.imu_schedule)
+            if self.mode == 'lockstep':
+                self._tick_of(ns, self.imu_schedule)
+            else:  # realtime: the IMU reading is the control tick (one delivery less than /clock)
+                tick = self._step_of(ns, self.imu_schedule)
+                if tick > self.last_ns and tick not in self.ticks:
+                    self.ticks.append(tick)
+                    self.ticks.sort()
             self.process()
+
+    def _step_of(self, stamp_ns: int, schedule) -> int:
+        """The step a reading sampled at ``stamp_ns`` is published at: sample + delay."""
+        return (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
 
     def _tick_of(self, stamp_ns: int, schedule) -> None:
         """Lockstep: a reading sampled at ``stamp_ns`` is published at step sample + delay."""
         if self.mode != 'lockstep':
             return
-        ns = (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
+        ns = self._step_of(stamp_ns, schedule)
         if ns > self.last_ns and ns not in self.ticks:
             self.ticks.append(ns)
             self.ticks.sort()

@@ -14,7 +14,9 @@ command that does not come within ``timeout`` seconds (wall clock) ends the run 
 error naming the topic.
 
 Realtime (``mode:=realtime``): a wall-clock timer advances the plant every control period,
-holding the latest command, as a vehicle does. At the end it reports the delay from each
+holding the latest command, as a vehicle does. What only the recorder reads is published after
+the step's command has come (or, if none comes, before the plant moves on), off the
+sensors -> command path. At the end it reports the delay from each
 odometry stamp to the arrival of the matching command (p50, p99, misses). Standing in for the
 vehicle's thruster interface (ESC / autopilot failsafe), it stops every thruster when no
 command has come for ``command_timeout`` seconds, logs it once, and resumes when commands come
@@ -104,6 +106,7 @@ class SimNode(UwvNode):
         self.graph_subscription('/uwv/thrusters/cmd', self.on_cmd, raw=True)
 
         self.k = 0
+        self.truth_pending = False  # realtime: step k's ground truth is still to be published
         self.state = 'starting'
         self.t_start = time.monotonic()
         self.t_wait = 0.0
@@ -125,8 +128,7 @@ class SimNode(UwvNode):
 
     def publish_step(self) -> None:
         ns = self.stamp(self.k)
-        x = self.plant.x.copy()
-        depth, imu = self.sensors.readings(self.k, x)
+        depth, imu = self.sensors.readings(self.k, self.plant.x.copy())
         # The readings first (the estimator -> observer -> controller path is the longest),
         # then /clock (the trajectory node runs in parallel), then what only the recorder reads.
         self.sent_wall[ns] = time.monotonic()
@@ -136,15 +138,29 @@ class SimNode(UwvNode):
             self.pub_imu.publish(cdr.write_imu(r.stamp_ns, r.quaternion, r.angular_velocity, self.att_variance,
                                                self.rate_variance))
         self.pub_clock.publish(cdr.write_clock(ns))
+        if self.mode == 'realtime':
+            # off the sensors -> command path: after the command (on_cmd), or before the plant
+            # moves on if none came; the plant has not moved, so the values are the same
+            self.truth_pending = True
+        else:  # lockstep: now, while the other processes work on the step
+            self.publish_truth()
+        self.t_wait = time.monotonic()
+
+    def publish_truth(self) -> None:
+        """What only the recorder reads, for the step t_k the plant is at."""
+        self.truth_pending = False
+        ns = self.stamp(self.k)
+        x = self.plant.x
         self.pub_truth.publish(cdr.write_odometry(ns, x[:6], x[6:]))
         self.pub_thrust.publish(cdr.write_joint_efforts(ns, self.thrusters.names, self.plant.thrust))
         # the true disturbance at t_k, against the wrench the observer is told for it (the
         # command applied over [t_k-1, t_k), as allocated)
         force = self.plant.disturbance_force(self._B @ self.applied, self.nominal)
         self.pub_dist.publish(cdr.write_wrench(ns, force, 'world_ned'))
-        self.t_wait = time.monotonic()
 
     def advance(self, command: np.ndarray) -> None:
+        if self.truth_pending:
+            self.publish_truth()
         self.plant.advance(command, self.scenario.control_period)
         self.applied = command
         self.k += 1
@@ -207,6 +223,8 @@ class SimNode(UwvNode):
                 self.delays.append(now - sent)
             self.latest_cmd = f
             self.last_cmd_wall = now
+            if self.truth_pending and ns == self.stamp(self.k):
+                self.publish_truth()
             if self.failsafe_since is not None:
                 gap = now - self.failsafe_since
                 self.failsafe_total += gap
