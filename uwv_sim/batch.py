@@ -50,20 +50,23 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
-               seeds: list[int] | None = None) -> list[dict]:
+               seeds: list[int] | None = None, overrides: dict | None = None,
+               duration: float | None = None) -> list[dict]:
     """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
-    the metrics and the paper's values."""
+    the metrics and the paper's values. ``overrides`` (a nested mapping, as from ``--params``
+    files) is merged over the params files of every case."""
     rows = []
     for s in (seeds if seeds else [seed]):
-        rows += _paper_rows_one(s, params_dir, progress)
+        rows += _paper_rows_one(s, params_dir, progress, overrides, duration)
     return rows
 
 
-def _paper_rows_one(seed: int | None, params_dir: Path, progress) -> list[dict]:
+def _paper_rows_one(seed: int | None, params_dir: Path, progress, overrides: dict | None,
+                    duration: float | None) -> list[dict]:
     rows = []
     for scen in SCENARIOS:
         for ctrl in CONTROLLERS:
-            case = load_case(scen, ctrl, params_dir, seed=seed)
+            case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides)
             r = run_case(case)
             m = r.metrics()
             row = {'scenario': scen, 'controller': ctrl, 'seed': case.scenario.seed, **m, **hold_offsets(r)}
@@ -94,6 +97,9 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        overrides: dict = {}
+        for extra in args.params:
+            overrides = merge(overrides, load_params_file(extra))
         if args.paper:
             t0 = time.perf_counter()
 
@@ -103,7 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                       file=sys.stderr, flush=True)
 
             seeds = parse_seeds(args.seeds) if args.seeds is not None else None
-            rows = paper_rows(args.seed, args.params_dir, progress, seeds)
+            rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration)
             keys = ('scenario', 'controller', 'seed') + KEYS + ('rmse_z_true_m', 'rmse_psi_true_deg',
                                                                  'est_rmse_z_n', 'est_rmse_psi_nm',
                                                                  'hold_offset_z_m', 'final_offset_z_m')
@@ -113,9 +119,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(paper_markdown(aggregate_seeds(rows) if seeds and len(seeds) > 1 else rows))
                 print(f'{len(rows)} runs in {time.perf_counter() - t0:.1f} s', file=sys.stderr)
             return 0
-        overrides: dict = {}
-        for extra in args.params:
-            overrides = merge(overrides, load_params_file(extra))
         case = load_case(args.scenario, args.controller, args.params_dir, duration=args.duration, seed=args.seed,
                          overrides=overrides or None)
         r = run_case(case)

@@ -61,3 +61,22 @@ def test_seeds_median_matches_the_runs():
 def test_bad_seeds_are_one_line_errors(text):
     out = run('--paper', '--seeds', text)
     assert out.returncode == 2 and '--seeds: expected' in out.stderr and 'Traceback' not in out.stderr
+
+
+def test_paper_takes_the_params_files(tmp_path):
+    """``--paper --params FILE`` runs the 12 cases on the merged parameters (it once ignored
+    them): +1.6 N of trim error moves BS's nominal depth hold by 1.6 N over its depth
+    stiffness M_z (1 + gamma_3 upsilon_3) = 435 N/m times the thrust gain (0.97), about 3.8 mm
+    shallower (docs/plant_realism.md section 6)."""
+    extra = tmp_path / 'trim.yaml'
+    extra.write_text('/**:\n  ros__parameters:\n    realism:\n      net_buoyancy_offset: 2.0\n')
+
+    def hold(*more):
+        out = run('--paper', '--seed', '1', '--duration', '32', '--json', *more, timeout=600)
+        assert out.returncode == 0, out.stderr
+        return {(r['scenario'], r['controller']): r['hold_offset_z_m'] for r in json.loads(out.stdout)}
+
+    base, trimmed = hold(), hold('--params', str(extra))
+    shift = trimmed[('nominal', 'bs')] - base[('nominal', 'bs')]
+    assert shift == pytest.approx(-1.6 / (435.0 * 0.97), rel=0.25)
+    assert abs(trimmed[('nominal', 'abs')] - base[('nominal', 'abs')]) < 0.3e-3  # the observer takes it out
