@@ -7,25 +7,40 @@ is to Tables 5-8 (cells within x2 of 48, RMSE winners of 12, adaptive-better-in-
 of 6). Prints a Markdown table (the one in docs/plant_realism.md).
 
     uwv-sensitivity [--seed N] [--out FILE.md]
+
+``--search cells|misfit`` instead moves several values at once: a coordinate search over
+:data:`SEARCH` (the values the paper does not pin, each on levels inside its physical range),
+from the defaults, one value at a time, each pass trying every level of every value and keeping
+the best, until a pass changes nothing. The objective is lexicographic: first the orderings the
+issue asks for (>= 10 of 12 RMSE winners and the adaptive law better in depth in 6 of 6 pairs),
+then ``cells`` (cells within x2; ties go to the smaller distance of the cells outside from the
+band, :func:`excess`) or ``misfit`` (the sum over the 48 cells of
+ln(ours / paper)^2, a least-squares calibration). The cases run on a local Dask cluster
+(``--workers``). It prints each step and the best plant as a params file (``--out FILE.yaml``).
+docs/plant_realism.md section 6 gives what both searches find.
+
+    uwv-sensitivity --search cells|misfit [--seed N] [--workers N] [--out FILE.yaml]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from uwv_analysis.paper_data import PAPER
 from uwv_analysis.report import KEYS, fidelity
 from uwv_control.registry import CONTROLLERS
-from uwv_dynamics.paramfile import nest
+from uwv_dynamics.paramfile import load_params_file, merge, nest
 
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
-__all__ = ['RANGES', 'variant_rows', 'main']
+__all__ = ['RANGES', 'SEARCH', 'variant_rows', 'search_overrides', 'coordinate_search', 'main']
 
 SIX = 6
 # key -> (low end, high end, unit / note): the physical ranges of docs/plant_realism.md
@@ -50,6 +65,154 @@ RANGES: dict[str, tuple] = {
     'sensors.imu.yaw_drift': (0.0, 1.45e-3, 'rad/s'),
     'sensors.imu.delay': (0.0, 0.02, 's'),
 }
+
+
+# The values a joint search may move (the ones no measurement of Leonard pins), each on levels
+# inside its RANGES; "key[i]" is item i of a vector. The thrust gain scales all six together.
+SEARCH: dict[str, tuple[float, ...]] = {
+    'realism.net_buoyancy_offset': (-1.0, -0.4, 0.0, 0.4, 0.8, 1.2, 1.6, 2.0),
+    'realism.thrust_gain': (0.82, 0.87, 0.92, 0.97, 1.0, 1.05, 1.1),
+    'thrusters.time_constant': (0.04, 0.05, 0.06, 0.08, 0.1, 0.12),
+    'realism.dead_time': (0.0, 0.01, 0.02, 0.03),
+    'realism.added_mass_scale[2]': (0.7, 1.0, 1.2, 1.5),
+    'realism.added_mass_scale[5]': (0.7, 1.0, 1.2, 1.5),
+    'realism.damping_linear_scale[2]': (0.0, 0.75, 1.5, 2.25, 3.0),
+    'realism.damping_linear_scale[5]': (0.0, 0.75, 1.5, 2.25, 3.0),
+    'realism.damping_quadratic_scale[2]': (0.5, 0.9, 1.2, 1.6, 2.0),
+    'realism.damping_quadratic_scale[5]': (0.5, 0.9, 1.2, 1.6, 2.0),
+    'sensors.depth.noise_std': (0.00016, 0.0005, 0.001, 0.002),
+    'sensors.depth.delay': (0.01, 0.02, 0.03, 0.04),
+    'sensors.imu.yaw_noise_std': (5.0e-6, 5.0e-5, 1.0e-4, 1.7e-4),
+    'realism.tether_yaw_torque': (-0.1, -0.05, 0.0, 0.05, 0.1),
+}
+
+
+def _base() -> dict:
+    doc: dict = {}
+    for name in ('vehicle.yaml', 'sensors.yaml', 'realism.yaml'):
+        doc = merge(doc, load_params_file(PARAMS_DIR / name))
+    return doc
+
+
+def _lookup(doc: Mapping, dotted: str) -> Any:
+    for part in dotted.split('.'):
+        doc = doc[part]
+    return doc
+
+
+def search_defaults(base: Mapping | None = None) -> dict[str, float]:
+    """The default of every :data:`SEARCH` value (the thrust gain as the mean of the six)."""
+    base = _base() if base is None else base
+    out = {}
+    for key in SEARCH:
+        name, _, index = key.partition('[')
+        value = _lookup(base, name)
+        if key == 'realism.thrust_gain':
+            value = round(sum(value) / len(value), 6)
+        elif index:
+            value = value[int(index[:-1])]
+        out[key] = float(value)
+    return out
+
+
+def search_overrides(values: Mapping[str, float], base: Mapping | None = None) -> dict:
+    """The nested overrides for a point of the search: ``key[i]`` sets one item of the default
+    vector; ``realism.thrust_gain`` scales the six defaults to that mean (each kept in 0.8-1.1)."""
+    base = _base() if base is None else base
+    flat: dict[str, Any] = {}
+    for key, value in values.items():
+        name, _, index = key.partition('[')
+        if key == 'realism.thrust_gain':
+            gains = _lookup(base, name)
+            mean = sum(gains) / len(gains)
+            flat[name] = [round(min(1.1, max(0.8, g * value / mean)), 6) for g in gains]
+        elif index:
+            vec = list(flat.get(name, _lookup(base, name)))
+            vec[int(index[:-1])] = value
+            flat[name] = vec
+        else:
+            flat[name] = value
+    return nest(flat)
+
+
+def coordinate_search(levels: Mapping[str, Sequence[float]], start: Mapping[str, float],
+                      evaluate: Callable[[list[dict]], list[tuple]], passes: int = 4,
+                      progress: Callable[[str, dict, tuple], None] | None = None) -> tuple[dict, tuple]:
+    """Maximise a key over a grid one coordinate at a time: in each pass, for every name, try
+    all its other levels (``evaluate`` takes the list of points, returns their keys) and move
+    to the best if it beats the current point; stop after a pass without a move."""
+    x = dict(start)
+    best = evaluate([x])[0]
+    for _ in range(passes):
+        moved = False
+        for name, values in levels.items():
+            points = [dict(x, **{name: v}) for v in values if v != x[name]]
+            keys = evaluate(points)
+            i = max(range(len(keys)), key=keys.__getitem__)
+            if keys[i] > best:
+                x, best, moved = points[i], keys[i], True
+            if progress:
+                progress(name, x, best)
+        if not moved:
+            break
+    return x, best
+
+
+def misfit(rows: list[dict]) -> float:
+    """Sum over the cells of ln(ours / paper)^2."""
+    return sum(math.log(r[k] / r['paper'][k]) ** 2 for r in rows for k in KEYS)
+
+
+def excess(rows: list[dict]) -> float:
+    """Sum over the cells of how far each lies outside the x2 band, (|ln(ours / paper)| - ln 2)^2
+    (0 inside): the distance to the next cell, the cell count's tie-break."""
+    return sum(max(0.0, abs(math.log(r[k] / r['paper'][k])) - math.log(2.0)) ** 2 for r in rows for k in KEYS)
+
+
+def judge(rows: list[dict]) -> dict:
+    f = fidelity(rows)
+    return {'cells': f['cells_within'], 'winners': f['winners'], 'depth_pairs': _depth_pairs(rows),
+            'misfit': misfit(rows), 'excess': excess(rows), 'misses': f['misses']}
+
+
+def _search_point(values: dict, seed: int) -> dict:
+    return judge(variant_rows(search_overrides(values), seed))
+
+
+def _search_key(j: dict, objective: str) -> tuple:
+    ok = j['winners'] >= 10 and j['depth_pairs'] == 6
+    return (ok, j['cells'], -j['excess']) if objective == 'cells' else (ok, -j['misfit'], j['cells'])
+
+
+def run_search(objective: str, seed: int, workers: int | None = None, progress=None) -> tuple[dict, dict]:
+    """The coordinate search on a local Dask cluster; returns the best point and its judgement."""
+    import os
+
+    from distributed import Client, LocalCluster
+
+    n = workers or os.cpu_count() or 1
+    judged: dict[tuple, dict] = {}
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0') as cluster, \
+            Client(cluster) as client:
+
+        def evaluate(points: list[dict]) -> list[tuple]:
+            todo = [p for p in points if tuple(sorted(p.items())) not in judged]
+            for p, j in zip(todo, client.gather(client.map(_search_point, todo, [seed] * len(todo), pure=False))):
+                judged[tuple(sorted(p.items()))] = j
+            return [_search_key(judged[tuple(sorted(p.items()))], objective) for p in points]
+
+        x, _ = coordinate_search(SEARCH, search_defaults(), evaluate, progress=progress)
+    return x, judged[tuple(sorted(x.items()))]
+
+
+def _search_yaml(values: Mapping[str, float], j: dict, objective: str, seed: int) -> str:
+    import yaml
+
+    lines = [f'# uwv-sensitivity --search {objective} --seed {seed}: {j["cells"]}/48 cells within x2, '
+             f'{j["winners"]}/12 RMSE winners, adaptive better in depth {j["depth_pairs"]}/6, '
+             f'misfit {j["misfit"]:.2f}', '# (docs/plant_realism.md section 6)']
+    body = {'/**': {'ros__parameters': search_overrides(values)}}
+    return '\n'.join(lines) + '\n' + yaml.safe_dump(body, sort_keys=True, default_flow_style=None)
 
 
 def variant_rows(overrides: dict | None, seed: int, params_dir: Path = PARAMS_DIR) -> list[dict]:
@@ -79,8 +242,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog='uwv-sensitivity', description=__doc__.split('\n\n')[0])
     p.add_argument('--seed', type=int, default=1)
     p.add_argument('--out', type=Path, default=None)
+    p.add_argument('--search', choices=('cells', 'misfit'), default=None,
+                   help='a joint coordinate search instead of the one-at-a-time table')
+    p.add_argument('--workers', type=int, default=None, help='--search: Dask worker processes (default: cores)')
     args = p.parse_args(argv)
     t0 = time.perf_counter()
+    if args.search:
+        start = judge(variant_rows(None, args.seed))
+        print(f'defaults: {start["cells"]}/48 cells, {start["winners"]}/12 winners, '
+              f'{start["depth_pairs"]}/6 pairs, misfit {start["misfit"]:.2f}', file=sys.stderr, flush=True)
+
+        def progress(name: str, x: dict, key: tuple) -> None:
+            print(f'{time.perf_counter() - t0:6.0f} s  {name} = {x[name]:g}  -> {key}', file=sys.stderr, flush=True)
+
+        x, j = run_search(args.search, args.seed, args.workers, progress)
+        text = _search_yaml(x, j, args.search, args.seed)
+        if args.out:
+            args.out.write_text(text)
+        print(text)
+        print('cells outside x2: ' + '; '.join(j['misses']), file=sys.stderr)
+        return 0
     lines = ['| variant | cells within x2 | RMSE winners | adaptive better in depth | nominal RMSE_z [mm] '
              'BS / ABS / NLPD / ANLPD | nominal RMSE_psi [deg] BS / ABS / NLPD / ANLPD |',
              '|---|---|---|---|---|---|']

@@ -1,0 +1,108 @@
+"""uwv-sensitivity's joint search: the coordinate search, its overrides, and the plant it finds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uwv_dynamics.paramfile import load_params_file
+from uwv_sim.runner import run_case
+from uwv_sim.scenarios import PARAMS_DIR, load_case
+from uwv_sim.sensitivity import (
+    RANGES,
+    SEARCH,
+    coordinate_search,
+    judge,
+    search_defaults,
+    search_overrides,
+    variant_rows,
+)
+
+
+def test_coordinate_search_finds_the_optimum_of_a_separable_key():
+    """On a separable key each coordinate's best level is found in the first pass, and the
+    second pass, moving nothing, ends the search; every point is evaluated at most once."""
+    rng = np.random.default_rng(3)
+    levels = {f'v{i}': tuple(float(x) for x in rng.choice(20, 6, replace=False)) for i in range(5)}
+    target = {k: v[int(rng.integers(6))] for k, v in levels.items()}
+    seen: list[tuple] = []
+
+    def evaluate(points):
+        seen.extend(tuple(sorted(p.items())) for p in points)
+        return [(-sum((p[k] - target[k]) ** 2 for k in p),) for p in points]
+
+    start = {k: v[0] for k, v in levels.items()}
+    x, key = coordinate_search(levels, start, evaluate)
+    assert x == target and key == (0.0,)
+    assert len(seen) == 1 + 2 * 5 * 5  # the start, then two passes of 5 other levels per value
+
+
+def test_coordinate_search_moves_only_on_a_strictly_better_key():
+    """A tie keeps the current point (the defaults win ties), so a flat key never moves."""
+    levels = {'a': (0.0, 1.0, 2.0), 'b': (5.0, 6.0)}
+    x, _ = coordinate_search(levels, {'a': 1.0, 'b': 6.0}, lambda pts: [(0,)] * len(pts))
+    assert x == {'a': 1.0, 'b': 6.0}
+
+
+def test_every_search_level_lies_inside_its_documented_range():
+    for key, values in SEARCH.items():
+        name = key.partition('[')[0]
+        lo, hi, _unit = RANGES[name]
+        i = int(key.partition('[')[2][:-1]) if '[' in key else 0
+        lo = lo[i] if isinstance(lo, list) else lo
+        hi = hi[i] if isinstance(hi, list) else hi
+        lo, hi = min(lo, hi), max(lo, hi)
+        if name == 'sensors.depth.noise_std':
+            lo = 0.00016  # the Bar02's datasheet value, the low end of section 1's range
+        if name == 'sensors.imu.yaw_noise_std':
+            hi = 1.7e-4  # the paper's own bound on the heading noise (section 2)
+        assert all(lo - 1e-12 <= v <= hi + 1e-12 for v in values), key
+
+
+def test_search_defaults_and_overrides_reproduce_the_params_files():
+    """At the defaults the overrides leave every case as the params files make it; an item
+    ``key[i]`` sets that item only; the thrust gain keeps the six thrusters' spread."""
+    x = search_defaults()
+    assert x['realism.net_buoyancy_offset'] == 0.4 and x['realism.thrust_gain'] == pytest.approx(0.97)
+    assert all(v in SEARCH[k] for k, v in x.items())
+    a = run_case(load_case('nominal', 'bs', duration=5.0)).metrics()
+    b = run_case(load_case('nominal', 'bs', duration=5.0, overrides=search_overrides(x))).metrics()
+    for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi'):
+        assert b[k] == pytest.approx(a[k], rel=1e-9), k
+    o = search_overrides({'realism.added_mass_scale[5]': 1.5, 'realism.thrust_gain': 0.82})
+    assert o['realism']['added_mass_scale'] == [1.2, 1.2, 1.2, 1.2, 1.2, 1.5]
+    gains = o['realism']['thrust_gain']
+    assert np.mean(gains) == pytest.approx(0.82, abs=1e-3) and all(0.8 <= g <= 1.1 for g in gains)
+    assert np.argsort(gains).tolist() == np.argsort([0.99, 0.95, 0.97, 0.98, 0.95, 0.98], kind='stable').tolist()
+
+
+@pytest.mark.parametrize('name, cells_at_least', [('realism_tablefit.yaml', 40)])
+def test_the_table_fit_plant_reaches_its_cells_with_a_worse_misfit(name, cells_at_least):
+    """docs/plant_realism.md section 6: the plant the cell-count search finds (seed 1) has 40
+    of 48 cells within x2 with the orderings kept, and a *larger* least-squares misfit than
+    the defaults; every one of its values is a level of the search (inside its range)."""
+    doc = load_params_file(PARAMS_DIR / name)
+    fit, default = judge(variant_rows(doc, 1)), judge(variant_rows(None, 1))
+    assert fit['cells'] >= cells_at_least and default['cells'] == 37
+    assert fit['winners'] >= 10 and fit['depth_pairs'] == 6
+    assert fit['misfit'] > default['misfit']
+    assert doc['realism']['net_buoyancy_offset'] in SEARCH['realism.net_buoyancy_offset']
+    assert doc['sensors']['depth']['delay'] in SEARCH['sensors.depth.delay']
+    assert doc['thrusters']['time_constant'] in SEARCH['thrusters.time_constant']
+
+
+def test_search_command_on_a_dask_cluster_writes_the_best_plant(tmp_path, monkeypatch, capsys):
+    """``uwv-sensitivity --search cells`` end to end on a local Dask cluster of two worker
+    processes, with the search cut to the trim error (two levels): +0.8 N puts nominal BS's
+    RMSE_z within x2 (38 cells, section 6), so the search moves there and writes a params
+    file that loads and gives those 38 cells."""
+    import uwv_sim.sensitivity as sens
+
+    monkeypatch.setattr(sens, 'SEARCH', {'realism.net_buoyancy_offset': (0.4, 0.8)})
+    out = tmp_path / 'best.yaml'
+    assert sens.main(['--search', 'cells', '--workers', '2', '--out', str(out)]) == 0
+    assert '38/48 cells within x2' in out.read_text()
+    doc = load_params_file(out)
+    assert doc['realism']['net_buoyancy_offset'] == 0.8
+    assert judge(variant_rows(doc, 1))['cells'] == 38
+    assert 'defaults: 37/48 cells' in capsys.readouterr().err
