@@ -518,7 +518,7 @@ class Supervisor:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stopping = False
-        self.shm_clean = ShmClean()
+        self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
 
     # -- processes -------------------------------------------------------------------------
@@ -733,11 +733,13 @@ class ShmClean:
     hard leaves its own behind; segments still in use by a live process are left alone), with
     Fast DDS's own tool (``fastdds shm clean``). ``start()`` once every node has ended, so the
     tool (0.1 s, a Python start) runs while the bag is read for the summary; ``wait()`` before
-    leaving starts it if nothing did."""
+    leaving starts it if nothing did. The tool's output, its exit code and the segments left
+    on the host afterwards (any run's, live ones included) go to ``log``, for diagnosis."""
 
-    def __init__(self) -> None:
+    def __init__(self, log: Path | None = None) -> None:
         self.proc: subprocess.Popen | None = None
         self.started = False
+        self.log = log
 
     def start(self) -> None:
         if self.started:
@@ -746,11 +748,21 @@ class ShmClean:
         exe = Path(sys.executable).parent / 'fastdds'
         if not exe.exists():
             return
+        out = subprocess.DEVNULL
+        if self.log is not None:
+            try:
+                self.log.parent.mkdir(parents=True, exist_ok=True)
+                out = open(self.log, 'w')
+            except OSError:
+                out = subprocess.DEVNULL
         try:
-            self.proc = subprocess.Popen([str(exe), 'shm', 'clean'], stdin=subprocess.DEVNULL,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            self.proc = subprocess.Popen([str(exe), 'shm', 'clean'], stdin=subprocess.DEVNULL, stdout=out,
+                                         stderr=subprocess.STDOUT)
         except OSError:
             self.proc = None
+        finally:
+            if out is not subprocess.DEVNULL:
+                out.close()
 
     def wait(self) -> None:
         self.start()
@@ -761,6 +773,15 @@ class ShmClean:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        if self.log is not None:
+            shm = Path('/dev/shm')
+            left = sorted(p.name for p in shm.glob('fastrtps_*')) if shm.is_dir() else []
+            try:
+                with open(self.log, 'a') as fh:
+                    fh.write(f'exit code {self.proc.returncode}; fastrtps segments on the host after it: '
+                             f'{" ".join(left) or "none"}\n')
+            except OSError:
+                pass
 
 
 def main(argv: list[str] | None = None) -> int:

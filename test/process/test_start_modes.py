@@ -80,7 +80,9 @@ def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     before = _segments()
     run = start_run('nominal', 'bs', '--duration', '0.5')
     assert run.wait(timeout=120) == 0, run.stderr
-    assert not (_segments() - before)
+    log = (run.logs / 'fastdds_shm_clean.log').read_text()  # the tool's output, for diagnosis
+    assert 'exit code 0;' in log, log
+    assert not (_segments() - before), log
 
 
 SHARED_CLOCK_SCRIPT = r'''
