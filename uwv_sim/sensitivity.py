@@ -35,7 +35,7 @@ from typing import Any
 from uwv_analysis.paper_data import PAPER
 from uwv_analysis.report import KEYS, fidelity
 from uwv_control.registry import CONTROLLERS
-from uwv_dynamics.paramfile import load_params_file, merge, nest
+from uwv_dynamics.paramfile import nest
 
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
@@ -88,10 +88,10 @@ SEARCH: dict[str, tuple[float, ...]] = {
 
 
 def _base() -> dict:
-    doc: dict = {}
-    for name in ('vehicle.yaml', 'sensors.yaml', 'realism.yaml'):
-        doc = merge(doc, load_params_file(PARAMS_DIR / name))
-    return doc
+    """The merged params files (parsed once per process, as for the sweeps)."""
+    from .sweep import _base_doc_cached
+
+    return _base_doc_cached('nominal')
 
 
 def _lookup(doc: Mapping, dotted: str) -> Any:

@@ -72,7 +72,8 @@ class EstimatorNode(UwvNode):
         parsed = self.parse(cdr.fluid_pressure, msg, '/uwv/sensors/depth')
         if parsed is not None:
             self.depth[parsed[0]] = DepthReading(*parsed)
-            self._tick_of(parsed[0], self.depth_schedule)
+            if self.mode == 'lockstep':
+                self._tick_of(parsed[0], self.depth_schedule)
             self.process()
 
     def on_imu(self, msg) -> None:
@@ -80,24 +81,14 @@ class EstimatorNode(UwvNode):
         if parsed is not None:
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
-            if self.mode == 'lockstep':
-                self._tick_of(ns, self.imu_schedule)
-            else:  # realtime: the IMU reading is the control tick (one delivery less than /clock)
-                tick = self._step_of(ns, self.imu_schedule)
-                if tick > self.last_ns and tick not in self.ticks:
-                    self.ticks.append(tick)
-                    self.ticks.sort()
+            # in both modes the IMU reading names its step (in realtime it is the control
+            # tick: one delivery less than waiting for /clock)
+            self._tick_of(ns, self.imu_schedule)
             self.process()
 
-    def _step_of(self, stamp_ns: int, schedule) -> int:
-        """The step a reading sampled at ``stamp_ns`` is published at: sample + delay."""
-        return (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
-
     def _tick_of(self, stamp_ns: int, schedule) -> None:
-        """Lockstep: a reading sampled at ``stamp_ns`` is published at step sample + delay."""
-        if self.mode != 'lockstep':
-            return
-        ns = self._step_of(stamp_ns, schedule)
+        """A reading sampled at ``stamp_ns`` is published at step sample + delay: that step is due."""
+        ns = (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
         if ns > self.last_ns and ns not in self.ticks:
             self.ticks.append(ns)
             self.ticks.sort()
