@@ -171,21 +171,29 @@ def excess(rows: list[dict]) -> float:
 
 def judge(rows: list[dict]) -> dict:
     f = fidelity(rows)
-    return {'cells': f['cells_within'], 'winners': f['winners'], 'depth_pairs': _depth_pairs(rows),
+    return {'cells': f['cells_within'], 'of': f['cells'], 'winners': f['winners'],
+            'rows_compared': f['rows_compared'], 'depth_pairs': _depth_pairs(rows),
             'misfit': misfit(rows), 'excess': excess(rows), 'misses': f['misses']}
 
 
-def _search_point(values: dict, seed: int) -> dict:
-    return judge(variant_rows(search_overrides(values), seed))
+def _search_point(values: dict, seed: int, scenarios: Sequence[str] = SCENARIOS) -> dict:
+    return judge(variant_rows(search_overrides(values), seed, scenarios=scenarios))
 
 
 def _search_key(j: dict, objective: str) -> tuple:
-    ok = j['winners'] >= 10 and j['depth_pairs'] == 6
+    """The lexicographic key. The orderings come first: the adaptive law better in depth in
+    every pair of the scenarios judged, and the paper's winner in all RMSE rows but one in six
+    (10 of 12 over the three scenarios, 3 of 4 in one)."""
+    rows = j['rows_compared']
+    ok = j['winners'] >= rows - math.ceil(rows / 6) and j['depth_pairs'] == rows // 2
     return (ok, j['cells'], -j['excess']) if objective == 'cells' else (ok, -j['misfit'], j['cells'])
 
 
-def run_search(objective: str, seed: int, workers: int | None = None, progress=None) -> tuple[dict, dict]:
-    """The coordinate search on a local Dask cluster; returns the best point and its judgement."""
+def run_search(objective: str, seed: int, workers: int | None = None, progress=None,
+               scenarios: Sequence[str] = SCENARIOS) -> tuple[dict, dict]:
+    """The coordinate search on a local Dask cluster, judged on the cases of ``scenarios`` only
+    (all three by default; ``('nominal',)`` calibrates on Scenario 1 and leaves the other two as
+    a check); returns the best point and its judgement there."""
     import os
 
     from distributed import Client, LocalCluster
@@ -197,7 +205,9 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
 
         def evaluate(points: list[dict]) -> list[tuple]:
             todo = [p for p in points if tuple(sorted(p.items())) not in judged]
-            for p, j in zip(todo, client.gather(client.map(_search_point, todo, [seed] * len(todo), pure=False))):
+            n = len(todo)
+            futures = client.map(_search_point, todo, [seed] * n, [tuple(scenarios)] * n, pure=False)
+            for p, j in zip(todo, client.gather(futures)):
                 judged[tuple(sorted(p.items()))] = j
             return [_search_key(judged[tuple(sorted(p.items()))], objective) for p in points]
 
@@ -205,19 +215,29 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
     return x, judged[tuple(sorted(x.items()))]
 
 
-def _search_yaml(values: Mapping[str, float], j: dict, objective: str, seed: int) -> str:
+def _search_yaml(values: Mapping[str, float], j: dict, objective: str, seed: int,
+                 fit_on: Sequence[str] = SCENARIOS, fit: dict | None = None) -> str:
+    """The plant found as a params file; the header gives its judgement over all 12 cases and,
+    for a calibration on some scenarios, the judgement there."""
     import yaml
 
-    lines = [f'# uwv-sensitivity --search {objective} --seed {seed}: {j["cells"]}/48 cells within x2, '
+    where = '' if tuple(fit_on) == tuple(SCENARIOS) else f' --fit-on {",".join(fit_on)}'
+    lines = [f'# uwv-sensitivity --search {objective}{where} --seed {seed}: {j["cells"]}/48 cells within x2, '
              f'{j["winners"]}/12 RMSE winners, adaptive better in depth {j["depth_pairs"]}/6, '
-             f'misfit {j["misfit"]:.2f}', '# (docs/plant_realism.md section 6)']
+             f'misfit {j["misfit"]:.2f}']
+    if fit is not None and where:
+        lines.append(f'# on the cases it was fitted to ({", ".join(fit_on)}): {fit["cells"]}/{fit["of"]} cells, '
+                     f'misfit {fit["misfit"]:.2f}; on the others: {j["cells"] - fit["cells"]}/{48 - fit["of"]} '
+                     f'cells, misfit {j["misfit"] - fit["misfit"]:.2f}')
+    lines.append('# (docs/plant_realism.md section 6)')
     body = {'/**': {'ros__parameters': search_overrides(values)}}
     return '\n'.join(lines) + '\n' + yaml.safe_dump(body, sort_keys=True, default_flow_style=None)
 
 
-def variant_rows(overrides: dict | None, seed: int, params_dir: Path = PARAMS_DIR) -> list[dict]:
+def variant_rows(overrides: dict | None, seed: int, params_dir: Path = PARAMS_DIR,
+                 scenarios: Sequence[str] = SCENARIOS) -> list[dict]:
     rows = []
-    for scen in SCENARIOS:
+    for scen in scenarios:
         for ctrl in CONTROLLERS:
             case = load_case(scen, ctrl, params_dir, seed=seed, overrides=overrides)
             m = run_case(case).metrics()
@@ -227,7 +247,8 @@ def variant_rows(overrides: dict | None, seed: int, params_dir: Path = PARAMS_DI
 
 def _depth_pairs(rows: list[dict]) -> int:
     by = {(r['scenario'], r['controller']): r['rmse_z_m'] for r in rows}
-    return sum(by[(s, a)] < by[(s, b)] for s in SCENARIOS for a, b in (('abs', 'bs'), ('anlpd', 'nlpd')))
+    return sum(by[(s, a)] < by[(s, b)] for s in SCENARIOS for a, b in (('abs', 'bs'), ('anlpd', 'nlpd'))
+               if (s, a) in by and (s, b) in by)
 
 
 def _line(name: str, rows: list[dict]) -> str:
@@ -245,18 +266,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('--search', choices=('cells', 'misfit'), default=None,
                    help='a joint coordinate search instead of the one-at-a-time table')
     p.add_argument('--workers', type=int, default=None, help='--search: Dask worker processes (default: cores)')
+    p.add_argument('--fit-on', default=','.join(SCENARIOS),
+                   help='--search: judge the points on these scenarios only (comma-separated; e.g. nominal '
+                        'calibrates on Scenario 1 and keeps the others as a check)')
     args = p.parse_args(argv)
+    fit_on = tuple(s.strip() for s in args.fit_on.split(',') if s.strip())
+    unknown = [s for s in fit_on if s not in SCENARIOS]
+    if unknown or not fit_on:
+        p.error(f'--fit-on: expected scenarios among {", ".join(SCENARIOS)}, got {args.fit_on!r}')
+    fit_on = tuple(s for s in SCENARIOS if s in fit_on)
     t0 = time.perf_counter()
     if args.search:
-        start = judge(variant_rows(None, args.seed))
-        print(f'defaults: {start["cells"]}/48 cells, {start["winners"]}/12 winners, '
-              f'{start["depth_pairs"]}/6 pairs, misfit {start["misfit"]:.2f}', file=sys.stderr, flush=True)
+        start = judge(variant_rows(None, args.seed, scenarios=fit_on))
+        print(f'defaults on {",".join(fit_on)}: {start["cells"]}/{start["of"]} cells, '
+              f'{start["winners"]}/{start["rows_compared"]} winners, {start["depth_pairs"]}/'
+              f'{start["rows_compared"] // 2} pairs, misfit {start["misfit"]:.2f}', file=sys.stderr, flush=True)
 
         def progress(name: str, x: dict, key: tuple) -> None:
             print(f'{time.perf_counter() - t0:6.0f} s  {name} = {x[name]:g}  -> {key}', file=sys.stderr, flush=True)
 
-        x, j = run_search(args.search, args.seed, args.workers, progress)
-        text = _search_yaml(x, j, args.search, args.seed)
+        x, fit = run_search(args.search, args.seed, args.workers, progress, scenarios=fit_on)
+        j = fit if fit_on == tuple(SCENARIOS) else judge(variant_rows(search_overrides(x), args.seed))
+        text = _search_yaml(x, j, args.search, args.seed, fit_on, fit)
         if args.out:
             args.out.write_text(text)
         print(text)

@@ -105,4 +105,35 @@ def test_search_command_on_a_dask_cluster_writes_the_best_plant(tmp_path, monkey
     doc = load_params_file(out)
     assert doc['realism']['net_buoyancy_offset'] == 0.8
     assert judge(variant_rows(doc, 1))['cells'] == 38
-    assert 'defaults: 37/48 cells' in capsys.readouterr().err
+    assert 'defaults on nominal,parametric,load_drop: 37/48 cells' in capsys.readouterr().err
+
+
+def test_search_fitted_on_the_nominal_scenario_judges_the_others_as_a_check(tmp_path, monkeypatch, capsys):
+    """``--fit-on nominal`` runs only the four nominal cases per point (a calibration on
+    Scenario 1, as the paper tuned its gains there) and then judges the plant it found on all
+    twelve: the +0.8 N trim wins nominal BS's RMSE_z (12 -> 13 of 16 nominal cells) and leaves
+    the 32 cells of the other two scenarios at 25, which the file's header reports apart."""
+    import uwv_sim.sensitivity as sens
+
+    monkeypatch.setattr(sens, 'SEARCH', {'realism.net_buoyancy_offset': (0.4, 0.8)})
+    out = tmp_path / 'best.yaml'
+    assert sens.main(['--search', 'cells', '--fit-on', 'nominal', '--workers', '2', '--out', str(out)]) == 0
+    text = out.read_text()
+    assert '--fit-on nominal' in text and '38/48 cells within x2' in text
+    assert 'fitted to (nominal): 13/16 cells' in text and 'on the others: 25/32 cells' in text
+    assert load_params_file(out)['realism']['net_buoyancy_offset'] == 0.8
+    assert 'defaults on nominal: 12/16 cells, 3/4 winners, 2/2 pairs' in capsys.readouterr().err
+
+
+def test_a_subset_is_judged_on_its_own_orderings():
+    """On one scenario the constraint is both depth pairs and 3 of its 4 RMSE rows (one miss
+    in six, as 10 of 12 over all three); an unknown scenario for --fit-on stops with exit 2."""
+    import uwv_sim.sensitivity as sens
+
+    j = judge(variant_rows(None, 1, scenarios=('nominal',)))
+    assert (j['of'], j['rows_compared'], j['depth_pairs']) == (16, 4, 2)
+    assert sens._search_key(j, 'cells')[0] is (j['winners'] >= 3)
+    assert sens._search_key(dict(j, depth_pairs=1), 'misfit')[0] is False
+    with pytest.raises(SystemExit) as e:
+        sens.main(['--search', 'cells', '--fit-on', 'nominal,pool'])
+    assert e.value.code == 2
