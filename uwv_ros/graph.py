@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 NS = '/uwv'
@@ -11,10 +13,16 @@ SIM, ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER = (
     'uwv_sim', 'uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator', 'uwv_recorder'
 )
 NODES = (SIM, ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)
+# The readers of /clock: the nodes whose code reads it (the estimator and the trajectory for
+# the step, the recorder to record it). Every node runs on sim time, but the others' clocks
+# follow what they know already (uwv_ros.node._share_clock); UWV_SHARED_CLOCK=0 gives every
+# node but the simulator rclpy's own reader, and the start barrier then waits for those too.
+CLOCK_READERS = ((ESTIMATOR, TRAJECTORY, RECORDER) if os.environ.get('UWV_SHARED_CLOCK', '1') != '0'
+                 else (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER))
 
 # topic -> (ROS type name, publisher node, subscriber nodes)
 TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
-    '/clock': ('rosgraph_msgs/msg/Clock', SIM, (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
+    '/clock': ('rosgraph_msgs/msg/Clock', SIM, CLOCK_READERS),
     '/uwv/sensors/depth': ('sensor_msgs/msg/FluidPressure', SIM, (ESTIMATOR, RECORDER)),
     '/uwv/sensors/imu': ('sensor_msgs/msg/Imu', SIM, (ESTIMATOR, RECORDER)),
     '/uwv/odom': ('nav_msgs/msg/Odometry', ESTIMATOR, (OBSERVER, CONTROLLER, RECORDER)),

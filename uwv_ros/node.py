@@ -49,17 +49,32 @@ DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to hav
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
 
 
-class GraphPublisher:
-    """A publisher of the graph that counts what it publishes (``count``)."""
+# graph types that do not begin with a stamp (every other one begins with its header)
+_UNSTAMPED = ('rosgraph_msgs/msg/Clock', 'std_msgs/msg/String', 'std_msgs/msg/Float64MultiArray')
 
-    __slots__ = ('topic', 'pub', 'count')
+
+def _set_clocks(clocks: list, ns: int) -> None:
+    now = Time(nanoseconds=ns, clock_type=ClockType.ROS_TIME)
+    for clock in clocks:
+        clock.set_ros_time_override(now)
+
+
+class GraphPublisher:
+    """A publisher of the graph that counts what it publishes (``count``). The /clock
+    publisher also sets the ROS time of the clocks in ``feed`` to the time it publishes
+    (filled by :func:`_share_clock`: the simulator's own clock, with no /clock reader)."""
+
+    __slots__ = ('topic', 'pub', 'count', 'feed')
 
     def __init__(self, topic: str, pub) -> None:
         self.topic = topic
         self.pub = pub
         self.count = 0
+        self.feed: list = []
 
     def publish(self, msg) -> None:
+        if self.feed:
+            _set_clocks(self.feed, clock_ns(msg))
         self.pub.publish(msg)
         self.count += 1
 
@@ -81,6 +96,8 @@ class TracedPublisher(GraphPublisher):
 
     def publish(self, msg) -> None:
         self.trace.append((time.monotonic_ns(), 'P', self.topic))
+        if self.feed:
+            _set_clocks(self.feed, clock_ns(msg))
         self.pub.publish(msg)
         self.count += 1
         self.trace.append((time.monotonic_ns(), 'p', self.topic))
@@ -105,6 +122,7 @@ class UwvNode(Node):
         self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: dict[str, object] = {}
         self._clock_feed: list | None = None  # clocks our /clock subscription sets (_share_clock)
+        self._stamp_feed: list = []  # our clock, when the stamps of our inputs set it (_share_clock)
         self._announced = False
         self._last_sim_check = 0.0
         self._sim_seen = False  # the simulator's status publisher has been matched once
@@ -129,8 +147,6 @@ class UwvNode(Node):
 
     def _expected(self, topic: str) -> int:
         skip = self._skip.get(topic, ())
-        if topic == '/clock':  # nodes of this process whose only /clock reader was their TimeSource
-            skip = (*skip, *_CLOCK_SHARED)
         return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip])
 
     def graph_subscription(self, topic: str, callback, raw: bool = False):
@@ -139,6 +155,8 @@ class UwvNode(Node):
             callback = self._traced(topic, callback)
         if topic == '/clock' and raw and self._clock_feed is None:
             callback = self._feeding_clocks(callback)
+        elif raw and type_name not in _UNSTAMPED:
+            callback = self._stamp_clocked(callback)
         sub = self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
         return sub
@@ -157,6 +175,27 @@ class UwvNode(Node):
                 if now is not None:
                     for clock in feed:
                         clock.set_ros_time_override(now)
+            callback(msg)
+
+        return fed
+
+    def _stamp_clocked(self, callback):
+        """An input's callback, which first moves this node's clock to the input's stamp when
+        ``_stamp_feed`` holds it (a node that reads no /clock, see :func:`_share_clock`; every
+        graph message but /clock begins with its header's stamp). The clock only goes forward:
+        the newest stamp seen is the node's sim time."""
+        feed = self._stamp_feed
+        last = [0]
+
+        def fed(msg) -> None:
+            if feed:
+                try:
+                    ns = clock_ns(msg)
+                except (MessageError, struct.error, ValueError):
+                    ns = 0  # malformed: the callback itself rejects it
+                if ns > last[0]:
+                    last[0] = ns
+                    _set_clocks(feed, ns)
             callback(msg)
 
         return fed
@@ -303,7 +342,6 @@ def _executor(kind: str):
 
 
 _ENDED: list = []  # nodes that called finish() since the main loop last looked
-_CLOCK_SHARED: set[str] = set()  # nodes of this process reading /clock through another's TimeSource
 SHUTDOWN_WAIT = 1.0  # [s] how long the exit waits for rclpy's shutdown before leaving anyway
 
 
@@ -335,35 +373,48 @@ NODE_ARGS: dict[str, list[str]] = {}
 
 
 def _share_clock(nodes) -> None:
-    """One /clock reader per process instead of one per node, and none of its own where a node
-    of the process subscribes to /clock anyway.
+    """Fewer /clock readers: every node keeps ``use_sim_time: true`` and reads sim time, but
+    only the nodes whose code reads /clock (``graph.CLOCK_READERS``) have a reader of it.
 
     rclpy gives every node a TimeSource of its own, which subscribes to /clock when
-    use_sim_time is set; the estimator, the trajectory and the recorder read /clock themselves
-    as well. That is two deliveries per step in each of those processes, and six (plus two) in
-    the composed one, each with a Python callback. Here, when a node of the process has its own
-    /clock subscription, that subscription sets the ROS time of every node's clock (the
-    TimeSources let go of their readers); otherwise, with several nodes, the first node's
-    TimeSource drives every node's clock (rclpy's TimeSource.attach_clock). Every node keeps
-    ``use_sim_time: true`` and reads sim time; only a change of ``use_sim_time`` at run time
-    is not followed (nothing here changes it). ``UWV_SHARED_CLOCK=0`` leaves rclpy's way."""
+    use_sim_time is set: with one process per node that is seven readers of every /clock,
+    each a process woken and a Python callback per step, though only the estimator, the
+    trajectory and the recorder use the time (and those read /clock themselves as well). Here
+    each node's clock takes its time from what the node knows already, and its TimeSource
+    lets go of its reader:
+
+    * in a process where a node subscribes to /clock, that subscription sets every node's clock;
+    * else, in the process that publishes /clock (the simulator's), what it publishes;
+    * else, a node with graph inputs (the observer, controller, allocator) follows the newest
+      stamp of its inputs, which in lockstep is the /clock of the step it works on;
+    * else (a node with neither), the first such node's TimeSource drives the others' clocks
+      (rclpy's TimeSource.attach_clock).
+
+    Only a change of ``use_sim_time`` at run time is not followed (nothing here changes it).
+    ``UWV_SHARED_CLOCK=0`` leaves rclpy's way (and the start barrier then waits for every
+    node's /clock reader, ``graph.CLOCK_READERS``)."""
     active = [n for n in nodes if getattr(n, '_time_source', None) is not None and n._time_source.ros_time_is_active]
     if not active:
         return
     feeder = next((n for n in nodes if n._clock_feed is not None), None)
-    if feeder is None and len(active) < 2:
-        return
-    shared = None if feeder is not None else active[0]._time_source
+    source = next((n._graph_pubs['/clock'] for n in nodes if '/clock' in n._graph_pubs), None)
+    shared = None
     for node in active:
-        if node._time_source is shared:
-            continue  # the TimeSource that stays (none when a subscription feeds the clocks)
-        node._time_source.detach_node()
         if feeder is not None:
-            feeder._clock_feed.append(node.get_clock())
+            target = feeder._clock_feed
+        elif source is not None:
+            target = source.feed
+        elif node._graph_subs:
+            target = node._stamp_feed
         else:
+            if shared is None:
+                shared = node._time_source  # this TimeSource stays and drives the others
+                continue
+            node._time_source.detach_node()
             shared.attach_clock(node.get_clock())
-        if '/clock' not in node._graph_subs:  # the start barrier expects no reader of it now
-            _CLOCK_SHARED.add(node.node_name)
+            continue
+        node._time_source.detach_node()
+        target.append(node.get_clock())
 
 
 def run(node_factory, args=None) -> None:

@@ -89,8 +89,10 @@ SHARED_CLOCK_SCRIPT = r'''
 import json, sys, time
 import rclpy
 from rclpy.parameter import Parameter
+from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from uwv_ros import node as un
+from uwv_wire.cdr import write_clock
 
 
 class Reader(un.UwvNode):  # a node with a /clock subscription of its own, as the estimator's
@@ -100,49 +102,97 @@ class Reader(un.UwvNode):  # a node with a /clock subscription of its own, as th
         self.graph_subscription('/clock', lambda raw: self.seen.append(self.get_clock().now().nanoseconds), raw=True)
 
 
+class Stamped(un.UwvNode):  # a node with a graph input and no /clock, as the allocator
+    def __init__(self, name):
+        super().__init__(name)
+        self.seen = []
+        self.graph_subscription('/uwv/wrench_cmd', lambda raw: self.seen.append(self.get_clock().now().nanoseconds),
+                                raw=True)
+
+
+class Source(un.UwvNode):  # the node that publishes /clock, as the simulator
+    def __init__(self, name):
+        super().__init__(name)
+        self.pub = self.graph_publisher('/clock')
+
+
 rclpy.init()
 mode = sys.argv[1]
-if mode == 'fed':
-    nodes = [un.UwvNode('uwv_observer'), Reader('uwv_estimator'), un.UwvNode('uwv_controller')]
-else:
-    nodes = [un.UwvNode(name) for name in ('uwv_observer', 'uwv_controller', 'uwv_allocator')]
+nodes = {
+    'own': lambda: [un.UwvNode(n) for n in ('uwv_observer', 'uwv_controller', 'uwv_allocator')],
+    'shared': lambda: [un.UwvNode(n) for n in ('uwv_observer', 'uwv_controller', 'uwv_allocator')],
+    'fed': lambda: [un.UwvNode('uwv_observer'), Reader('uwv_estimator'), un.UwvNode('uwv_controller')],
+    'stamps': lambda: [Stamped('uwv_observer'), Stamped('uwv_controller'), Stamped('uwv_allocator')],
+    'source': lambda: [Source('uwv_sim'), un.UwvNode('uwv_controller'), Stamped('uwv_allocator')],
+}[mode]()
 for n in nodes:
     n.set_parameters([Parameter('use_sim_time', value=True)])
 if mode != 'own':
     un._share_clock(nodes)
 src = rclpy.create_node('clock_source')
 pub = src.create_publisher(Clock, '/clock', 10)
+wpub = src.create_publisher(WrenchStamped, '/uwv/wrench_cmd', 10)
 ex = rclpy.executors.SingleThreadedExecutor()
 for n in (*nodes, src):
     ex.add_node(n)
-want = {'own': 3, 'shared': 1, 'fed': 1}[mode]
+want = {'own': 3, 'shared': 1, 'fed': 1, 'stamps': 0, 'source': 0}[mode]
 end = time.monotonic() + 10.0
-while time.monotonic() < end and pub.get_subscription_count() < want:
+while time.monotonic() < end and (pub.get_subscription_count() < want or
+                                  (mode == 'stamps' and wpub.get_subscription_count() < 3)):
     ex.spin_once(timeout_sec=0.05)
 time.sleep(0.5)
 for _ in range(20):
     ex.spin_once(timeout_sec=0.01)
 readers = pub.get_subscription_count()
-msg = Clock()
-msg.clock.sec, msg.clock.nanosec = 12, 340_000_000
+
+
+def publish(ns):
+    if mode == 'source':
+        nodes[0].pub.publish(write_clock(ns))
+    elif mode == 'stamps':
+        w = WrenchStamped()
+        w.header.stamp.sec, w.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        wpub.publish(w)
+    else:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        pub.publish(msg)
+
+
 end = time.monotonic() + 10.0
 while time.monotonic() < end and any(n.get_clock().now().nanoseconds != 12_340_000_000 for n in nodes):
-    pub.publish(msg)
+    publish(12_340_000_000)
     ex.spin_once(timeout_sec=0.05)
-seen = nodes[1].seen[-1] if mode == 'fed' and nodes[1].seen else None
-print(json.dumps([readers, [n.get_clock().now().nanoseconds for n in nodes], sorted(un._CLOCK_SHARED), seen]))
+late = None
+if mode == 'stamps':  # an older stamp (a late input of the step before) does not move the clock back
+    before = [len(n.seen) for n in nodes]
+    publish(12_330_000_000)
+    end = time.monotonic() + 10.0
+    while time.monotonic() < end and any(len(n.seen) == b for n, b in zip(nodes, before)):
+        ex.spin_once(timeout_sec=0.05)
+    late = all(len(n.seen) > b for n, b in zip(nodes, before))
+seen = [n.seen[-1] if getattr(n, 'seen', None) else None for n in nodes]
+print(json.dumps([readers, [n.get_clock().now().nanoseconds for n in nodes], seen, late]))
 '''
 
 
-@pytest.mark.parametrize('mode, readers, shared', [
-    ('own', 3, []),
-    ('shared', 1, ['uwv_allocator', 'uwv_controller']),
-    ('fed', 1, ['uwv_controller', 'uwv_observer']),
+T = 12_340_000_000
+
+
+@pytest.mark.parametrize('mode, readers, seen', [
+    ('own', 3, [None] * 3),
+    ('shared', 1, [None] * 3),
+    ('fed', 1, [None, T, None]),
+    ('stamps', 0, [T] * 3),
+    ('source', 0, [None] * 3),
 ])
-def test_one_clock_reader_per_process_and_every_node_follows_sim_time(ros_env, mode, readers, shared):
-    """Nodes of one process read /clock once: through a node's own /clock subscription when
-    one has it ('fed': the callback already sees the new time), else through the first node's
-    TimeSource ('shared'); rclpy's way ('own') is one TimeSource reader per node."""
+def test_one_clock_reader_per_process_and_every_node_follows_sim_time(ros_env, mode, readers, seen):
+    """Every node runs on sim time with fewer /clock readers (uwv_ros.node._share_clock): a
+    process's own /clock subscription sets every clock in it ('fed': its callback already sees
+    the new time); the /clock publisher sets its process's clocks to what it publishes, with no
+    reader ('source'); a node with graph inputs follows their newest stamp, with no reader, and
+    an older stamp does not turn it back ('stamps'); nodes with neither share the first one's
+    TimeSource ('shared'). rclpy's way ('own') is one TimeSource reader per node."""
     import json
     import subprocess
     import sys
@@ -152,12 +202,11 @@ def test_one_clock_reader_per_process_and_every_node_follows_sim_time(ros_env, m
     res = subprocess.run([sys.executable, '-c', SHARED_CLOCK_SCRIPT, mode], cwd=ROOT, env=ros_env,
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    got_readers, stamps, names, seen = json.loads(res.stdout.strip().splitlines()[-1])
+    got_readers, stamps, got_seen, late = json.loads(res.stdout.strip().splitlines()[-1])
     assert got_readers == readers
-    assert stamps == [12_340_000_000] * 3
-    assert names == shared
-    if mode == 'fed':
-        assert seen == 12_340_000_000
+    assert stamps == [T] * 3
+    assert got_seen == seen  # 'stamps': the late input's callback, too, sees the newest time
+    assert late is (True if mode == 'stamps' else None)
 
 
 def _nice(pid: int) -> int:
