@@ -74,15 +74,71 @@ def _segments() -> set[str]:
     return {p.name for p in Path('/dev/shm').glob('fastrtps_*')} if Path('/dev/shm').is_dir() else set()
 
 
+def _locked_inodes() -> dict[int, int]:
+    """inode -> PID of every flock on the host (/proc/locks): a live Fast DDS participant
+    holds one on the ``_el`` file of each segment it owns."""
+    out = {}
+    for line in Path('/proc/locks').read_text().splitlines():
+        f = line.split()
+        if len(f) > 5 and f[1] == 'FLOCK':
+            out[int(f[5].rsplit(':', 1)[1])] = int(f[4])
+    return out
+
+
+def _orphans(names: set[str]) -> dict[str, int | None]:
+    """Of these segments, those whose owner is gone (no lock on their ``_el`` file), with the
+    owner's PID for the others left out; a segment of another live process on the host (a
+    run of somebody else's) is not this run's leftover."""
+    locks = _locked_inodes()
+    out = {}
+    for name in names:
+        el = Path('/dev/shm') / (name if name.endswith('_el') else f'{name}_el')
+        try:
+            owner = locks.get(el.stat().st_ino)
+        except FileNotFoundError:
+            owner = None
+        if owner is None:
+            out[name] = None
+    return out
+
+
 def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     """The nodes leave without rclpy's shutdown under the supervisor (UWV_FAST_EXIT); the
-    supervisor then removes the Fast DDS segments of its gone processes."""
+    supervisor then removes the Fast DDS segments of its gone processes. A segment that
+    appeared during the run and has no live owner (no flock on its ``_el`` file) is one this
+    run left; one a live process owns (another run on the host) is not this run's."""
     before = _segments()
     run = start_run('nominal', 'bs', '--duration', '0.5')
     assert run.wait(timeout=120) == 0, run.stderr
     log = (run.logs / 'fastdds_shm_clean.log').read_text()  # the tool's output, for diagnosis
     assert 'exit code 0;' in log, log
-    assert not (_segments() - before), log
+    assert not _orphans(_segments() - before), log
+
+
+def test_the_orphan_check_tells_a_gone_owner_from_a_live_one(ros_env):
+    """The check above is not vacuous: a participant's segments have a live owner while it
+    runs and none once it is SIGKILLed (which leaves them behind; fastdds shm clean then
+    removes them)."""
+    import subprocess
+    import sys
+
+    before = _segments()
+    code = ('import rclpy, time\nrclpy.init()\nn = rclpy.create_node("orphan_probe")\n'
+            'n.create_publisher(__import__("std_msgs.msg").msg.String, "/probe", 1)\nprint("up", flush=True)\n'
+            'time.sleep(60)\n')
+    proc = subprocess.Popen([sys.executable, '-c', code], env=ros_env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'up'
+        new = _segments() - before
+        assert new and not _orphans(new)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    left = _segments() - before
+    assert left and set(_orphans(left)) == left
+    exe = Path(sys.executable).parent / 'fastdds'
+    subprocess.run([str(exe), 'shm', 'clean'], capture_output=True, timeout=30)
+    assert not (_segments() - before)
 
 
 SHARED_CLOCK_SCRIPT = r'''
