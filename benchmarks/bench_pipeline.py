@@ -6,8 +6,11 @@
    critical path's types, the lighter Header ring, and a 5-process ring with today's critical
    path (sim -> estimator -> observer -> controller -> allocator); and that 5-process ring
    paced at 100 Hz from a timer (the floor of the realtime delay on this machine).
-2. A 60 s lockstep nominal ANLPD run (scripts/run_scenario.sh), one process per node and
-   composed: the stepping (steps per wall second while stepping) and end to end (steps per
+2. A 60 s lockstep nominal ANLPD run (scripts/run_scenario.sh), one process per node, composed
+   with the recorder in a process of its own (``UWV_RECORDER_PIPE=0``: every publish also goes
+   to a reader in another process) and composed (the default: the recorder node in the loop's
+   process, its bag written through a pipe by a process of its own): the stepping (steps per
+   wall second while stepping) and end to end (steps per
    wall second of the whole command, start-up, shutdown and metrics included), each divided
    by the critical ring's cycles/s.
 3. Realtime runs at 100 Hz (20 s), one process per node and composed, quiet and with a
@@ -35,8 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_ring import ring  # noqa: E402
 
 
-def start_case(bag: Path, *args: str) -> tuple[subprocess.Popen, float]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+def start_case(bag: Path, *args: str, env_extra: dict | None = None) -> tuple[subprocess.Popen, float]:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', **(env_extra or {}))
     env.pop('ROS_DOMAIN_ID', None)  # the supervisor reserves a free one per run
     proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_scenario.sh'), *args, '--bag', str(bag)], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -54,8 +57,8 @@ def finish_case(proc: subprocess.Popen, t0: float, bag: Path) -> dict:
     return summary
 
 
-def run_case(bag: Path, *args: str) -> dict:
-    return finish_case(*start_case(bag, *args), bag)
+def run_case(bag: Path, *args: str, env_extra: dict | None = None) -> dict:
+    return finish_case(*start_case(bag, *args, env_extra=env_extra), bag)
 
 
 def main() -> None:
@@ -73,8 +76,14 @@ def main() -> None:
           f'5-process paced at 100 Hz: round trip p50 {paced["p50_ms"]:.2f} ms, p99 {paced["p99_ms"]:.2f} ms, '
           f'max {paced["max_ms"]:.2f} ms')
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (('one process per node', ()), ('composed', ('--composed',))):
-            s = run_case(Path(tmp) / f'lockstep{len(extra)}', 'nominal', 'anlpd', '--duration', duration, *extra)
+        # the composed recorder in a process of its own (UWV_RECORDER_PIPE=0), against its node in
+        # the loop's process and its bag written through a pipe (the default; uwv_sim.nodes.bag_pipe)
+        for i, (label, extra, env_extra) in enumerate((
+                ('one process per node', (), None),
+                ('composed, the recorder a process of its own', ('--composed',), {'UWV_RECORDER_PIPE': '0'}),
+                ('composed', ('--composed',), None))):
+            s = run_case(Path(tmp) / f'lockstep{i}', 'nominal', 'anlpd', '--duration', duration, *extra,
+                         env_extra=env_extra)
             stepping = s['steps'] / s['wall_time']
             end_to_end = s['steps'] / s['whole_time']
             print(f'lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '

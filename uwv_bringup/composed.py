@@ -8,7 +8,8 @@ arguments (``{"uwv_sim": ["--ros-args", "-p", "mode:=lockstep"]}``); the ``--ros
 it (params files, ``use_sim_time``, ``controller``) are every node's. The nodes share one rclpy
 context and one executor; the code of each node is the same as in its own process, so a
 lockstep run gives the same numbers in either mode. ``scripts/run_scenario.sh --composed``
-starts the six nodes of the loop this way (the recorder keeps its own process).
+starts the six nodes of the loop and the recorder this way (the recorder's bag is written by
+a process of its own, uwv_sim.nodes.bag_pipe).
 """
 
 from __future__ import annotations

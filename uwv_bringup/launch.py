@@ -81,8 +81,9 @@ options:
   --duration S         run length [s] (> 0), overrides scenario.duration
   --seed N             noise seed (integer >= 0), overrides scenario.seed
   --realtime           pace the simulator on the wall clock (default: lockstep)
-  --composed           run the six nodes of the loop in one process (ROS 2 composition; the
-                       recorder keeps its own); the default is one process per node
+  --composed           run the six nodes of the loop and the recorder in one process (ROS 2
+                       composition; the bag is written by a process of its own); the default
+                       is one process per node
   --bag DIR            bag folder to create (default bags/<scenario>_<controller>_<UTC time>)
   --timeout S          lockstep: wall seconds to wait for a thruster command (default 5)
   --command-timeout S  realtime failsafe: seconds without a command before the thrusters stop
@@ -421,7 +422,8 @@ def recorder_nice(composed: bool) -> int:
     19 against 2.8-2.9x at 0); 0 composed, where the loop is one process and the recorder has the
     other core (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice
     recorder until its shared-memory port overflowed and the bags came out short (run_paper
-    --jobs 3: 2 of 12 cases failed at 19, none at 0). ``UWV_RECORDER_NICE`` sets it."""
+    --jobs 3: 2 of 12 cases failed at 19, none at 0); composed, it is the bag writer's
+    (bag_pipe). ``UWV_RECORDER_NICE`` sets it."""
     given = os.environ.get('UWV_RECORDER_NICE', '').strip()
     if not given:
         return 0 if composed else next(nice for name, _exe, _module, nice in NODES if name == RECORDER)
@@ -439,8 +441,10 @@ class ForkedNode:
         self.returncode: int | None = None
 
     @classmethod
-    def start(cls, target: str, argv: list[str], log_path: Path, env: dict[str, str], nice: int) -> ForkedNode:
-        """Fork; the child runs ``module:function`` (a node's main) with ``argv``."""
+    def start(cls, target: str, argv: list[str], log_path: Path, env: dict[str, str], nice: int,
+              close: tuple[int, ...] = ()) -> ForkedNode:
+        """Fork; the child runs ``module:function`` (a node's main) with ``argv``, after closing
+        the descriptors ``close`` (the supervisor's pipe ends that are not the child's)."""
         import importlib
 
         module, _, function = target.partition(':')
@@ -455,6 +459,8 @@ class ForkedNode:
         code = 1
         try:  # the child: never returns into the supervisor's code
             os.setpgid(0, 0)  # a process group of its own, as the exec path (see start())
+            for fd in close:
+                os.close(fd)
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, signal.SIG_DFL)
             devnull = os.open(os.devnull, os.O_RDONLY)
@@ -553,18 +559,42 @@ class Supervisor:
     def start(self, env: dict[str, str]) -> None:
         """Start the nodes: forked from this process after one shared warm-up (the default),
         or each process as a fresh executable (``UWV_START=exec``); one process per node, or
-        with ``--composed`` the six nodes of the loop in one process and the recorder in its own."""
+        with ``--composed`` the six nodes of the loop and the recorder node in one process and
+        the recorder's bag writer in its own."""
         forked = os.environ.get('UWV_START', 'fork') != 'exec'
         if forked:
             preload()
         bindir = Path(sys.executable).parent
         loop = tuple(n for n, *_ in NODES if n != RECORDER)
-        groups = [(RECORDER, (RECORDER,))] + ([(COMPOSED, loop)] if self.opts.composed else [(n, (n,)) for n in loop])
+        # --composed: the recorder node joins the loop's process, where every delivery stays in
+        # the process, and hands what it receives through a pipe to the process that writes the
+        # bag, named uwv_recorder (uwv_sim.nodes.bag_pipe; UWV_RECORDER_PIPE=0: the recorder
+        # in a process of its own). That process comes after the loop's, so that when both end
+        # at once (the loop's killed, the writer at the end of its pipe) the loop's is named.
+        tap = self.opts.composed and os.environ.get('UWV_RECORDER_PIPE', '1') != '0'
+        if tap:
+            groups = [(COMPOSED, (*loop, RECORDER)), (RECORDER, ())]
+        else:
+            groups = [(RECORDER, (RECORDER,))] + ([(COMPOSED, loop)] if self.opts.composed else
+                                                 [(n, (n,)) for n in loop])
         by_name = {n: (exe, module, nice) for n, exe, module, nice in NODES}
+        data_r = data_w = ack_r = ack_w = -1
+        if tap:
+            from uwv_sim.nodes.bag_pipe import ENV, grow_pipe
+
+            data_r, data_w = os.pipe()
+            ack_r, ack_w = os.pipe()
+            grow_pipe(data_w)
         for proc, members in groups:
             self.members[proc] = members
             log_path = self.logs / f'{proc}.log'
-            if len(members) == 1:
+            penv, fds = env, ()
+            if not members:  # the bag writer of the composed recorder
+                nice = self.recorder_nice
+                argv = [proc, str(data_r), str(ack_w), str(self.bag)]
+                target = 'uwv_sim.nodes.bag_pipe:main'
+                fds = (data_r, ack_w)
+            elif len(members) == 1:
                 exe, module, nice = by_name[proc]
                 if proc == RECORDER:
                     nice = self.recorder_nice
@@ -575,10 +605,16 @@ class Supervisor:
                 node_args = json.dumps({n: ['--ros-args', *self.node_args(n)] for n in members if self.node_args(n)})
                 argv = [COMPOSED, ','.join(by_name[n][1] for n in members), node_args, *self.ros_args()]
                 target = 'uwv_bringup.composed:main'
+                if tap:
+                    penv, fds = dict(env, **{ENV: f'{data_w},{ack_r}'}), (data_w, ack_r)
+            pipe_ends = tuple(fd for fd in (data_r, data_w, ack_r, ack_w) if fd >= 0)
             if forked:
-                self.procs[proc] = ForkedNode.start(target, argv, log_path, env, nice)
+                self.procs[proc] = ForkedNode.start(target, argv, log_path, penv, nice,
+                                                    close=tuple(fd for fd in pipe_ends if fd not in fds))
                 continue
-            if len(members) > 1:
+            if not members:
+                argv = [sys.executable, '-m', 'uwv_sim.nodes.bag_pipe', *argv[1:]]
+            elif len(members) > 1:
                 argv = [sys.executable, '-m', 'uwv_bringup.composed', *argv[1:]]
             cmd = ['nice', '-n', str(nice), *argv] if nice else argv
             with open(log_path, 'wb') as log:
@@ -587,7 +623,10 @@ class Supervisor:
                 # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
                 # (measured: lockstep 3.3x instead of 3.9x real time).
                 self.procs[proc] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                                    env=env, cwd=ROOT, process_group=0)
+                                                    env=penv, cwd=ROOT, process_group=0, pass_fds=fds)
+        for fd in (data_r, data_w, ack_r, ack_w):
+            if fd >= 0:
+                os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
 
     def proc_of(self, node: str) -> str:
@@ -604,7 +643,9 @@ class Supervisor:
             if name not in self.codes and p.poll() is not None:
                 self.codes[name] = p.returncode
                 ended.append(name)
-        return ended
+        # of several seen at once, one killed by a signal first: the others most often ended
+        # because it was gone (the composed recorder's two halves, a pipe between them)
+        return sorted(ended, key=lambda n: self.codes[n] >= 0)
 
     def alive(self) -> list[str]:
         self.poll()

@@ -5,7 +5,8 @@
 Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
 ``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
 its bag in DIR/<scenario>_<controller>. By default a case runs composed (the six loop nodes in
-one process, the recorder in its own: ``run_scenario.sh --composed``) and as many cases run at
+one process with the recorder, whose bag a process of its own writes: ``run_scenario.sh
+--composed``) and as many cases run at
 once as the machine has cores, since lockstep bags are bit-identical in every mode;
 ``--no-composed`` gives each node its process, as on a vehicle, and ``--jobs N`` sets how many
 cases run at once. This process imports everything once (the supervisor's warm-up, and the

@@ -237,12 +237,15 @@ def test_killed_controller_stops_the_run_naming_it(start_run):
     assert b.t.size > 50
 
 
-def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run):
-    run = start_run('nominal', 'anlpd', '--duration', '60')
+@pytest.mark.parametrize('composed', [False, True])
+def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run, composed):
+    """Ctrl-C: every process gone within 5 s, exit 130, the bag complete; composed too, where
+    the recorder node hands the rest to its bag writer through the pipe before it closes."""
+    run = start_run('nominal', 'anlpd', '--duration', '60', *(('--composed',) if composed else ()))
     run.wait_running()
     time.sleep(1.0)
     pids = run.pids()
-    assert len(pids) == 7
+    assert len(pids) == (2 if composed else 7)
     t0 = time.monotonic()
     run.proc.send_signal(signal.SIGINT)
     rc = run.wait(timeout=30)

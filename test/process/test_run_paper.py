@@ -38,7 +38,7 @@ def test_twelve_short_cases_with_the_defaults(ros_env, tmp_path):
         bag = read_bag(out / f'{scenario}_{controller}')
         assert bag.t.size == 30 and not bag.incomplete, (scenario, controller)
         pids = (out / f'{scenario}_{controller}.logs' / 'pids').read_text().split()[::2]
-        assert pids == ['uwv_recorder', 'uwv_composed']  # composed by default
+        assert pids == ['uwv_composed', 'uwv_recorder']  # composed by default (the recorder's bag writer last)
 
 
 def test_every_case_failing_is_counted_and_the_script_fails(ros_env, tmp_path):

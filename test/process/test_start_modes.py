@@ -48,6 +48,40 @@ def test_fork_exec_and_composed_give_the_same_lockstep_bag(start_run):
     assert len(fork.pids()) == 7
 
 
+def test_composed_recorder_through_its_pipe_or_its_own_process_gives_the_same_bag(start_run):
+    """--composed: the recorder node in the loop's process, its bag written by the process
+    uwv_recorder through a pipe (the default, bag_pipe), forked or as fresh executables; or
+    the recorder as a process of its own (UWV_RECORDER_PIPE=0). The same bytes in the bag,
+    every message the nodes published (the supervisor's count check passes)."""
+    pipe = start_run(*ARGS, '--composed', bag='pipe')
+    assert pipe.wait(timeout=120) == 0, pipe.stderr
+    execd = start_run(*ARGS, '--composed', bag='exec', env_extra={'UWV_START': 'exec'})
+    assert execd.wait(timeout=120) == 0, execd.stderr
+    own = start_run(*ARGS, '--composed', bag='own', env_extra={'UWV_RECORDER_PIPE': '0'})
+    assert own.wait(timeout=120) == 0, own.stderr
+    a, b, c = (read_bag(r.bag) for r in (pipe, execd, own))
+    assert a.t.size == 150
+    _same(a, b)
+    _same(a, c)
+    assert 'uwv_recorder: the bag writer wrote 2' in (pipe.logs / 'uwv_recorder.log').read_text()
+    assert 'uwv_recorder: written {' in (pipe.logs / 'uwv_composed.log').read_text()
+    assert 'uwv_recorder: written {' in (own.logs / 'uwv_recorder.log').read_text()
+
+
+def test_composed_bag_writer_killed_mid_run_fails_the_run_naming_it(start_run):
+    """The writing half of the composed recorder killed: the run fails at once and names it
+    (the loop's process, whose pipe broke, is not the one named)."""
+    run = start_run('nominal', 'bs', '--duration', '60', '--composed')
+    run.wait_running()
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    os.kill(run.pids()['uwv_recorder'], signal.SIGKILL)
+    rc = run.wait(timeout=60)
+    assert rc == 1 and time.monotonic() - t0 < 15.0, run.stderr
+    assert 'uwv_recorder died (killed by signal 9)' in run.stderr
+    assert 'uwv_composed died' not in run.stderr
+
+
 def test_composed_process_killed_mid_run_fails_the_run_naming_it(start_run):
     run = start_run('nominal', 'bs', '--duration', '60', '--composed')
     run.wait_running()
@@ -57,7 +91,8 @@ def test_composed_process_killed_mid_run_fails_the_run_naming_it(start_run):
     rc = run.wait(timeout=60)
     assert rc == 1 and time.monotonic() - t0 < 15.0, run.stderr
     assert 'uwv_composed died (killed by signal 9)' in run.stderr
-    assert read_bag(run.bag).t.size > 50  # the recorder closed what it had
+    assert read_bag(run.bag).t.size > 50  # the bag writer closed what it had
+    assert 'the bag is closed with what it had' in (run.logs / 'uwv_recorder.log').read_text()
 
 
 def test_composed_bad_parameter_is_a_configuration_error_naming_it(start_run, tmp_path):

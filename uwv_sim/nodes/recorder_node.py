@@ -27,6 +27,8 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare
 
+from .bag_pipe import PipeBagWriter
+
 UNSTAMPED = {'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String'}
 
 
@@ -54,7 +56,8 @@ class RecorderNode(UwvNode):
         controller = declare(self, 'controller', Parameter.Type.STRING, 'controller of the run (bag label)', '?')
         scenario = declare(self, 'scenario.name', Parameter.Type.STRING, 'scenario name (bag label)', '?')
         seed = declare(self, 'scenario.seed', Parameter.Type.INTEGER, 'noise seed (bag label)', -1)
-        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        # composed: the bag is written by a process of its own, through a pipe (bag_pipe)
+        self.writer = PipeBagWriter.from_env() or Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.set_custom_data('uwv.scenario', scenario)
         self.writer.set_custom_data('uwv.controller', controller)
         self.writer.set_custom_data('uwv.seed', str(seed))
@@ -82,6 +85,11 @@ class RecorderNode(UwvNode):
             self.writer.write(conn, ns, raw)
             self.written[topic] = self.written.get(topic, 0) + 1
         return cb
+
+    def tick(self) -> None:
+        super().tick()
+        if isinstance(self.writer, PipeBagWriter) and not self.writer.closed:
+            self.writer.flush()  # at least every TICK_PERIOD: the writer keeps pace, a crash loses little
 
     def drain_complete(self) -> bool:
         """Every node has drained and the bag holds what each one published."""
