@@ -524,7 +524,7 @@ class Supervisor:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stopping = False
-        self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')
+        self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
 
     # -- processes -------------------------------------------------------------------------
@@ -769,6 +769,60 @@ class Supervisor:
         (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
 
 
+def _flocked_inodes() -> set[int]:
+    """The inodes of every file with a flock on it (/proc/locks)."""
+    try:
+        lines = Path('/proc/locks').read_text().splitlines()
+    except OSError:
+        return set()
+    out = set()
+    for line in lines:
+        f = line.split()
+        if len(f) > 5 and f[1] == 'FLOCK':
+            try:
+                out.add(int(f[5].rsplit(':', 1)[1]))
+            except ValueError:
+                pass
+    return out
+
+
+def stale_ports(domain: int) -> list[str]:
+    """Remove the Fast DDS shared-memory ports of ``domain`` once no live process listens on
+    any of them, and return their names.
+
+    A port's listener holds a flock on its ``_el`` file. ``fastdds shm clean`` removes a port
+    whose ``_el`` is unlocked, but not one without an ``_el``: a sender makes such a port when
+    it sends to a participant that has just left (with one process per node, the nodes leave
+    one after the other), and it stayed on the host after the run, in about one run in ten
+    (52 KiB each). Ports are 7400 + 250 domain + 0..249 (RTPS's port mapping), so only the run's
+    domain is looked at; and if any port of it still has a live listener, another participant
+    is on that domain (a ROS_DOMAIN_ID shared with something else), and nothing is removed."""
+    shm = Path('/dev/shm')
+    if not shm.is_dir():
+        return []
+    base = 7400 + 250 * domain
+    ports = []
+    for path in shm.glob('fastrtps_port*'):
+        num = path.name[len('fastrtps_port'):]
+        if num.isdigit() and base <= int(num) < base + 250:
+            ports.append((path, shm / f'fastrtps_port{num}_el'))
+    locked = _flocked_inodes()
+    try:
+        if any(el.exists() and el.stat().st_ino in locked for _path, el in ports):
+            return []  # a live participant on this domain
+    except OSError:
+        return []
+    removed = []
+    for path, el in ports:
+        try:
+            path.unlink(missing_ok=True)
+            el.unlink(missing_ok=True)
+            removed.append(path.name)
+        except OSError:
+            pass
+    return sorted(removed)
+
+
 class ShmClean:
     """Removes the Fast DDS shared-memory segments of processes that are gone (a node killed
     hard leaves its own behind; segments still in use by a live process are left alone), with
@@ -777,10 +831,11 @@ class ShmClean:
     leaving starts it if nothing did. The tool's output, its exit code and the segments left
     on the host afterwards (any run's, live ones included) go to ``log``, for diagnosis."""
 
-    def __init__(self, log: Path | None = None) -> None:
+    def __init__(self, log: Path | None = None, domain: int | None = None) -> None:
         self.proc: subprocess.Popen | None = None
         self.started = False
         self.log = log
+        self.domain = domain  # the run's ROS domain: its stale ports are removed too (stale_ports)
 
     def start(self) -> None:
         if self.started:
@@ -814,12 +869,14 @@ class ShmClean:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        removed = stale_ports(self.domain) if self.domain is not None else []
         if self.log is not None:
             shm = Path('/dev/shm')
             left = sorted(p.name for p in shm.glob('fastrtps_*')) if shm.is_dir() else []
             try:
                 with open(self.log, 'a') as fh:
-                    fh.write(f'exit code {self.proc.returncode}; fastrtps segments on the host after it: '
+                    fh.write(f'exit code {self.proc.returncode}; ports of domain {self.domain} with no listener, '
+                             f'removed: {" ".join(removed) or "none"}; fastrtps segments on the host after it: '
                              f'{" ".join(left) or "none"}\n')
             except OSError:
                 pass
@@ -848,6 +905,7 @@ def main(argv: list[str] | None = None) -> int:
         _say(str(exc))
         return 2
     sup = Supervisor(opts, rec_nice)
+    sup.shm_clean.domain = domain
     sup.logs.mkdir(parents=True, exist_ok=True)
     partition = f'uwv_{uuid.uuid4().hex[:12]}'
     profile = sup.logs / 'fastdds_profile.xml'

@@ -150,6 +150,38 @@ def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     assert not _orphans(_segments() - before), log
 
 
+def test_stale_ports_of_the_run_domain_are_removed_unless_someone_listens(ros_domain):
+    """A port with no ``_el`` (a sender made it for a participant that had left) is what
+    ``fastdds shm clean`` leaves; the supervisor removes those of its domain, but nothing while
+    a live listener (a flock on some port's ``_el``) is on the domain, and never another
+    domain's ports."""
+    import fcntl
+
+    from uwv_bringup.launch import stale_ports
+
+    shm = Path('/dev/shm')
+    base = 7400 + 250 * ros_domain
+    other = 7400 + 250 * (ros_domain + 1) + 11
+    made = [shm / f'fastrtps_port{n}' for n in (base + 11, base + 13, other)]
+    listener = shm / f'fastrtps_port{base + 15}'
+    try:
+        for f in made:
+            f.write_bytes(b'')
+        assert stale_ports(ros_domain) == [f'fastrtps_port{base + 11}', f'fastrtps_port{base + 13}']
+        assert not made[0].exists() and not made[1].exists() and made[2].exists()
+        made[0].write_bytes(b'')
+        listener.write_bytes(b'')
+        with open(f'{listener}_el', 'w') as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            assert stale_ports(ros_domain) == []  # someone listens: nothing is touched
+            assert made[0].exists() and listener.exists()
+        assert sorted(stale_ports(ros_domain)) == sorted([made[0].name, listener.name])
+        assert not Path(f'{listener}_el').exists()
+    finally:
+        for f in (*made, listener, Path(f'{listener}_el')):
+            f.unlink(missing_ok=True)
+
+
 def test_the_orphan_check_tells_a_gone_owner_from_a_live_one(ros_env):
     """The check above is not vacuous: a participant's segments have a live owner while it
     runs and none once it is SIGKILLed (which leaves them behind; fastdds shm clean then
