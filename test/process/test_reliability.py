@@ -130,12 +130,17 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
 
 
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
+    """The controller stopped for 1.5 s in realtime: the simulator's failsafe stops every
+    thruster and the run fails naming it. (1.5 s, not longer: the controller's inputs queue up
+    in its Fast DDS shared-memory port, 512 descriptors, about 240 a second here; a stop of 3 s
+    overflowed it once, after which Fast DDS never delivered to the controller again, the
+    limitation the README gives for a recorder stopped for seconds.)"""
     run = start_run('nominal', 'bs', '--duration', '12', '--realtime')
     run.wait_running()
     time.sleep(3.0)
     controller = run.pids()['uwv_controller']
     os.kill(controller, signal.SIGSTOP)
-    time.sleep(3.0)
+    time.sleep(1.5)
     os.kill(controller, signal.SIGCONT)
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
@@ -144,8 +149,9 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     # through its backlog of stale odometry after SIGCONT (each reply then comes late)
     assert 'failsafe: the thrusters were stopped for' in last and 'episode' in last
     stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
-    # the 3 s stop, plus the time the controller takes to catch up after SIGCONT (load-dependent)
-    assert 2.5 < stopped_for < 10.0
+    # the 1.5 s stop less the 0.25 s timeout, plus the time the controller takes to catch up
+    # after SIGCONT (load-dependent)
+    assert 1.0 < stopped_for < 8.0
     b = read_bag(run.bag)
     f = b.series['f_thrust']
     zero = np.all(f == 0.0, axis=1)
@@ -154,7 +160,7 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     for z in zero:
         cur = cur + 1 if z else 0
         longest = max(longest, cur)
-    assert longest * 0.01 >= 2.0, longest
+    assert longest * 0.01 >= 0.5, longest  # exactly zero once the lag has decayed below the dead band
     summary = b.summary
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
 
