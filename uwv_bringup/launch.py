@@ -585,6 +585,7 @@ class Supervisor:
             data_r, data_w = os.pipe()
             ack_r, ack_w = os.pipe()
             grow_pipe(data_w)
+        pipe_ends = tuple(fd for fd in (data_r, data_w, ack_r, ack_w) if fd >= 0)
         for proc, members in groups:
             self.members[proc] = members
             log_path = self.logs / f'{proc}.log'
@@ -607,7 +608,6 @@ class Supervisor:
                 target = 'uwv_bringup.composed:main'
                 if tap:
                     penv, fds = dict(env, **{ENV: f'{data_w},{ack_r}'}), (data_w, ack_r)
-            pipe_ends = tuple(fd for fd in (data_r, data_w, ack_r, ack_w) if fd >= 0)
             if forked:
                 self.procs[proc] = ForkedNode.start(target, argv, log_path, penv, nice,
                                                     close=tuple(fd for fd in pipe_ends if fd not in fds))
@@ -624,9 +624,8 @@ class Supervisor:
                 # (measured: lockstep 3.3x instead of 3.9x real time).
                 self.procs[proc] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                                     env=penv, cwd=ROOT, process_group=0, pass_fds=fds)
-        for fd in (data_r, data_w, ack_r, ack_w):
-            if fd >= 0:
-                os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
+        for fd in pipe_ends:
+            os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
 
     def proc_of(self, node: str) -> str:
@@ -769,7 +768,7 @@ class Supervisor:
         (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
 
 
-def _flocked_inodes() -> set[int]:
+def flocked_inodes() -> set[int]:
     """The inodes of every file with a flock on it (/proc/locks)."""
     try:
         lines = Path('/proc/locks').read_text().splitlines()
@@ -806,7 +805,7 @@ def stale_ports(domain: int) -> list[str]:
         num = path.name[len('fastrtps_port'):]
         if num.isdigit() and base <= int(num) < base + 250:
             ports.append((path, shm / f'fastrtps_port{num}_el'))
-    locked = _flocked_inodes()
+    locked = flocked_inodes()
     try:
         if any(el.exists() and el.stat().st_ino in locked for _path, el in ports):
             return []  # a live participant on this domain

@@ -169,12 +169,11 @@ class UwvNode(Node):
         def fed(msg) -> None:
             if feed:
                 try:
-                    now = Time(nanoseconds=clock_ns(msg), clock_type=ClockType.ROS_TIME)
+                    ns = clock_ns(msg)
                 except (MessageError, struct.error, ValueError):
-                    now = None  # malformed: the callback itself rejects it
-                if now is not None:
-                    for clock in feed:
-                        clock.set_ros_time_override(now)
+                    ns = None  # malformed: the callback itself rejects it
+                if ns is not None:
+                    _set_clocks(feed, ns)
             callback(msg)
 
         return fed

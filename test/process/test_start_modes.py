@@ -68,28 +68,29 @@ def test_composed_recorder_through_its_pipe_or_its_own_process_gives_the_same_ba
     assert 'uwv_recorder: written {' in (own.logs / 'uwv_recorder.log').read_text()
 
 
-def test_composed_bag_writer_killed_mid_run_fails_the_run_naming_it(start_run):
-    """The writing half of the composed recorder killed: the run fails at once and names it
-    (the loop's process, whose pipe broke, is not the one named)."""
+def _kill_mid_composed_run(start_run, proc: str):
+    """A composed 60 s run with ``proc`` SIGKILLed 1 s into the stepping; the run must end
+    with exit 1 within 15 s."""
     run = start_run('nominal', 'bs', '--duration', '60', '--composed')
     run.wait_running()
     time.sleep(1.0)
     t0 = time.monotonic()
-    os.kill(run.pids()['uwv_recorder'], signal.SIGKILL)
+    os.kill(run.pids()[proc], signal.SIGKILL)
     rc = run.wait(timeout=60)
     assert rc == 1 and time.monotonic() - t0 < 15.0, run.stderr
+    return run
+
+
+def test_composed_bag_writer_killed_mid_run_fails_the_run_naming_it(start_run):
+    """The writing half of the composed recorder killed: the run fails at once and names it
+    (the loop's process, whose pipe broke, is not the one named)."""
+    run = _kill_mid_composed_run(start_run, 'uwv_recorder')
     assert 'uwv_recorder died (killed by signal 9)' in run.stderr
     assert 'uwv_composed died' not in run.stderr
 
 
 def test_composed_process_killed_mid_run_fails_the_run_naming_it(start_run):
-    run = start_run('nominal', 'bs', '--duration', '60', '--composed')
-    run.wait_running()
-    time.sleep(1.0)
-    t0 = time.monotonic()
-    os.kill(run.pids()['uwv_composed'], signal.SIGKILL)
-    rc = run.wait(timeout=60)
-    assert rc == 1 and time.monotonic() - t0 < 15.0, run.stderr
+    run = _kill_mid_composed_run(start_run, 'uwv_composed')
     assert 'uwv_composed died (killed by signal 9)' in run.stderr
     assert read_bag(run.bag).t.size > 50  # the bag writer closed what it had
     assert 'the bag is closed with what it had' in (run.logs / 'uwv_recorder.log').read_text()
@@ -109,31 +110,21 @@ def _segments() -> set[str]:
     return {p.name for p in Path('/dev/shm').glob('fastrtps_*')} if Path('/dev/shm').is_dir() else set()
 
 
-def _locked_inodes() -> dict[int, int]:
-    """inode -> PID of every flock on the host (/proc/locks): a live Fast DDS participant
-    holds one on the ``_el`` file of each segment it owns."""
-    out = {}
-    for line in Path('/proc/locks').read_text().splitlines():
-        f = line.split()
-        if len(f) > 5 and f[1] == 'FLOCK':
-            out[int(f[5].rsplit(':', 1)[1])] = int(f[4])
-    return out
+def _orphans(names: set[str]) -> set[str]:
+    """Of these segments, those whose owner is gone (no flock on their ``_el`` file); a segment
+    of another live process on the host (a run of somebody else's) is not this run's leftover."""
+    from uwv_bringup.launch import flocked_inodes
 
-
-def _orphans(names: set[str]) -> dict[str, int | None]:
-    """Of these segments, those whose owner is gone (no lock on their ``_el`` file), with the
-    owner's PID for the others left out; a segment of another live process on the host (a
-    run of somebody else's) is not this run's leftover."""
-    locks = _locked_inodes()
-    out = {}
+    locks = flocked_inodes()
+    out = set()
     for name in names:
         el = Path('/dev/shm') / (name if name.endswith('_el') else f'{name}_el')
         try:
-            owner = locks.get(el.stat().st_ino)
+            owned = el.stat().st_ino in locks
         except FileNotFoundError:
-            owner = None
-        if owner is None:
-            out[name] = None
+            owned = False
+        if not owned:
+            out.add(name)
     return out
 
 
