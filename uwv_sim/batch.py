@@ -1,7 +1,7 @@
 """``uwv-batch``: closed-loop runs in process, their metrics, and the paper's Tables 5-8.
 
     uwv-batch [SCENARIO] [CONTROLLER] [--seed N] [--duration S] [--json]
-    uwv-batch --paper [--json] [--seed N | --seeds A-B]
+    uwv-batch --paper [--json] [--seed N | --seeds A-B] [--workers N]
 
 SCENARIO is nominal, parametric, load_drop or a params file; CONTROLLER is bs, abs, nlpd or
 anlpd. ``--paper`` runs the 3 x 4 cases and prints the analog of Tables 5-8 beside the
@@ -12,6 +12,8 @@ estimation error est_rmse_z_n, est_rmse_psi_nm and the hold offsets. ``--seeds A
 ``1,4,7``) runs the 12 cases for every seed:
 ``--json`` gives one object per scenario x controller x seed, the Markdown the median over
 seeds with the spread (min-max) and how often each adaptive law beats its partner.
+``--workers N`` runs the cases on N Dask worker processes (default: the cores for 24 runs or
+more); the numbers are the same bits as in this process.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ from pathlib import Path
 from uwv_analysis.paper_data import PAPER
 from uwv_analysis.report import KEYS, aggregate_seeds, hold_offsets, paper_markdown
 from uwv_control.registry import CONTROLLERS
-from uwv_dynamics.errors import UWVError
+from uwv_dynamics.errors import ConfigError, UWVError
 from uwv_dynamics.paramfile import load_params_file, merge
 
+from .parallel import default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
@@ -38,8 +41,6 @@ __all__ = ['main', 'paper_rows', 'paper_markdown', 'hold_offsets']
 def parse_seeds(text: str) -> list[int]:
     """'1-10' -> [1, ..., 10]; '1,4,7' -> [1, 4, 7]; a bad one is a ConfigError naming --seeds."""
     import re
-
-    from uwv_dynamics.errors import ConfigError
 
     m = re.fullmatch(r'(\d+)-(\d+)', text.strip())
     if m and int(m.group(1)) <= int(m.group(2)):
@@ -51,31 +52,26 @@ def parse_seeds(text: str) -> list[int]:
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
                seeds: list[int] | None = None, overrides: dict | None = None,
-               duration: float | None = None) -> list[dict]:
+               duration: float | None = None, workers: int = 1) -> list[dict]:
     """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
-    the metrics and the paper's values. ``overrides`` (a nested mapping, as from ``--params``
-    files) is merged over the params files of every case."""
-    rows = []
-    for s in (seeds if seeds else [seed]):
-        rows += _paper_rows_one(s, params_dir, progress, overrides, duration)
-    return rows
+    the metrics and the paper's values, in the order seed, scenario, controller. ``overrides``
+    (a nested mapping, as from ``--params`` files) is merged over the params files of every
+    case. ``workers`` > 1 spreads the runs over that many Dask worker processes
+    (:mod:`uwv_sim.parallel`); the rows are the same bits either way."""
+    items = [(scen, ctrl, s, params_dir, overrides, duration)
+             for s in (seeds if seeds else [seed]) for scen in SCENARIOS for ctrl in CONTROLLERS]
+    return map_ordered(paper_row, items, workers, progress)
 
 
-def _paper_rows_one(seed: int | None, params_dir: Path, progress, overrides: dict | None,
-                    duration: float | None) -> list[dict]:
-    rows = []
-    for scen in SCENARIOS:
-        for ctrl in CONTROLLERS:
-            case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides)
-            r = run_case(case)
-            m = r.metrics()
-            row = {'scenario': scen, 'controller': ctrl, 'seed': case.scenario.seed, **m, **hold_offsets(r)}
-            row['paper'] = dict(zip(KEYS, PAPER[scen][ctrl]))
-            row['realtime_factor'] = r.realtime_factor
-            rows.append(row)
-            if progress:
-                progress(row)
-    return rows
+def paper_row(scen: str, ctrl: str, seed: int | None, params_dir: Path, overrides: dict | None,
+              duration: float | None) -> dict:
+    """One case of the paper's tables: its metrics, hold offsets and the paper's values."""
+    case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides)
+    r = run_case(case)
+    row = {'scenario': scen, 'controller': ctrl, 'seed': case.scenario.seed, **r.metrics(), **hold_offsets(r)}
+    row['paper'] = dict(zip(KEYS, PAPER[scen][ctrl]))
+    row['realtime_factor'] = r.realtime_factor
+    return row
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -91,6 +87,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml and gains.yaml')
     p.add_argument('--params', type=Path, action='append', default=[],
                    help='one more ROS 2 params file merged over the others (repeatable)')
+    p.add_argument('--workers', type=int, default=None,
+                   help='with --paper: Dask worker processes (default: the cores for 24 runs or more, else 1, '
+                        'this process); the numbers are the same bits')
     return p
 
 
@@ -109,7 +108,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                       file=sys.stderr, flush=True)
 
             seeds = parse_seeds(args.seeds) if args.seeds is not None else None
-            rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration)
+            runs = 12 * (len(seeds) if seeds else 1)
+            workers = default_workers(runs) if args.workers is None else args.workers
+            if workers < 1:
+                raise ConfigError(f'--workers: expected an integer >= 1, got {workers}')
+            rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration, workers)
             keys = ('scenario', 'controller', 'seed') + KEYS + ('rmse_z_true_m', 'rmse_psi_true_deg',
                                                                  'est_rmse_z_n', 'est_rmse_psi_nm',
                                                                  'hold_offset_z_m', 'final_offset_z_m')

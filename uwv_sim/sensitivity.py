@@ -37,6 +37,7 @@ from uwv_analysis.report import KEYS, fidelity
 from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.paramfile import nest
 
+from .parallel import client, default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
@@ -194,20 +195,14 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
     """The coordinate search on a local Dask cluster, judged on the cases of ``scenarios`` only
     (all three by default; ``('nominal',)`` calibrates on Scenario 1 and leaves the other two as
     a check); returns the best point and its judgement there."""
-    import os
-
-    from distributed import Client, LocalCluster
-
-    n = workers or os.cpu_count() or 1
     judged: dict[tuple, dict] = {}
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0') as cluster, \
-            Client(cluster) as client:
+    with client(workers) as c:
 
         def evaluate(points: list[dict]) -> list[tuple]:
             todo = [p for p in points if tuple(sorted(p.items())) not in judged]
             n = len(todo)
-            futures = client.map(_search_point, todo, [seed] * n, [tuple(scenarios)] * n, pure=False)
-            for p, j in zip(todo, client.gather(futures)):
+            futures = c.map(_search_point, todo, [seed] * n, [tuple(scenarios)] * n, pure=False)
+            for p, j in zip(todo, c.gather(futures)):
                 judged[tuple(sorted(p.items()))] = j
             return [_search_key(judged[tuple(sorted(p.items()))], objective) for p in points]
 
@@ -265,11 +260,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('--out', type=Path, default=None)
     p.add_argument('--search', choices=('cells', 'misfit'), default=None,
                    help='a joint coordinate search instead of the one-at-a-time table')
-    p.add_argument('--workers', type=int, default=None, help='--search: Dask worker processes (default: cores)')
+    p.add_argument('--workers', type=int, default=None, help='Dask worker processes (default: the cores)')
     p.add_argument('--fit-on', default=','.join(SCENARIOS),
                    help='--search: judge the points on these scenarios only (comma-separated; e.g. nominal '
                         'calibrates on Scenario 1 and keeps the others as a check)')
     args = p.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        p.error(f'--workers: expected an integer >= 1, got {args.workers}')
     fit_on = tuple(s.strip() for s in args.fit_on.split(',') if s.strip())
     unknown = [s for s in fit_on if s not in SCENARIOS]
     if unknown or not fit_on:
@@ -296,13 +293,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     lines = ['| variant | cells within x2 | RMSE winners | adaptive better in depth | nominal RMSE_z [mm] '
              'BS / ABS / NLPD / ANLPD | nominal RMSE_psi [deg] BS / ABS / NLPD / ANLPD |',
              '|---|---|---|---|---|---|']
-    lines.append(_line('**defaults**', variant_rows(None, args.seed)))
-    print(lines[-1], file=sys.stderr, flush=True)
+    names, items = ['**defaults**'], [(None, args.seed)]
     for key, (lo, hi, unit) in RANGES.items():
         for value in (lo, hi):
             shown = value if not isinstance(value, list) else (value[0] if len(set(value)) == 1 else value)
-            lines.append(_line(f'`{key}` = {shown} ({unit})', variant_rows(nest({key: value}), args.seed)))
-            print(lines[-1], file=sys.stderr, flush=True)
+            names.append(f'`{key}` = {shown} ({unit})')
+            items.append((nest({key: value}), args.seed))
+    done = []
+
+    def tick(_rows: list[dict]) -> None:
+        done.append(1)
+        print(f'{time.perf_counter() - t0:6.0f} s  {len(done)}/{len(items)} variants', file=sys.stderr, flush=True)
+
+    workers = default_workers(12 * len(items)) if args.workers is None else args.workers
+    for name, rows in zip(names, map_ordered(variant_rows, items, workers, tick)):
+        lines.append(_line(name, rows))
     text = '\n'.join(lines) + '\n'
     if args.out:
         args.out.write_text(text)

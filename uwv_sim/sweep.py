@@ -52,6 +52,8 @@ import yaml
 
 from uwv_dynamics.errors import ConfigError, UWVError
 
+from .parallel import client as dask_client
+
 __all__ = ['SweepSpec', 'load_spec', 'cases', 'run_one', 'run_sweep', 'summary_markdown', 'figures', 'main']
 
 METRICS = ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi', 'rmse_z_true_m', 'rmse_psi_true_deg',
@@ -301,7 +303,7 @@ def _write_parquet(rows: list[dict], path: Path) -> None:
 def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True) -> list[dict]:
     """Run (or resume) a sweep into ``out``; returns every row (old and new)."""
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
     from tqdm import tqdm
 
     spec = load_spec(spec_doc)
@@ -326,17 +328,10 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
     timing = {'cases': len(todo), 'workers': None, 'cluster_start_s': 0.0, 'cases_wall_s': 0.0}
     if todo:
         t_start = time.perf_counter()
-        if scheduler:
-            client = Client(scheduler)
-            cluster = None
-        else:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0')
-            client = Client(cluster)
-        timing['workers'] = len(client.scheduler_info()['workers'])
-        timing['cluster_start_s'] = time.perf_counter() - t_start
-        t_cases = time.perf_counter()
-        try:
+        with dask_client(workers, scheduler) as client:
+            timing['workers'] = len(client.scheduler_info()['workers'])
+            timing['cluster_start_s'] = time.perf_counter() - t_start
+            t_cases = time.perf_counter()
             futures = [client.submit(run_one, c, dict(spec_doc), key=f'uwv-{c["case_id"]}', pure=False) for c in todo]
             failed = 0
             bar = tqdm(total=len(todo), desc='uwv-sweep', unit='case', disable=not progress)
@@ -361,10 +356,6 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
                         _write_parquet(rows, out / 'results.parquet')
             bar.close()
             timing['cases_wall_s'] = time.perf_counter() - t_cases
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     _write_parquet(rows, out / 'results.parquet')
     (out / 'summary.md').write_text(summary_markdown(rows, spec))
     figures(rows, spec, out / 'figures')

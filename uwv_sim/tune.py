@@ -20,7 +20,7 @@ dead time (docs/plant_realism.md, "Yaw at realistic lag"), so we retune them the
 - the non-adaptive law is tuned; its adaptive partner (ABS, ANLPD) takes the same gains, as in
   Tables 1 and 3. The observer gains stay Tables 2 and 4.
 
-    uwv-tune --law nlpd --dof psi --seeds 1-3 [--json OUT]
+    uwv-tune --law nlpd --dof psi --seeds 1-3 [--json OUT] [--workers N]
 
 prints every grid point (objective, true RMSE, INT) and the best, as a params snippet.
 """
@@ -39,6 +39,7 @@ import numpy as np
 from uwv_dynamics.errors import UWVError
 from uwv_dynamics.paramfile import load_params_file
 
+from .parallel import default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, load_case
 
@@ -55,37 +56,41 @@ def _gains(doc: dict, law: str) -> dict:
     return {k: np.asarray(v, dtype=float) for k, v in doc['controller'][law].items() if isinstance(v, list)}
 
 
-def tune(law: str, dof: str, seeds: Sequence[int], params_dir: Path = PARAMS_DIR, progress=None) -> list[dict]:
-    """Evaluate the grid of ``law`` for ``dof``; rows sorted best first."""
+def tune(law: str, dof: str, seeds: Sequence[int], params_dir: Path = PARAMS_DIR, progress=None,
+         workers: int = 1) -> list[dict]:
+    """Evaluate the grid of ``law`` for ``dof``; rows sorted best first. ``workers`` > 1 spreads
+    the grid points over that many Dask worker processes (the same rows either way)."""
+    names = tuple(GRIDS[law])
+    items = [(law, dof, dict(zip(names, values)), tuple(seeds), params_dir)
+             for values in itertools.product(*(GRIDS[law][n] for n in names))]
+    rows = map_ordered(grid_point, items, workers, progress)
+    return sorted(rows, key=lambda r: r['objective'])
+
+
+def grid_point(law: str, dof: str, point: dict, seeds: Sequence[int], params_dir: Path) -> dict:
+    """One grid point: the law's gains with ``point`` put in for ``dof``, run on every seed."""
     i = DOF[dof]
     base = _gains(load_params_file(params_dir / 'gains_paper.yaml'), law)  # the search starts from Tables 1, 3
-    names = tuple(GRIDS[law])
-    rows = []
-    for values in itertools.product(*(GRIDS[law][n] for n in names)):
-        gains = {}
-        for n, v in zip(names, values):
-            g = base[n].copy()
-            g[i] = v if law == 'bs' else v * base[n][i]  # nlpd: a factor on Table 3's value
-            gains[n] = g.tolist()
-        runs = []
-        for seed in seeds:
-            case = load_case('nominal', law, params_dir, seed=seed, overrides={'controller': {law: gains}})
-            try:
-                runs.append(run_case(case).metrics())
-            except UWVError:
-                runs.append(None)
-        ok = [m for m in runs if m is not None and np.isfinite(m['rmse_z_m'])]
-        key = 'rmse_z_m' if dof == 'z' else 'rmse_psi_deg'
-        row = {'law': law, 'dof': dof, **dict(zip(names, values)),
-               'objective': float(np.median([m[key] for m in ok])) if len(ok) == len(runs) else float('inf'),
-               'true': float(np.median([m[key.replace('_m', '_true_m').replace('_deg', '_true_deg')] for m in ok]))
-               if ok else float('inf'),
-               'int': float(np.median([m['int_z' if dof == 'z' else 'int_psi'] for m in ok])) if ok else float('inf'),
-               'gains': {n: gains[n] for n in names}}
-        rows.append(row)
-        if progress:
-            progress(row)
-    return sorted(rows, key=lambda r: r['objective'])
+    gains = {}
+    for n, v in point.items():
+        g = base[n].copy()
+        g[i] = v if law == 'bs' else v * base[n][i]  # nlpd: a factor on Table 3's value
+        gains[n] = g.tolist()
+    runs = []
+    for seed in seeds:
+        case = load_case('nominal', law, params_dir, seed=seed, overrides={'controller': {law: gains}})
+        try:
+            runs.append(run_case(case).metrics())
+        except UWVError:
+            runs.append(None)
+    ok = [m for m in runs if m is not None and np.isfinite(m['rmse_z_m'])]
+    key = 'rmse_z_m' if dof == 'z' else 'rmse_psi_deg'
+    return {'law': law, 'dof': dof, **point,
+            'objective': float(np.median([m[key] for m in ok])) if len(ok) == len(runs) else float('inf'),
+            'true': float(np.median([m[key.replace('_m', '_true_m').replace('_deg', '_true_deg')] for m in ok]))
+            if ok else float('inf'),
+            'int': float(np.median([m['int_z' if dof == 'z' else 'int_psi'] for m in ok])) if ok else float('inf'),
+            'gains': {n: gains[n] for n in point}}
 
 
 def robust_pick(rows: list[dict], law: str, margin: float = 1.5) -> dict:
@@ -126,7 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('--seeds', default='1-3')
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR)
     p.add_argument('--json', type=Path, default=None, help='write every grid point here')
+    p.add_argument('--workers', type=int, default=None,
+                   help='Dask worker processes (default: the cores for 24 runs or more, else 1, this process)')
     args = p.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        p.error(f'--workers: expected an integer >= 1, got {args.workers}')
     try:
         seeds = parse_seeds(args.seeds)
 
@@ -135,7 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'{point}  objective {r["objective"]:.5f}  true {r["true"]:.5f}  INT {r["int"]:.1f}',
                   file=sys.stderr, flush=True)
 
-        rows = tune(args.law, args.dof, seeds, args.params_dir, progress)
+        grid = int(np.prod([len(v) for v in GRIDS[args.law].values()]))
+        workers = default_workers(grid * len(seeds)) if args.workers is None else args.workers
+        rows = tune(args.law, args.dof, seeds, args.params_dir, progress, workers)
     except UWVError as exc:
         print(f'uwv-tune: {exc}', file=sys.stderr)
         return 2

@@ -24,6 +24,7 @@ def test_single_case_json():
 @pytest.mark.parametrize('args, text', [
     (('nominal', 'pid'), "unknown controller 'pid'"),
     (('storm', 'bs'), "unknown scenario 'storm'"),
+    (('--paper', '--workers', '0'), '--workers: expected an integer >= 1'),
 ])
 def test_bad_arguments_one_line_error(args, text):
     out = run(*args)
@@ -34,8 +35,13 @@ def test_bad_arguments_one_line_error(args, text):
 
 
 def test_paper_over_seeds_json_has_one_object_per_case_and_seed():
+    """24 runs go to a local Dask cluster of one worker process per core by default; they give
+    the same bits, in the same order, as the runs one after another in the command's process."""
     out = run('--paper', '--seeds', '2-3', '--json', timeout=600)
     assert out.returncode == 0, out.stderr
+    serial = run('--paper', '--seeds', '2-3', '--json', '--workers', '1', timeout=600)
+    assert serial.returncode == 0, serial.stderr
+    assert out.stdout == serial.stdout
     rows = json.loads(out.stdout)
     assert len(rows) == 24
     scenarios, controllers = ('nominal', 'parametric', 'load_drop'), ('bs', 'abs', 'nlpd', 'anlpd')

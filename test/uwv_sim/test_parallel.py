@@ -1,0 +1,38 @@
+"""uwv_sim.parallel: the runs of a command spread over Dask worker processes."""
+
+import time
+
+import pytest
+
+from uwv_sim.parallel import default_workers, map_ordered
+
+
+def _nap(seconds: float, tag: str) -> str:
+    time.sleep(seconds)
+    return tag
+
+
+def test_results_come_back_in_the_order_of_the_inputs_whatever_order_they_finish_in():
+    # the first task sleeps longest, so on two workers it usually finishes after the others
+    # (where Dask places the tasks is its own choice: the test does not rely on it)
+    items = [(0.8, 'a'), (0.0, 'b'), (0.1, 'c'), (0.0, 'd')]
+    seen = []
+    fn = lambda s, t: _nap(s, t)  # noqa: E731 - a lambda travels to the workers by value (cloudpickle)
+    assert map_ordered(fn, items, workers=2, progress=seen.append) == ['a', 'b', 'c', 'd']
+    assert sorted(seen) == ['a', 'b', 'c', 'd']  # progress once per result, as they come
+    assert map_ordered(_nap, items, workers=1) == ['a', 'b', 'c', 'd']  # in this process
+
+
+def test_an_error_in_a_task_is_raised_to_the_caller():
+    def boom(x: int) -> int:
+        if x == 2:
+            raise ValueError(f'bad case {x}')
+        return x
+
+    with pytest.raises(ValueError, match='bad case 2'):
+        map_ordered(boom, [(1,), (2,), (3,)], workers=2)
+
+
+def test_a_handful_of_runs_stays_in_this_process():
+    assert default_workers(12) == 1
+    assert default_workers(120) >= 1
