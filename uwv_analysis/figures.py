@@ -29,8 +29,8 @@ STRIDE = 2  # plot every 2nd sample (50 Hz): indistinguishable at figure size, h
 
 COLORS = {'bs': '#1f77b4', 'abs': '#d62728', 'nlpd': '#2ca02c', 'anlpd': '#9467bd'}
 SCEN_COLORS = {'nominal': '#1f77b4', 'parametric': '#d62728', 'load_drop': '#2ca02c'}
-ORDER = ('bs', 'abs', 'nlpd', 'anlpd')
-SCENARIOS = ('nominal', 'parametric', 'load_drop')
+ORDER = tuple(COLORS)
+SCENARIOS = tuple(SCEN_COLORS)
 
 
 def _save(fig, path: Path) -> Path:

@@ -28,8 +28,11 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-SCENARIOS = ('nominal', 'parametric', 'load_drop')
-CONTROLLERS = ('bs', 'abs', 'nlpd', 'anlpd')
+from uwv_analysis.paper_data import PAPER
+
+# the paper's 12 cases: the scenarios and laws of its Tables 5-8
+SCENARIOS = tuple(PAPER)
+CONTROLLERS = tuple(PAPER[SCENARIOS[0]])
 CODE_USAGE = 2
 CODE_INTERRUPTED = 130
 
