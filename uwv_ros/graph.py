@@ -57,6 +57,14 @@ LATCHED_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+# What a vehicle's sensor drivers often publish with (rclpy's qos_profile_sensor_data: best
+# effort). A reliable reader does not match a best-effort writer, so the estimator takes this
+# profile with ``sensor_qos:=best_effort``; it matches reliable writers as well.
+SENSOR_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 
 def qos_for(topic: str) -> QoSProfile:
     return LATCHED_QOS if topic in ('/uwv/sim/status', READY_TOPIC) else DATA_QOS

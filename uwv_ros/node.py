@@ -149,7 +149,8 @@ class UwvNode(Node):
         skip = self._skip.get(topic, ())
         return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip])
 
-    def graph_subscription(self, topic: str, callback, raw: bool = False):
+    def graph_subscription(self, topic: str, callback, raw: bool = False, qos=None):
+        """A subscription to a topic of the graph, with the graph's QoS unless ``qos`` is given."""
         type_name = graph.TOPICS[topic][0]
         if self.trace is not None:
             callback = self._traced(topic, callback)
@@ -157,7 +158,8 @@ class UwvNode(Node):
             callback = self._feeding_clocks(callback)
         elif raw and type_name not in _UNSTAMPED:
             callback = self._stamp_clocked(callback)
-        sub = self.create_subscription(graph.msg_class(type_name), topic, callback, graph.qos_for(topic), raw=raw)
+        sub = self.create_subscription(graph.msg_class(type_name), topic, callback, qos or graph.qos_for(topic),
+                                       raw=raw)
         self._graph_subs[topic] = sub
         return sub
 

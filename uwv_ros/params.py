@@ -158,6 +158,24 @@ def declare_mode(node: Node) -> str:
     return mode
 
 
+def declare_sensor_qos(node: Node, mode: str | None = None):
+    """The ``sensor_qos`` parameter (reliable | best_effort) of the nodes that read the sensor
+    topics: the QoS for their subscriptions, or None for the graph's own (reliable).
+
+    Drivers that publish with the sensor-data QoS (best effort) reach only a best-effort
+    reader. A node in lockstep (``mode``) waits for every reading, so it takes reliable only."""
+    from . import graph
+
+    value = declare(node, 'sensor_qos', S, 'reliable | best_effort: QoS of the sensor subscriptions '
+                    '(best_effort takes drivers that publish with the sensor-data QoS)', 'reliable')
+    if value not in ('reliable', 'best_effort'):
+        raise ConfigError(f'sensor_qos: expected reliable or best_effort, got {value!r}')
+    if value == 'best_effort' and mode == 'lockstep':
+        raise ConfigError('sensor_qos: best_effort needs mode:=realtime (lockstep waits for every reading, '
+                          'and a best-effort reader may lose one)')
+    return graph.SENSOR_QOS if value == 'best_effort' else None
+
+
 def declare_controller(node: Node, description: str) -> str:
     """The ``controller`` parameter (bs | abs | nlpd | anlpd), validated."""
     from uwv_control.registry import info

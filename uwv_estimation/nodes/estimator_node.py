@@ -18,19 +18,35 @@ Realtime (``mode:=realtime``): the step t_k goes as soon as the IMU reading that
 come (the IMU is read every control period), or on /clock t_k if that comes first, with the
 readings that have arrived so far; a reading that comes after its step is used in the next.
 On a vehicle, the drivers publish the two sensor topics and the IMU stream is the control tick.
+
+Realtime only, ``sensor_timeout`` (s of sensor time, default 0.1): the estimator publishes the
+state of step t_k only while both sensors are alive: not while the newest IMU or depth reading
+is older than the timeout at t_k. From the first step, the sensors have the timeout's grace
+(their first readings come a step or two after the first /clock, and until then the state is
+the prior, as at lockstep's step 0). So a sensor that dies, or drivers the node cannot hear, stop the odometry and with
+it the controller's commands (the drivers' failsafe then stops the thrusters), instead of the
+loop going on with a dead-reckoned state. It logs each silence once, and the resumption.
+
+``sensor_qos`` (``reliable``, the default, or ``best_effort``): the QoS of the two sensor
+subscriptions (:func:`uwv_ros.params.declare_sensor_qos`). Drivers that publish with the
+sensor-data QoS (best effort) reach only a best-effort reader; lockstep needs every reading,
+so it takes ``reliable`` only.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from rclpy.parameter import Parameter
 
 from uwv_dynamics.errors import ConfigError
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare_groups, declare_mode
+from uwv_ros.params import declare, declare_groups, declare_mode, declare_sensor_qos
 from uwv_wire.codec import wire as cdr
+
+STARTING = 'starting'  # realtime: before the first IMU reading, within sensor_timeout of the first step
 
 
 class EstimatorNode(UwvNode):
@@ -39,6 +55,15 @@ class EstimatorNode(UwvNode):
     def __init__(self) -> None:
         super().__init__(graph.ESTIMATOR)
         self.mode = declare_mode(self)
+        qos = declare_sensor_qos(self, self.mode)
+        timeout = declare(self, 'sensor_timeout', Parameter.Type.DOUBLE,
+                          'realtime: seconds without an IMU or depth reading before the odometry stops', 0.1)
+        if not (timeout > 0.0 and timeout < float('inf')):
+            raise ConfigError(f'sensor_timeout: expected a number of seconds > 0, got {timeout!r}')
+        self.timeout_ns = int(round(timeout * 1e9))
+        self.newest = {'imu': None, 'depth': None}  # realtime: the newest sample time of each sensor
+        self.first_ns: int | None = None
+        self.silent: str | None = None  # why the odometry is stopped, while it is
         doc = declare_groups(self, ('sensors', 'estimator', 'scenario'))
         period = float(doc.get('scenario', {}).get('control_period', 0.01))
         if not period > 0.0:
@@ -55,8 +80,8 @@ class EstimatorNode(UwvNode):
         cdr.fluid_pressure(cdr.write_fluid_pressure(0, 1e5, 0.0))
         self.pub_odom = self.graph_publisher('/uwv/odom')
         self.graph_subscription('/clock', self.on_clock, raw=True)
-        self.graph_subscription('/uwv/sensors/depth', self.on_depth, raw=True)
-        self.graph_subscription('/uwv/sensors/imu', self.on_imu, raw=True)
+        self.graph_subscription('/uwv/sensors/depth', self.on_depth, raw=True, qos=qos)
+        self.graph_subscription('/uwv/sensors/imu', self.on_imu, raw=True, qos=qos)
         self.ticks: list[int] = []
         self.depth: dict[int, DepthReading] = {}
         self.imu: dict[int, ImuReading] = {}
@@ -72,6 +97,7 @@ class EstimatorNode(UwvNode):
         parsed = self.parse(cdr.fluid_pressure, msg, '/uwv/sensors/depth')
         if parsed is not None:
             self.depth[parsed[0]] = DepthReading(*parsed)
+            self._alive('depth', parsed[0])
             if self.mode == 'lockstep':
                 self._tick_of(parsed[0], self.depth_schedule)
             self.process()
@@ -81,10 +107,32 @@ class EstimatorNode(UwvNode):
         if parsed is not None:
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
+            self._alive('imu', ns)
             # in both modes the IMU reading names its step (in realtime it is the control
             # tick: one delivery less than waiting for /clock)
             self._tick_of(ns, self.imu_schedule)
             self.process()
+
+    def _alive(self, sensor: str, stamp_ns: int) -> None:
+        if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:
+            self.newest[sensor] = stamp_ns
+
+    def _stale(self, ns: int) -> tuple[str, str] | None:
+        """Realtime: (which sensor, why) step ``ns`` must not be published, or None."""
+        if self.first_ns is None:
+            self.first_ns = ns
+        imu, depth = self.newest['imu'], self.newest['depth']
+        if imu is None:
+            if ns - self.first_ns <= self.timeout_ns:
+                return STARTING, ''  # the first reading comes a step after the first /clock: no alarm
+            return 'imu', (f'no IMU reading in the {(ns - self.first_ns) * 1e-9:.3f} s since the first /clock '
+                           '(are the drivers publishing, on a QoS this node matches? see sensor_qos)')
+        if ns - imu > self.timeout_ns:
+            return 'imu', f'no IMU reading for {(ns - imu) * 1e-9:.3f} s'
+        if ns - (depth if depth is not None else self.first_ns) > self.timeout_ns:
+            return 'depth', ('no depth reading yet' if depth is None else
+                             f'no depth reading for {(ns - depth) * 1e-9:.3f} s')
+        return None
 
     def _tick_of(self, stamp_ns: int, schedule) -> None:
         """A reading sampled at ``stamp_ns`` is published at step sample + delay: that step is due."""
@@ -121,8 +169,21 @@ class EstimatorNode(UwvNode):
                 for old in [s for s in store if s < ns - 100 * self.period_ns]:
                     del store[old]
             eta, nu = self.estimator.update(ns, depth, imu)
-            self.pub_odom.publish(cdr.write_odometry(ns, eta, nu))
             self.last_ns = ns
+            if self.mode == 'realtime':
+                stale = self._stale(ns)
+                kind = stale[0] if stale else None
+                # one line when the odometry stops (with the first reason) and one when it resumes;
+                # the start-up wait publishes (the prior, as lockstep's step 0) and says nothing
+                if stale and kind != STARTING and self.silent in (None, STARTING):
+                    self.get_logger().error(f'odometry stopped: {stale[1]} '
+                                            f'(sensor_timeout {self.timeout_ns * 1e-9:g} s)')
+                elif not stale and self.silent not in (None, STARTING):
+                    self.get_logger().info(f'odometry resumed at t = {ns * 1e-9:.2f} s')
+                self.silent = kind
+                if stale and kind != STARTING:
+                    continue
+            self.pub_odom.publish(cdr.write_odometry(ns, eta, nu))
 
 
 def main(args=None) -> None:

@@ -25,7 +25,7 @@ from rosbags.typesys import Stores, get_typestore
 from uwv_dynamics.errors import ConfigError
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare
+from uwv_ros.params import declare, declare_sensor_qos
 
 from .bag_pipe import PipeBagWriter
 
@@ -66,13 +66,15 @@ class RecorderNode(UwvNode):
         self.connections = {}
         self.clock_ns = 0
         self.written: dict[str, int] = {}
+        sensor_qos = declare_sensor_qos(self)  # on a vehicle: the drivers' QoS, as the estimator's
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
             if graph.RECORDER not in subs:
                 continue
             conn = self.writer.add_connection(topic, type_name, typestore=store, serialization_format='cdr')
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
-            self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True)
+            qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
+            self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True, qos=qos)
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:

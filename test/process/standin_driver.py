@@ -1,0 +1,115 @@
+"""A stand-in for a vehicle's drivers, for the test of the vehicle-side nodes without uwv-sim.
+
+    python standin_driver.py OUT.json --steps N [--qos best_effort|reliable] [--gap A-B] [--wait-for N1,N2]
+
+What a vehicle's driver bridge publishes, on a wall-clock timer of the control period (10 ms),
+written with plain rclpy and the standard message types, not with uwv code: ``/clock`` t_k, the
+IMU reading ``/uwv/sensors/imu`` sampled at t_k - 10 ms (every step) and the pressure
+``/uwv/sensors/depth`` sampled at t_k - 20 ms (every second step), for a vehicle at rest, level,
+heading 0, at 0.10 m. The sensors go out with the sensor-data QoS (best effort) as many drivers
+do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to OUT.json the ticks it published
+and, for each command, its stamp, efforts and the wall delay from the tick that has that stamp.
+``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
+It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
+endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
+60 s), and ends after N ticks plus 0.5 s for the last commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, Imu, JointState
+from std_msgs.msg import String
+
+PERIOD_NS = 10_000_000
+P_ATM, RHO, G = 101325.0, 997.0, 9.81  # params/sensors.yaml
+DEPTH = 0.10  # [m]
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument('out')
+    ap.add_argument('--steps', type=int, required=True)
+    ap.add_argument('--qos', choices=('best_effort', 'reliable'), default='best_effort')
+    ap.add_argument('--gap', default='0-0')
+    ap.add_argument('--wait-for', default='', help='node names, comma-separated')
+    a = ap.parse_args()
+    gap = range(*(int(v) for v in a.gap.split('-')))
+    rclpy.init()
+    node = rclpy.create_node('standin_driver')
+    sensor_qos = qos_profile_sensor_data if a.qos == 'best_effort' else QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pub_clock = node.create_publisher(Clock, '/clock', 10)
+    pub_imu = node.create_publisher(Imu, '/uwv/sensors/imu', sensor_qos)
+    pub_depth = node.create_publisher(FluidPressure, '/uwv/sensors/depth', sensor_qos)
+    sent: dict[int, float] = {}  # tick stamp -> wall time it went out
+    got: list[dict] = []
+
+    def on_cmd(m: JointState) -> None:
+        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        got.append({'stamp_ns': ns, 'effort': list(m.effort), 'names': list(m.name),
+                    'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None})
+
+    cmd_sub = node.create_subscription(JointState, '/uwv/thrusters/cmd', on_cmd, QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    # the graph connected: the nodes the test names have announced on /uwv/ready (latched) that
+    # every endpoint of theirs is matched, the barrier uwv-sim waits for, and our command reader
+    # is matched
+    ready: set[str] = set()
+    latched = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, '/uwv/ready', lambda m: ready.add(m.data.split(' ')[0]), latched)
+    wait_for = {n for n in a.wait_for.split(',') if n}
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1):
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end_of_graph_wait = time.monotonic()
+    k = 0
+
+    def tick() -> None:
+        nonlocal k
+        if k >= a.steps:
+            return
+        k += 1
+        t = k * PERIOD_NS
+        sent[t] = time.monotonic()
+        if k in gap:
+            pub_clock.publish(Clock(clock=stamp(t)))
+            return
+        imu = Imu()
+        imu.header.stamp, imu.header.frame_id = stamp(t - PERIOD_NS), 'base_link_frd'
+        imu.orientation.w = 1.0
+        imu.linear_acceleration_covariance[0] = -1.0
+        pub_imu.publish(imu)
+        if k % 2 == 0:
+            p = FluidPressure()
+            p.header.stamp, p.header.frame_id = stamp(t - 2 * PERIOD_NS), 'depth_sensor'
+            p.fluid_pressure = P_ATM + RHO * G * DEPTH
+            pub_depth.publish(p)
+        pub_clock.publish(Clock(clock=stamp(t)))
+
+    node.create_timer(PERIOD_NS * 1e-9, tick)
+    while k < a.steps:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    stop = time.monotonic() + 0.5
+    while time.monotonic() < stop:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    with open(a.out, 'w') as fh:
+        json.dump({'ticks': sorted(sent), 'commands': got, 'waited_s': end_of_graph_wait - (deadline - 60.0)}, fh)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

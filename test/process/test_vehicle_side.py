@@ -1,0 +1,134 @@
+"""The vehicle-side nodes without the simulator: what pointing them at a vehicle means.
+
+The estimator (realtime), the trajectory, observer, controller and allocator and the recorder
+run from their console scripts, as a user starts them on a vehicle, against a stand-in for the
+vehicle's drivers (``standin_driver.py``: plain rclpy, the standard message types, a wall-clock
+timer, the sensors on the sensor-data QoS many drivers use). No uwv-sim, no run supervisor.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test.process.conftest import ROOT, alive
+
+pytestmark = pytest.mark.process
+
+VEHICLE_SIDE = ('uwv-estimator', 'uwv-trajectory', 'uwv-observer', 'uwv-controller', 'uwv-allocator', 'uwv-recorder')
+STEPS = 300  # 3 s at 100 Hz
+GAP = (120, 180)  # the drivers' sensors silent for these ticks (0.6 s), /clock going on
+TIMEOUT_STEPS = 10  # the estimator's sensor_timeout (0.1 s) in control periods
+F_MIN, F_MAX = -39.9, 51.5  # params/vehicle.yaml
+# the nodes whose endpoints are all matched without a simulator (the recorder also reads the
+# ground truth, which nobody publishes here)
+LOOP = ('uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator')
+
+
+def _cmd(exe: str, *extra: str) -> list[str]:
+    args = [str(Path(sys.executable).parent / exe), '--ros-args']
+    for name in ('vehicle.yaml', 'sensors.yaml', 'gains.yaml', 'nominal.yaml'):
+        args += ['--params-file', str(ROOT / 'params' / name)]
+    return args + ['-p', 'use_sim_time:=true', '-p', 'controller:=abs', *extra]
+
+
+def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[int, int] = (0, 0)
+         ) -> tuple[dict, Path, dict[str, int]]:
+    bag = tmp_path / 'bag'
+    own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}'),
+           'uwv-recorder': ('-p', f'output:={bag}', '-p', f'sensor_qos:={sensor_qos}')}
+    procs: dict[str, subprocess.Popen] = {}
+    hears = sensor_qos == 'best_effort' or driver_qos == 'reliable'  # else the estimator's readers never match
+    logs = {exe: open(tmp_path / f'{exe}.log', 'w') for exe in VEHICLE_SIDE}
+    try:
+        for exe in VEHICLE_SIDE:
+            procs[exe] = subprocess.Popen(_cmd(exe, *own.get(exe, ())), env=ros_env, stdout=logs[exe],
+                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        out = tmp_path / 'driver.json'
+        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                 '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
+                                 '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears)],
+                                env=ros_env, capture_output=True,
+                                text=True, timeout=150)
+        assert driver.returncode == 0, driver.stderr
+        result = json.loads(out.read_text())
+        for exe, p in procs.items():  # Ctrl-C, as a user ends a run on the vehicle
+            assert p.poll() is None, f'{exe} ended on its own: {(tmp_path / f"{exe}.log").read_text()[-2000:]}'
+            p.send_signal(signal.SIGINT)
+        codes = {exe: p.wait(timeout=30) for exe, p in procs.items()}
+        return result, bag, codes
+    finally:
+        for p in procs.values():
+            if alive(p.pid) and p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+        for fh in logs.values():
+            fh.close()
+
+
+def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env, tmp_path):
+    """A command for every tick while the sensors speak, none while they are silent (the
+    odometry stops after sensor_timeout, so the drivers' failsafe can stop the thrusters),
+    commands again when they are back; Ctrl-C ends every node and leaves a closed bag."""
+    result, bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='best_effort', gap=GAP)
+    period = 10_000_000
+    ticks = result['ticks']
+    assert len(ticks) == STEPS
+    cmds = result['commands']
+    stamps = [c['stamp_ns'] for c in cmds]
+    assert set(stamps) <= set(ticks) and stamps == sorted(set(stamps))  # each for a tick, in order
+    k_of = [s // period for s in stamps]
+    speaking = [k for k in range(1, STEPS + 1) if not GAP[0] <= k < GAP[1] + 2]
+    got = set(k_of)
+    assert sum(k in got for k in speaking) >= 0.95 * len(speaking), f'{len(got)} commands for {STEPS} ticks'
+    # silent: the last depth reading is that of tick GAP[0] - 2 (every second tick), sampled a
+    # period before; the odometry stops once it is older than the timeout
+    last_depth_sample = GAP[0] - 3
+    silent = [k for k in k_of if last_depth_sample + TIMEOUT_STEPS + 1 <= k < GAP[1]]
+    assert silent == [], f'commands while the sensors were silent: ticks {silent}'
+    assert any(GAP[1] <= k < GAP[1] + 5 for k in k_of), 'no command soon after the sensors came back'
+    delays = np.array([c['delay_ms'] for c in cmds])
+    assert np.median(delays) < 20.0, f'median sensors -> command {np.median(delays):.1f} ms'
+    efforts = np.array([c['effort'] for c in cmds])
+    assert efforts.shape[1] == 6 and np.all(np.isfinite(efforts))
+    assert np.all(efforts >= F_MIN - 1e-9) and np.all(efforts <= F_MAX + 1e-9)
+    assert cmds[0]['names'] == ['H1', 'H2', 'H3', 'V1', 'V2', 'V3']
+    log = (tmp_path / 'uwv-estimator.log').read_text()
+    assert log.count('odometry stopped: no depth reading for') == 1 and log.count('odometry resumed') == 1, log
+    # every node stopped by the signal, and the recorder closed a bag of the run
+    assert set(codes.values()) <= {0, 130}, codes
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    n_sensed = STEPS - (GAP[1] - GAP[0])
+    assert counts['/uwv/sensors/imu'] >= 0.95 * n_sensed and counts['/uwv/odom'] == len(cmds)
+    assert counts['/uwv/thrusters/cmd'] == len(cmds)
+    assert counts.get('/uwv/ground_truth/odom', 0) == 0  # no simulator: no ground truth
+
+
+def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_path):
+    """Why ``sensor_qos`` exists: DDS matches no reliable reader with a best-effort writer, so
+    with the default the estimator hears nothing of such drivers. The /clock alone does not make
+    it publish a dead-reckoned state past the start-up grace, so the commands stop there, and its
+    log says why."""
+    result, _bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='reliable')
+    ticks = [c['stamp_ns'] // 10_000_000 for c in result['commands']]
+    assert all(k <= TIMEOUT_STEPS + 1 for k in ticks), ticks  # the start-up grace only, on the prior
+    assert 'odometry stopped: no IMU reading in the' in (tmp_path / 'uwv-estimator.log').read_text()
+    assert set(codes.values()) <= {0, 130}, codes
+
+
+def test_best_effort_sensors_are_refused_in_lockstep(ros_env):
+    t0 = time.monotonic()
+    out = subprocess.run(_cmd('uwv-estimator', '-p', 'sensor_qos:=best_effort'), env=ros_env, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2 and 'sensor_qos: best_effort needs mode:=realtime' in out.stderr, out.stderr
+    assert time.monotonic() - t0 < 60
