@@ -1,6 +1,7 @@
 """A stand-in for a vehicle's drivers, for the test of the vehicle-side nodes without uwv-sim.
 
     python standin_driver.py OUT.json --steps N [--qos best_effort|reliable] [--gap A-B] [--wait-for N1,N2]
+                             [--t0 S]
 
 What a vehicle's driver bridge publishes, on a wall-clock timer of the control period (10 ms),
 written with plain rclpy and the standard message types, not with uwv code: ``/clock`` t_k, the
@@ -9,6 +10,7 @@ IMU reading ``/uwv/sensors/imu`` sampled at t_k - 10 ms (every step) and the pre
 heading 0, at 0.10 m. The sensors go out with the sensor-data QoS (best effort) as many drivers
 do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to OUT.json the ticks it published
 and, for each command, its stamp, efforts and the wall delay from the tick that has that stamp.
+``--t0 S``: the time of tick 0 [s] (a vehicle's clock does not start at 0).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
@@ -43,6 +45,7 @@ def main() -> None:
     ap.add_argument('--steps', type=int, required=True)
     ap.add_argument('--qos', choices=('best_effort', 'reliable'), default='best_effort')
     ap.add_argument('--gap', default='0-0')
+    ap.add_argument('--t0', type=int, default=0)
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
@@ -82,7 +85,7 @@ def main() -> None:
         if k >= a.steps:
             return
         k += 1
-        t = k * PERIOD_NS
+        t = a.t0 * 1_000_000_000 + k * PERIOD_NS
         sent[t] = time.monotonic()
         if k in gap:
             pub_clock.publish(Clock(clock=stamp(t)))

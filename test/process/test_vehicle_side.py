@@ -12,13 +12,14 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from test.process.conftest import ROOT, alive
+from uwv_sim.scenarios import load_case
+from uwv_wire.codec import wire as cdr
 
 pytestmark = pytest.mark.process
 
@@ -26,6 +27,8 @@ VEHICLE_SIDE = ('uwv-estimator', 'uwv-trajectory', 'uwv-observer', 'uwv-controll
 STEPS = 300  # 3 s at 100 Hz
 GAP = (120, 180)  # the drivers' sensors silent for these ticks (0.6 s), /clock going on
 TIMEOUT_STEPS = 10  # the estimator's sensor_timeout (0.1 s) in control periods
+T0 = 1_765_800_000  # [s] the drivers' clock at tick 0: a wall clock, not the simulator's 0
+PERIOD = 10_000_000  # [ns]
 F_MIN, F_MAX = -39.9, 51.5  # params/vehicle.yaml
 # the nodes whose endpoints are all matched without a simulator (the recorder also reads the
 # ground truth, which nobody publishes here)
@@ -43,6 +46,7 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
          ) -> tuple[dict, Path, dict[str, int]]:
     bag = tmp_path / 'bag'
     own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}'),
+           'uwv-trajectory': ('-p', 'time_origin:=first'),
            'uwv-recorder': ('-p', f'output:={bag}', '-p', f'sensor_qos:={sensor_qos}')}
     procs: dict[str, subprocess.Popen] = {}
     hears = sensor_qos == 'best_effort' or driver_qos == 'reliable'  # else the estimator's readers never match
@@ -54,7 +58,8 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
         out = tmp_path / 'driver.json'
         driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
                                  '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
-                                 '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears)],
+                                 '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
+                                 '--t0', str(T0)],
                                 env=ros_env, capture_output=True,
                                 text=True, timeout=150)
         assert driver.returncode == 0, driver.stderr
@@ -78,13 +83,12 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     odometry stops after sensor_timeout, so the drivers' failsafe can stop the thrusters),
     commands again when they are back; Ctrl-C ends every node and leaves a closed bag."""
     result, bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='best_effort', gap=GAP)
-    period = 10_000_000
     ticks = result['ticks']
     assert len(ticks) == STEPS
     cmds = result['commands']
     stamps = [c['stamp_ns'] for c in cmds]
     assert set(stamps) <= set(ticks) and stamps == sorted(set(stamps))  # each for a tick, in order
-    k_of = [s // period for s in stamps]
+    k_of = [(s - T0 * 10**9) // PERIOD for s in stamps]
     speaking = [k for k in range(1, STEPS + 1) if not GAP[0] <= k < GAP[1] + 2]
     got = set(k_of)
     assert sum(k in got for k in speaking) >= 0.95 * len(speaking), f'{len(got)} commands for {STEPS} ticks'
@@ -108,6 +112,14 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
 
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
+        refs = [cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference']
+    # the trajectory starts at the drivers' first /clock (time_origin:=first), not at their t = 0
+    trajectory = load_case('nominal', 'abs').scenario.trajectory
+    first_ns = refs[0][0]
+    assert first_ns == ticks[0]
+    for ns, p, _v, _a in (refs[0], refs[len(refs) // 2], refs[-1]):
+        np.testing.assert_allclose(p, trajectory.at((ns - first_ns) * 1e-9)[0], atol=1e-12)
+    assert refs[-1][1][2] != refs[0][1][2]  # the depth reference moves over the 3 s
     n_sensed = STEPS - (GAP[1] - GAP[0])
     assert counts['/uwv/sensors/imu'] >= 0.95 * n_sensed and counts['/uwv/odom'] == len(cmds)
     assert counts['/uwv/thrusters/cmd'] == len(cmds)
@@ -120,15 +132,23 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     it publish a dead-reckoned state past the start-up grace, so the commands stop there, and its
     log says why."""
     result, _bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='reliable')
-    ticks = [c['stamp_ns'] // 10_000_000 for c in result['commands']]
+    ticks = [(c['stamp_ns'] - T0 * 10**9) // PERIOD for c in result['commands']]
     assert all(k <= TIMEOUT_STEPS + 1 for k in ticks), ticks  # the start-up grace only, on the prior
     assert 'odometry stopped: no IMU reading in the' in (tmp_path / 'uwv-estimator.log').read_text()
     assert set(codes.values()) <= {0, 130}, codes
 
 
-def test_best_effort_sensors_are_refused_in_lockstep(ros_env):
-    t0 = time.monotonic()
-    out = subprocess.run(_cmd('uwv-estimator', '-p', 'sensor_qos:=best_effort'), env=ros_env, capture_output=True,
-                         text=True, timeout=120)
-    assert out.returncode == 2 and 'sensor_qos: best_effort needs mode:=realtime' in out.stderr, out.stderr
-    assert time.monotonic() - t0 < 60
+@pytest.mark.parametrize('exe, args, text', [
+    ('uwv-estimator', ('-p', 'sensor_qos:=best_effort'), 'sensor_qos: best_effort needs mode:=realtime'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected reliable or'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_timeout:=0.0'), 'sensor_timeout: expected a number'),
+    ('uwv-recorder', ('-p', 'output:={bag}', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected'),
+    ('uwv-trajectory', ('-p', 'time_origin:=later'), 'time_origin: expected zero or first'),
+])
+def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
+    """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""
+    bag = tmp_path / 'bag'
+    out = subprocess.run(_cmd(exe, *(a.format(bag=bag) for a in args)), env=ros_env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2 and text in out.stderr + out.stdout, out.stderr + out.stdout
+    assert not bag.exists()

@@ -56,6 +56,7 @@ class RecorderNode(UwvNode):
         controller = declare(self, 'controller', Parameter.Type.STRING, 'controller of the run (bag label)', '?')
         scenario = declare(self, 'scenario.name', Parameter.Type.STRING, 'scenario name (bag label)', '?')
         seed = declare(self, 'scenario.seed', Parameter.Type.INTEGER, 'noise seed (bag label)', -1)
+        sensor_qos = declare_sensor_qos(self)  # on a vehicle: the drivers' QoS, as the estimator's
         # composed: the bag is written by a process of its own, through a pipe (bag_pipe)
         self.writer = PipeBagWriter.from_env() or Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.set_custom_data('uwv.scenario', scenario)
@@ -66,7 +67,6 @@ class RecorderNode(UwvNode):
         self.connections = {}
         self.clock_ns = 0
         self.written: dict[str, int] = {}
-        sensor_qos = declare_sensor_qos(self)  # on a vehicle: the drivers' QoS, as the estimator's
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
             if graph.RECORDER not in subs:
                 continue
