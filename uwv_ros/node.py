@@ -278,7 +278,8 @@ class UwvNode(Node):
             return parser(*args)
         except MessageError as exc:
             self.rejected += 1
-            self.get_logger().warning(f'rejected: {exc}')
+            # at most a line a second (a bad publisher sends one per step), with the count so far
+            self.get_logger().warning(f'rejected: {exc} ({self.rejected} so far)', throttle_duration_sec=1.0)
             return None
 
     def finish(self, code: int = 0) -> None:

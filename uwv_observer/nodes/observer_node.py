@@ -51,6 +51,7 @@ class ObserverNode(UwvNode):
         self.odom: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.wrench: dict[int, np.ndarray] = {}
         self.prev_ns: int | None = None
+        self.missing_wrench = 0  # steps that went on with the latest wrench (logged at most once a second)
         self.latest_wrench = np.zeros(6)
 
     def on_odom(self, msg) -> None:
@@ -81,7 +82,9 @@ class ObserverNode(UwvNode):
                 tau, dt = self.wrench[self.prev_ns], (ns - self.prev_ns) * 1e-9
             elif len(self.odom) > 1:  # a newer measurement is waiting: go on with what we have
                 tau, dt = self.latest_wrench, (ns - self.prev_ns) * 1e-9
-                self.get_logger().warning(f'wrench for {self.prev_ns * 1e-9:.3f} s missing; used the latest')
+                self.missing_wrench += 1
+                self.get_logger().warning(f'wrench for {self.prev_ns * 1e-9:.3f} s missing; used the latest '
+                                          f'({self.missing_wrench} so far)', throttle_duration_sec=1.0)
             else:
                 return
             eta, nu = self.odom.pop(ns)

@@ -233,7 +233,7 @@ class SimNode(UwvNode):
             return
         if self.state != 'running' or ns != self.stamp(self.k):
             self.get_logger().warning(f'ignored a command stamped {ns * 1e-9:.3f} s '
-                                      f'(waiting for {self.stamp(self.k) * 1e-9:.3f} s)')
+                                      f'(waiting for {self.stamp(self.k) * 1e-9:.3f} s)', throttle_duration_sec=1.0)
             return
         sent = self.sent_wall.pop(ns, None)
         if sent is not None:
