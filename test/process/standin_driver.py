@@ -1,7 +1,7 @@
 """A stand-in for a vehicle's drivers, for the test of the vehicle-side nodes without uwv-sim.
 
     python standin_driver.py OUT.json --steps N [--qos best_effort|reliable] [--gap A-B] [--wait-for N1,N2]
-                             [--t0 S]
+                             [--t0 S | --wall]
 
 What a vehicle's driver bridge publishes, on a wall-clock timer of the control period (10 ms),
 written with plain rclpy and the standard message types, not with uwv code: ``/clock`` t_k, the
@@ -11,6 +11,9 @@ heading 0, at 0.10 m. The sensors go out with the sensor-data QoS (best effort) 
 do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to OUT.json the ticks it published
 and, for each command, its stamp, efforts and the wall delay from the tick that has that stamp.
 ``--t0 S``: the time of tick 0 [s] (a vehicle's clock does not start at 0).
+``--wall``: no /clock; every reading is stamped with the ROS (system) time it was taken at,
+on no grid (the nodes then run with ``use_sim_time:=false``). A command's tick is then the
+step the estimator gives the IMU reading: its stamp rounded down to the period, plus one.
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
@@ -46,6 +49,7 @@ def main() -> None:
     ap.add_argument('--qos', choices=('best_effort', 'reliable'), default='best_effort')
     ap.add_argument('--gap', default='0-0')
     ap.add_argument('--t0', type=int, default=0)
+    ap.add_argument('--wall', action='store_true')
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
@@ -85,22 +89,29 @@ def main() -> None:
         if k >= a.steps:
             return
         k += 1
-        t = a.t0 * 1_000_000_000 + k * PERIOD_NS
-        sent[t] = time.monotonic()
+        if a.wall:  # sampled now, the step is the estimator's (its stamp rounded down, plus one)
+            sample = time.time_ns()
+            t = (sample // PERIOD_NS + 1) * PERIOD_NS
+        else:
+            t = a.t0 * 1_000_000_000 + k * PERIOD_NS
+            sample = t - PERIOD_NS
+        sent.setdefault(t, time.monotonic())
         if k in gap:
-            pub_clock.publish(Clock(clock=stamp(t)))
+            if not a.wall:
+                pub_clock.publish(Clock(clock=stamp(t)))
             return
         imu = Imu()
-        imu.header.stamp, imu.header.frame_id = stamp(t - PERIOD_NS), 'base_link_frd'
+        imu.header.stamp, imu.header.frame_id = stamp(sample), 'base_link_frd'
         imu.orientation.w = 1.0
         imu.linear_acceleration_covariance[0] = -1.0
         pub_imu.publish(imu)
         if k % 2 == 0:
             p = FluidPressure()
-            p.header.stamp, p.header.frame_id = stamp(t - 2 * PERIOD_NS), 'depth_sensor'
+            p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
             p.fluid_pressure = P_ATM + RHO * G * DEPTH
             pub_depth.publish(p)
-        pub_clock.publish(Clock(clock=stamp(t)))
+        if not a.wall:
+            pub_clock.publish(Clock(clock=stamp(t)))
 
     node.create_timer(PERIOD_NS * 1e-9, tick)
     while k < a.steps:

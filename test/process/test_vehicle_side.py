@@ -9,6 +9,7 @@ timer, the sensors on the sensor-data QoS many drivers use). No uwv-sim, no run 
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -42,8 +43,8 @@ def _cmd(exe: str, *extra: str) -> list[str]:
     return args + ['-p', 'use_sim_time:=true', '-p', 'controller:=abs', *extra]
 
 
-def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[int, int] = (0, 0)
-         ) -> tuple[dict, Path, dict[str, int]]:
+def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[int, int] = (0, 0),
+         wall: bool = False) -> tuple[dict, Path, dict[str, int]]:
     bag = tmp_path / 'bag'
     own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}'),
            'uwv-trajectory': ('-p', 'time_origin:=first'),
@@ -53,13 +54,14 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
     logs = {exe: open(tmp_path / f'{exe}.log', 'w') for exe in VEHICLE_SIDE}
     try:
         for exe in VEHICLE_SIDE:
-            procs[exe] = subprocess.Popen(_cmd(exe, *own.get(exe, ())), env=ros_env, stdout=logs[exe],
+            extra = (*own.get(exe, ()), *(('-p', 'use_sim_time:=false') if wall else ()))
+            procs[exe] = subprocess.Popen(_cmd(exe, *extra), env=ros_env, stdout=logs[exe],
                                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         out = tmp_path / 'driver.json'
         driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
                                  '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
                                  '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
-                                 '--t0', str(T0)],
+                                 *(('--wall',) if wall else ('--t0', str(T0)))],
                                 env=ros_env, capture_output=True,
                                 text=True, timeout=150)
         assert driver.returncode == 0, driver.stderr
@@ -126,6 +128,40 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     assert counts.get('/uwv/ground_truth/odom', 0) == 0  # no simulator: no ground truth
 
 
+def test_the_vehicle_side_on_the_wall_clock_with_no_clock(ros_env, tmp_path):
+    """``use_sim_time:=false`` and no /clock: the drivers stamp each reading with the ROS time
+    it was taken at, on no grid; the IMU reading is the control tick, and the trajectory
+    publishes each step's reference ahead on a wall timer, so every step has its own."""
+    result, bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='best_effort', wall=True)
+    cmds = result['commands']
+    stamps = [c['stamp_ns'] for c in cmds]
+    assert stamps == sorted(set(stamps)) and all(s % PERIOD == 0 for s in stamps)
+    # two readings of a jittery driver can fall in one period (one step for both): >= 90 %
+    assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands for {STEPS} IMU readings'
+    delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
+    assert len(delays) >= 0.9 * len(cmds) and np.median(delays) < 20.0, np.median(delays)
+    assert set(codes.values()) <= {0, 130}, codes
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        by = {'/uwv/odom': [], '/uwv/reference': [], '/uwv/observer/gains': []}
+        for c, t, raw in reader.messages():
+            if c.topic in by:
+                by[c.topic].append((t, raw))
+    odom = [cdr.odometry(raw)[0] for _t, raw in by['/uwv/odom']]
+    refs = {r[0]: r for r in (cdr.reference(raw) for _t, raw in by['/uwv/reference'])}
+    assert set(odom) <= set(refs), 'a step without its own reference'
+    trajectory = load_case('nominal', 'abs').scenario.trajectory
+    first_ns = int(re.search(r'the trajectory starts at (\d+) ns', (tmp_path / 'uwv-trajectory.log').read_text())[1])
+    assert first_ns <= min(refs)
+    for ns in (odom[0], odom[len(odom) // 2], odom[-1]):
+        np.testing.assert_allclose(refs[ns][1], trajectory.at((ns - first_ns) * 1e-9)[0], atol=1e-12)
+    # the unstamped gains are logged at the time they were received: within the run, in order
+    log_times = [t for t, _raw in by['/uwv/observer/gains']]
+    assert len(log_times) == len(odom) and log_times == sorted(log_times)
+    assert odom[0] - 10**9 < log_times[0] and log_times[-1] < odom[-1] + 10**9
+
+
 def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_path):
     """Why ``sensor_qos`` exists: DDS matches no reliable reader with a best-effort writer, so
     with the default the estimator hears nothing of such drivers. The /clock alone does not make
@@ -144,6 +180,7 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_timeout:=0.0'), 'sensor_timeout: expected a number'),
     ('uwv-recorder', ('-p', 'output:={bag}', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected'),
     ('uwv-trajectory', ('-p', 'time_origin:=later'), 'time_origin: expected zero or first'),
+    ('uwv-trajectory', ('-p', 'use_sim_time:=false'), 'time_origin: zero needs the simulator'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
     """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""

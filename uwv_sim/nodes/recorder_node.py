@@ -66,6 +66,7 @@ class RecorderNode(UwvNode):
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
         self.clock_ns = 0
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
         self.written: dict[str, int] = {}
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
             if graph.RECORDER not in subs:
@@ -82,8 +83,8 @@ class RecorderNode(UwvNode):
                 ns = cdr_stamp_ns(raw)
                 if is_clock:
                     self.clock_ns = ns
-            else:
-                ns = self.clock_ns
+            else:  # the time of the step (on the wall clock, with no /clock: now)
+                ns = self.clock_ns if self.sim_time else self.get_clock().now().nanoseconds
             self.writer.write(conn, ns, raw)
             self.written[topic] = self.written.get(topic, 0) + 1
         return cb

@@ -7,6 +7,12 @@ each control step gets exactly one reference stamped with its time.
 starts. The simulator's clock starts at 0; a vehicle's /clock (a bridge publishing the
 drivers' time, README "On a vehicle") does not, so there the trajectory starts at the first
 /clock this node receives.
+
+On the wall clock (``use_sim_time:=false``, no /clock, as on a vehicle whose drivers stamp with
+ROS time) a steady timer publishes the reference of every control step (the multiples of the
+control period, the estimator's steps) up to ``LEAD`` steps ahead of now, so that it is there
+before the step's odometry; the trajectory starts at the node's first step (``time_origin:=first``:
+start the node to start the run), which it logs.
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_groups
 from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
+
+LEAD = 2  # wall clock: publish the references this many control periods ahead
 
 
 class TrajectoryNode(UwvNode):
@@ -37,16 +45,37 @@ class TrajectoryNode(UwvNode):
         if origin not in ('zero', 'first'):
             raise ConfigError(f'time_origin: expected zero or first, got {origin!r}')
         self.origin_ns: int | None = 0 if origin == 'zero' else None
-        self.graph_subscription('/clock', self.on_clock, raw=True)
         self.last_ns = -1
+        if self.get_parameter('use_sim_time').value:
+            self.graph_subscription('/clock', self.on_clock, raw=True)
+        else:
+            if origin == 'zero':
+                raise ConfigError('time_origin: zero needs the simulator\'s /clock (use_sim_time:=true); '
+                                  'on the wall clock use time_origin:=first')
+            period = float(sc.get('control_period', 0.01))
+            if not period > 0.0:
+                raise ConfigError(f'scenario.control_period: expected a period > 0 s, got {period!r}')
+            self.period_ns = int(round(period * 1e9))
+            self.steady_timer(period / 2, self.on_wall)
 
     def on_clock(self, msg) -> None:
         ns = cdr.clock_ns(msg)
-        if ns == self.last_ns:
-            return
+        if ns != self.last_ns:
+            self.publish(ns)
+
+    def on_wall(self) -> None:
+        """Wall clock: the references of the steps up to LEAD periods ahead of now."""
+        step = self.period_ns
+        now = self.get_clock().now().nanoseconds // step * step
+        first = now if self.last_ns < 0 else self.last_ns + step
+        for ns in range(max(first, now - step), now + LEAD * step + 1, step):  # never a long-past step
+            self.publish(ns)
+
+    def publish(self, ns: int) -> None:
         self.last_ns = ns
         if self.origin_ns is None:
             self.origin_ns = ns
+            self.get_logger().info(f'the trajectory starts at {ns} ns')
         p, v, a = self.trajectory.at((ns - self.origin_ns) * 1e-9)
         self.pub.publish(cdr.write_reference(ns, p, v, a))
 
