@@ -178,6 +178,7 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-estimator', ('-p', 'sensor_qos:=best_effort'), 'sensor_qos: best_effort needs mode:=realtime'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected reliable or'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_timeout:=0.0'), 'sensor_timeout: expected a number'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'sensor_timeout:=0.045'), 'between two depth readings'),
     ('uwv-recorder', ('-p', 'output:={bag}', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected'),
     ('uwv-trajectory', ('-p', 'time_origin:=later'), 'time_origin: expected zero or first'),
     ('uwv-trajectory', ('-p', 'use_sim_time:=false'), 'time_origin: zero needs the simulator'),

@@ -72,6 +72,12 @@ class EstimatorNode(UwvNode):
         self.depth_schedule, self.imu_schedule = self.sensors.schedules(period)
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
+        if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
+            for name, spec in (('depth', self.sensors.depth), ('imu', self.sensors.imu)):
+                age = 1.0 / spec.rate + spec.delay + period
+                if not timeout > age:
+                    raise ConfigError(f'sensor_timeout: {timeout:g} s would stop the odometry between two {name} '
+                                      f'readings (1/rate + delay + control period = {age:g} s); expected more')
         # load the compiled kernels now (a throw-away estimator), not in the first control step
         warm = StateEstimator(self.estimator.gains, self.sensors, period)
         q = np.array([0.0, 0.0, 0.0, 1.0])
