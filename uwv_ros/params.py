@@ -19,6 +19,8 @@ from rclpy.parameter import Parameter
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.paramfile import nest
 
+from . import graph
+
 D, DA, S, SA, I, B = (
     Parameter.Type.DOUBLE,
     Parameter.Type.DOUBLE_ARRAY,
@@ -158,14 +160,20 @@ def declare_mode(node: Node) -> str:
     return mode
 
 
+def control_period(doc: dict) -> float:
+    """``scenario.control_period`` [s] of a node's declared groups (default 0.01), validated."""
+    period = float(doc.get('scenario', {}).get('control_period', 0.01))
+    if not period > 0.0:
+        raise ConfigError(f'scenario.control_period: expected a period > 0 s, got {period!r}')
+    return period
+
+
 def declare_sensor_qos(node: Node, mode: str | None = None):
     """The ``sensor_qos`` parameter (reliable | best_effort) of the nodes that read the sensor
     topics: the QoS for their subscriptions, or None for the graph's own (reliable).
 
     Drivers that publish with the sensor-data QoS (best effort) reach only a best-effort
     reader. A node in lockstep (``mode``) waits for every reading, so it takes reliable only."""
-    from . import graph
-
     value = declare(node, 'sensor_qos', S, 'reliable | best_effort: QoS of the sensor subscriptions '
                     '(best_effort takes drivers that publish with the sensor-data QoS)', 'reliable')
     if value not in ('reliable', 'best_effort'):

@@ -61,16 +61,16 @@ def tune(law: str, dof: str, seeds: Sequence[int], params_dir: Path = PARAMS_DIR
     """Evaluate the grid of ``law`` for ``dof``; rows sorted best first. ``workers`` > 1 spreads
     the grid points over that many Dask worker processes (the same rows either way)."""
     names = tuple(GRIDS[law])
-    items = [(law, dof, dict(zip(names, values)), tuple(seeds), params_dir)
+    base = _gains(load_params_file(params_dir / 'gains_paper.yaml'), law)  # the search starts from Tables 1, 3
+    items = [(law, dof, dict(zip(names, values)), tuple(seeds), params_dir, base)
              for values in itertools.product(*(GRIDS[law][n] for n in names))]
     rows = map_ordered(grid_point, items, workers, progress)
     return sorted(rows, key=lambda r: r['objective'])
 
 
-def grid_point(law: str, dof: str, point: dict, seeds: Sequence[int], params_dir: Path) -> dict:
-    """One grid point: the law's gains with ``point`` put in for ``dof``, run on every seed."""
+def grid_point(law: str, dof: str, point: dict, seeds: Sequence[int], params_dir: Path, base: dict) -> dict:
+    """One grid point: the law's gains ``base`` with ``point`` put in for ``dof``, run on every seed."""
     i = DOF[dof]
-    base = _gains(load_params_file(params_dir / 'gains_paper.yaml'), law)  # the search starts from Tables 1, 3
     gains = {}
     for n, v in point.items():
         g = base[n].copy()

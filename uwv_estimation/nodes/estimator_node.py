@@ -43,10 +43,8 @@ from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare, declare_groups, declare_mode, declare_sensor_qos
+from uwv_ros.params import control_period, declare, declare_groups, declare_mode, declare_sensor_qos
 from uwv_wire.codec import wire as cdr
-
-STARTING = 'starting'  # realtime: before the first IMU reading, within sensor_timeout of the first step
 
 
 class EstimatorNode(UwvNode):
@@ -63,11 +61,9 @@ class EstimatorNode(UwvNode):
         self.timeout_ns = int(round(timeout * 1e9))
         self.newest = {'imu': None, 'depth': None}  # realtime: the newest sample time of each sensor
         self.first_ns: int | None = None
-        self.silent: str | None = None  # why the odometry is stopped, while it is
+        self.silent: str | None = None  # the sensor the odometry is stopped for, while it is
         doc = declare_groups(self, ('sensors', 'estimator', 'scenario'))
-        period = float(doc.get('scenario', {}).get('control_period', 0.01))
-        if not period > 0.0:
-            raise ConfigError(f'scenario.control_period: expected a period > 0 s, got {period!r}')
+        period = control_period(doc)
         self.sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
         self.depth_schedule, self.imu_schedule = self.sensors.schedules(period)
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
@@ -130,7 +126,7 @@ class EstimatorNode(UwvNode):
         imu, depth = self.newest['imu'], self.newest['depth']
         if imu is None:
             if ns - self.first_ns <= self.timeout_ns:
-                return STARTING, ''  # the first reading comes a step after the first /clock: no alarm
+                return None  # the start-up grace: the first reading comes a step after the first /clock
             return 'imu', (f'no IMU reading in the {(ns - self.first_ns) * 1e-9:.3f} s since the first /clock '
                            '(are the drivers publishing, on a QoS this node matches? see sensor_qos)')
         if ns - imu > self.timeout_ns:
@@ -178,16 +174,14 @@ class EstimatorNode(UwvNode):
             self.last_ns = ns
             if self.mode == 'realtime':
                 stale = self._stale(ns)
-                kind = stale[0] if stale else None
-                # one line when the odometry stops (with the first reason) and one when it resumes;
-                # the start-up wait publishes (the prior, as lockstep's step 0) and says nothing
-                if stale and kind != STARTING and self.silent in (None, STARTING):
+                # one line when the odometry stops (with the first reason) and one when it resumes
+                if stale and self.silent is None:
                     self.get_logger().error(f'odometry stopped: {stale[1]} '
                                             f'(sensor_timeout {self.timeout_ns * 1e-9:g} s)')
-                elif not stale and self.silent not in (None, STARTING):
+                elif not stale and self.silent is not None:
                     self.get_logger().info(f'odometry resumed at t = {ns * 1e-9:.2f} s')
-                self.silent = kind
-                if stale and kind != STARTING:
+                self.silent = stale[0] if stale else None
+                if stale:
                     continue
             self.pub_odom.publish(cdr.write_odometry(ns, eta, nu))
 

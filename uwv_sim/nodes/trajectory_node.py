@@ -23,7 +23,7 @@ from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.validation import as_vector, sub_mapping
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare, declare_groups
+from uwv_ros.params import control_period, declare, declare_groups
 from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
 
@@ -52,9 +52,7 @@ class TrajectoryNode(UwvNode):
             if origin == 'zero':
                 raise ConfigError('time_origin: zero needs the simulator\'s /clock (use_sim_time:=true); '
                                   'on the wall clock use time_origin:=first')
-            period = float(sc.get('control_period', 0.01))
-            if not period > 0.0:
-                raise ConfigError(f'scenario.control_period: expected a period > 0 s, got {period!r}')
+            period = control_period(doc)
             self.period_ns = int(round(period * 1e9))
             self.steady_timer(period / 2, self.on_wall)
 
