@@ -185,4 +185,9 @@ def test_float64_multiarray_blocks_find_the_data_that_rclpy_writes(rng, labels):
         assert count == n
         np.testing.assert_array_equal(np.frombuffer(raw[off:off + 8 * n], '<f8'), g)
         if labels == (('k1_k2', 2, 12), ('dof', 6, 6)) and n == 12:
-            assert raw == cdr.write_gains(g)
+            # rclpy's bytes but for the CDR alignment padding, which rclpy leaves as it finds in
+            # memory (seen non-zero after other tests in the same process) and we write as 0
+            ours = cdr.write_gains(g)
+            assert len(ours) == len(raw)
+            assert all(a == b or b == 0 for a, b in zip(raw, ours)), 'a difference outside the padding'
+            assert deserialize_message(ours, Float64MultiArray) == msg
