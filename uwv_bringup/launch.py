@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
+from uwv_ros.dds import write_profile  # light: no rclpy
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
@@ -249,53 +250,6 @@ class DomainLock:
             self.domain, self._fh = dom, fh
             return dom
         raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run')
-
-
-HEARTBEAT_NS = 100_000_000  # [ns] reliable writers' heartbeat period (Fast DDS default: 3 s)
-ANNOUNCE_NS = 250_000_000  # [ns] participant announcement period (Fast DDS default: 3 s)
-WRITER_SAMPLES = 20_000  # samples a reliable KEEP_ALL writer may hold unacknowledged (default 400)
-BLOCK_S = 5  # [s] how long a publish may wait for room in that history (default 0.1 s)
-
-
-def partition_profile(path: Path, partition: str) -> None:
-    """A Fast DDS profile that puts every publisher and subscriber in ``partition``.
-
-    It also shortens two of Fast DDS's 3 s periods, which a run would otherwise wait for:
-    * the reliable writers' heartbeat, to 100 ms: a reader acknowledges the last samples of a
-      run only when it hears a heartbeat, so the end-of-run drain (wait until every sample is
-      acknowledged) took 3 s;
-    * the participants' announcement, to 250 ms: a participant whose first announcements went
-      out before a peer was listening is found only at its next one, so the start barrier took
-      3 s in about half the runs (0.3 s otherwise). It also sends 10 initial announcements
-      50 ms apart (default: 5, 100 ms).
-    And it gives a reliable KEEP_ALL writer room for WRITER_SAMPLES unacknowledged samples (the
-    default is 400, 0.6 s of a composed run) and lets a publish wait BLOCK_S for room (default
-    0.1 s): a recorder that falls behind, under load, then slows the run (backpressure, the bag
-    stays complete) instead of failing it with 'cannot publish data'.
-    """
-    blocking = (f'<reliability><max_blocking_time><sec>{BLOCK_S}</sec><nanosec>0</nanosec></max_blocking_time>'
-                '</reliability>')
-    qos_pub = f'<qos><partition><names><name>{partition}</name></names></partition>{blocking}</qos>'
-    limits = (f'<topic><resourceLimitsQos><max_samples>{WRITER_SAMPLES}</max_samples><max_instances>1</max_instances>'
-              f'<max_samples_per_instance>{WRITER_SAMPLES}</max_samples_per_instance>'
-              '<allocated_samples>100</allocated_samples></resourceLimitsQos></topic>')
-    qos = f'<qos><partition><names><name>{partition}</name></names></partition></qos>'
-    times = (f'<times><heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_NS}</nanosec></heartbeatPeriod>'
-             '</times>')
-    discovery = ('<rtps><builtin><discovery_config>'
-                 '<initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>50000000</nanosec></period>'
-                 '</initialAnnouncements>'
-                 f'<leaseAnnouncement><sec>0</sec><nanosec>{ANNOUNCE_NS}</nanosec></leaseAnnouncement>'
-                 '</discovery_config></builtin></rtps>')
-    path.write_text(
-        '<?xml version="1.0" encoding="UTF-8" ?>\n'
-        '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
-        f'  <participant profile_name="uwv_run_participant" is_default_profile="true">{discovery}</participant>\n'
-        '  <publisher profile_name="uwv_run_publisher" is_default_profile="true">'
-        f'{limits}{qos_pub}{times}</publisher>\n'
-        f'  <subscriber profile_name="uwv_run_subscriber" is_default_profile="true">{qos}</subscriber>\n'
-        '</profiles>\n'
-    )
 
 
 def _say(msg: str) -> None:
@@ -908,7 +862,7 @@ def main(argv: list[str] | None = None) -> int:
     sup.logs.mkdir(parents=True, exist_ok=True)
     partition = f'uwv_{uuid.uuid4().hex[:12]}'
     profile = sup.logs / 'fastdds_profile.xml'
-    partition_profile(profile, partition)
+    write_profile(profile, partition)  # the nodes' profile (uwv_ros.dds) in a partition of the run's
     env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
     env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
     (sup.logs / 'run.json').write_text(json.dumps({

@@ -40,7 +40,7 @@ from std_msgs.msg import String
 from uwv_dynamics.errors import ConfigError
 from uwv_wire.cdr import MessageError, clock_ns
 
-from . import graph
+from . import dds, graph
 from .params import declare
 
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
@@ -439,6 +439,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
     DDS removes its shared-memory segments), under a SHUTDOWN_WAIT watchdog that ends the
     process anyway if that shutdown hangs, as the events executor rarely does.
     """
+    dds.use_default_profile()  # before the participant exists: Fast DDS reads it then
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     NODE_ARGS.update(node_args or {})
     stop: list[int] = []

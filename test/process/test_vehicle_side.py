@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from test.process.conftest import ROOT, alive
+from uwv_ros.dds import DEFAULT_PROFILE
 from uwv_sim.scenarios import load_case
 from uwv_wire.codec import wire as cdr
 
@@ -30,6 +31,10 @@ GAP = (120, 180)  # the drivers' sensors silent for these ticks (0.6 s), /clock 
 TIMEOUT_STEPS = 10  # the estimator's sensor_timeout (0.1 s) in control periods
 T0 = 1_765_800_000  # [s] the drivers' clock at tick 0: a wall clock, not the simulator's 0
 PERIOD = 10_000_000  # [ns]
+# No command held back by discovery: with Fast DDS's default 3 s announcement period a node
+# could see a writer that did not yet send to it, and the first ~3 s of commands came at once,
+# 2.9 s late (uwv_ros.dds); the nodes' profile announces every 0.25 s.
+MAX_DELAY_MS = 1000.0
 F_MIN, F_MAX = -39.9, 51.5  # params/vehicle.yaml
 # the nodes whose endpoints are all matched without a simulator (the recorder also reads the
 # ground truth, which nobody publishes here)
@@ -58,11 +63,14 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
             procs[exe] = subprocess.Popen(_cmd(exe, *extra), env=ros_env, stdout=logs[exe],
                                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         out = tmp_path / 'driver.json'
+        # the drivers' bridge exports the nodes' Fast DDS profile, as README "On a vehicle" says
+        # (the nodes use it by themselves)
+        driver_env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
         driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
                                  '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
                                  '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
                                  *(('--wall',) if wall else ('--t0', str(T0)))],
-                                env=ros_env, capture_output=True,
+                                env=driver_env, capture_output=True,
                                 text=True, timeout=150)
         assert driver.returncode == 0, driver.stderr
         result = json.loads(out.read_text())
@@ -102,6 +110,7 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     assert any(GAP[1] <= k < GAP[1] + 5 for k in k_of), 'no command soon after the sensors came back'
     delays = np.array([c['delay_ms'] for c in cmds])
     assert np.median(delays) < 20.0, f'median sensors -> command {np.median(delays):.1f} ms'
+    assert delays.max() < MAX_DELAY_MS, f'a command {delays.max():.0f} ms late (one-sided discovery?)'
     efforts = np.array([c['effort'] for c in cmds])
     assert efforts.shape[1] == 6 and np.all(np.isfinite(efforts))
     assert np.all(efforts >= F_MIN - 1e-9) and np.all(efforts <= F_MAX + 1e-9)
@@ -140,6 +149,7 @@ def test_the_vehicle_side_on_the_wall_clock_with_no_clock(ros_env, tmp_path):
     assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands for {STEPS} IMU readings'
     delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
     assert len(delays) >= 0.9 * len(cmds) and np.median(delays) < 20.0, np.median(delays)
+    assert delays.max() < MAX_DELAY_MS, f'a command {delays.max():.0f} ms late (one-sided discovery?)'
     assert set(codes.values()) <= {0, 130}, codes
     from rosbags.highlevel import AnyReader
 

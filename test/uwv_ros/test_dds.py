@@ -1,0 +1,37 @@
+"""The nodes' Fast DDS profile (uwv_ros.dds): the shipped file, when it applies, what it sets."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from uwv_ros import dds
+
+NS = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+
+
+def test_the_shipped_profile_is_the_one_the_code_writes():
+    """``python -m uwv_ros.dds --write`` after a change of the constants; --check says so."""
+    assert dds.DEFAULT_PROFILE.read_text() == dds.profile_xml()
+    assert dds.main(['--check']) == 0
+
+
+def test_the_profile_shortens_both_3_s_periods_and_partitions_only_when_asked():
+    root = ET.fromstring(dds.profile_xml())
+    assert root.find('.//p:leaseAnnouncement/p:nanosec', NS).text == str(dds.ANNOUNCE_NS)
+    assert root.find('.//p:heartbeatPeriod/p:nanosec', NS).text == str(dds.HEARTBEAT_NS)
+    assert dds.ANNOUNCE_NS < 3_000_000_000 and dds.HEARTBEAT_NS < 3_000_000_000  # Fast DDS's defaults
+    assert root.find('.//p:partition', NS) is None  # on a vehicle: talks to anything on the domain
+    run = ET.fromstring(dds.profile_xml('uwv_0123'))
+    names = [e.text for e in run.findall('.//p:partition/p:names/p:name', NS)]
+    assert names == ['uwv_0123', 'uwv_0123']  # publisher and subscriber
+
+
+def test_the_default_applies_only_when_no_profile_is_named():
+    env: dict[str, str] = {}
+    assert dds.use_default_profile(env) == str(dds.DEFAULT_PROFILE)
+    assert all(env[v] == str(dds.DEFAULT_PROFILE) for v in dds.PROFILE_VARS)
+    mine = {'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/vehicle/dds.xml'}
+    assert dds.use_default_profile(mine) == '/etc/vehicle/dds.xml'
+    assert mine == {'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/vehicle/dds.xml'}  # the user's wins, untouched
+    other = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+    assert dds.use_default_profile(other) is None and other == {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
