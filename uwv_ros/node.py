@@ -43,6 +43,7 @@ from uwv_wire.cdr import MessageError, clock_ns
 from . import dds, graph
 from .params import declare
 
+EARLY = 'published before every reader was matched'  # the line of GraphPublisher.early counts at exit
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
@@ -60,21 +61,35 @@ def _set_clocks(clocks: list, ns: int) -> None:
 
 
 class GraphPublisher:
-    """A publisher of the graph that counts what it publishes (``count``). The /clock
-    publisher also sets the ROS time of the clocks in ``feed`` to the time it publishes
-    (filled by :func:`_share_clock`: the simulator's own clock, with no /clock reader)."""
+    """A publisher of the graph that counts what it publishes (``count``), and of those the
+    ones published while fewer than ``expected`` readers were matched (``early``: a recorder
+    cannot have them; with the simulator's start barrier none, on a vehicle the few before
+    every node was up). The /clock publisher also sets the ROS time of the clocks in ``feed``
+    to the time it publishes (filled by :func:`_share_clock`: the simulator's own clock, with
+    no /clock reader)."""
 
-    __slots__ = ('topic', 'pub', 'count', 'feed')
+    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting')
 
-    def __init__(self, topic: str, pub) -> None:
+    def __init__(self, topic: str, pub, expected: int = 0) -> None:
         self.topic = topic
         self.pub = pub
         self.count = 0
         self.feed: list = []
+        self.expected = expected
+        self.early = 0
+        self.waiting = expected > 0  # until every expected reader has been matched once
+
+    def _note_early(self) -> None:
+        if self.pub.get_subscription_count() >= self.expected:
+            self.waiting = False
+        else:
+            self.early += 1
 
     def publish(self, msg) -> None:
         if self.feed:
             _set_clocks(self.feed, clock_ns(msg))
+        if self.waiting:
+            self._note_early()
         self.pub.publish(msg)
         self.count += 1
 
@@ -90,14 +105,16 @@ class TracedPublisher(GraphPublisher):
 
     __slots__ = ('trace',)
 
-    def __init__(self, topic: str, pub, trace: list) -> None:
-        super().__init__(topic, pub)
+    def __init__(self, topic: str, pub, expected: int, trace: list) -> None:
+        super().__init__(topic, pub, expected)
         self.trace = trace
 
     def publish(self, msg) -> None:
         self.trace.append((time.monotonic_ns(), 'P', self.topic))
         if self.feed:
             _set_clocks(self.feed, clock_ns(msg))
+        if self.waiting:
+            self._note_early()
         self.pub.publish(msg)
         self.count += 1
         self.trace.append((time.monotonic_ns(), 'p', self.topic))
@@ -140,9 +157,10 @@ class UwvNode(Node):
         """A publisher of the graph; ``skip`` names subscribers not to wait for at start."""
         type_name = graph.TOPICS[topic][0]
         raw = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
-        pub = GraphPublisher(topic, raw) if self.trace is None else TracedPublisher(topic, raw, self.trace)
-        self._graph_pubs[topic] = pub
         self._skip[topic] = skip
+        n = self._expected(topic)
+        pub = GraphPublisher(topic, raw, n) if self.trace is None else TracedPublisher(topic, raw, n, self.trace)
+        self._graph_pubs[topic] = pub
         return pub
 
     def _expected(self, topic: str) -> int:
@@ -331,6 +349,9 @@ class UwvNode(Node):
             with open(out, 'w') as fh:
                 fh.writelines(f'{t} {e} {topic}\n' for t, e, topic in self.trace)
         print(f'{self.node_name}: published {json.dumps(self.published())}', flush=True)
+        early = {t: p.early for t, p in self._graph_pubs.items() if p.early}
+        if early:
+            print(f'{self.node_name}: {EARLY} {json.dumps(early)}', flush=True)
 
 
 def _executor(kind: str):
