@@ -9,10 +9,12 @@ timer, the sensors on the sensor-data QoS many drivers use). No uwv-sim, no run 
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -200,3 +202,137 @@ def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, arg
                          timeout=120)
     assert out.returncode == 2 and text in out.stderr + out.stdout, out.stderr + out.stdout
     assert not bag.exists()
+
+
+# -- scripts/run_vehicle.sh: the same nodes under their supervisor --------------------------------
+
+VEHICLE_SCRIPT = ROOT / 'scripts' / 'run_vehicle.sh'
+
+
+def _pids(bag: Path) -> dict[str, int]:
+    logs = Path(f'{bag}.logs') / 'pids'
+    return {n: int(p) for n, p in (ln.split() for ln in logs.read_text().splitlines())} if logs.exists() else {}
+
+
+def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float) -> str:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        out = path.read_text()
+        if text in out:
+            return out
+        time.sleep(0.1)
+    raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
+
+
+def _start_vehicle(ros_env, tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path, Path]:
+    bag, err = tmp_path / 'bag', tmp_path / 'run_vehicle.err'
+    with open(err, 'w') as fh:
+        proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(bag), *args], env=ros_env,
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=fh)
+    return proc, bag, err
+
+
+def _stop(proc: subprocess.Popen, bag: Path) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)
+    for pid in _pids(bag).values():
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path):
+    """The script starts the six nodes, says when the loop is connected, and on Ctrl-C stops
+    the loop before the recorder: exit 0, a closed bag holding every message the nodes
+    published once the recorder was matched, every node gone."""
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    try:
+        out = tmp_path / 'driver.json'
+        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                 '--steps', str(STEPS), '--wall', '--wait-for', ','.join(LOOP)],
+                                env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                capture_output=True, text=True, timeout=150)
+        assert driver.returncode == 0, driver.stderr
+        cmds = json.loads(out.read_text())['commands']
+        assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands for {STEPS} IMU readings'
+        assert proc.poll() is None, err.read_text()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        text = err.read_text()
+        assert 'connected after' in text and 'stopped; bag' in text, text
+        from uwv_bringup.launch import bag_counts
+
+        counts = bag_counts(bag)
+        assert counts['/uwv/thrusters/cmd'] >= len(cmds) and counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
+        assert all(not alive(pid) for pid in _pids(bag).values())
+    finally:
+        _stop(proc, bag)
+
+
+def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tmp_path):
+    """No drivers: after --ready-timeout it names what the loop waits for, and keeps waiting; a
+    node killed then ends the run: exit 1 naming it, the other nodes stopped."""
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--ready-timeout', '1.5')
+    try:
+        text = _wait_for_text(err, 'not connected after', proc, 60)
+        assert 'no publisher of /uwv/sensors/imu, /uwv/sensors/depth' in text, text
+        assert 'uwv_estimator' in text and 'takes /uwv/thrusters/cmd' in text, text
+        assert proc.poll() is None  # it waits on
+        os.kill(_pids(bag)['uwv_controller'], signal.SIGKILL)
+        assert proc.wait(timeout=30) == 1, err.read_text()
+        assert 'FAILED: uwv_controller died (killed by signal 9)' in err.read_text()
+        assert all(not alive(pid) for pid in _pids(bag).values())
+    finally:
+        _stop(proc, bag)
+
+
+@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value'])
+def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, case):
+    """A bad start is one line and exit 2, within seconds (a bad value: the node's own error,
+    last), and leaves no process behind."""
+    env = dict(ros_env)
+    args: tuple[str, ...] = ()
+    if case == 'no_domain':
+        env.pop('ROS_DOMAIN_ID')
+        text = 'ROS_DOMAIN_ID: not set'
+    elif case == 'bad_option':
+        args, text = ('--clock', 'sun'), "--clock: expected wall or drivers, got 'sun'"
+    else:
+        bad = tmp_path / 'bad.yaml'
+        bad.write_text('/**:\n  ros__parameters:\n    vehicle:\n      mass: -3.0\n')
+        args, text = ('--params', str(bad)), 'vehicle.mass: expected a number > 0, got -3'
+    proc, bag, err = _start_vehicle(env, tmp_path, *args)
+    try:
+        assert proc.wait(timeout=60) == 2, err.read_text()
+        lines = err.read_text().strip().splitlines()
+        assert text in lines[-1], lines
+        assert all(not alive(pid) for pid in _pids(bag).values())
+    finally:
+        _stop(proc, bag)
+
+
+def test_the_vehicle_bag_check_allows_only_what_came_before_the_recorder(tmp_path):
+    """vehicle_bag_problems: a topic's bag count must lie in [published - early, published]."""
+    from uwv_bringup.vehicle import EARLY, vehicle_bag_problems
+    from uwv_ros.node import EARLY as NODE_EARLY
+
+    assert EARLY == NODE_EARLY
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'metadata.yaml').write_text(
+        'rosbag2_bagfile_information:\n  topics_with_message_count:\n'
+        '  - {topic_metadata: {name: /uwv/reference}, message_count: 90}\n'
+        '  - {topic_metadata: {name: /uwv/odom}, message_count: 100}\n')
+    logs = {'uwv_trajectory': ['uwv_trajectory: published {"/uwv/reference": 100}',
+                               f'uwv_trajectory: {EARLY} {{"/uwv/reference": 12}}'],
+            'uwv_estimator': ['uwv_estimator: published {"/uwv/odom": 100}']}
+    assert vehicle_bag_problems(bag, logs) == []
+    logs['uwv_trajectory'][1] = f'uwv_trajectory: {EARLY} {{"/uwv/reference": 5}}'
+    assert vehicle_bag_problems(bag, logs) == [
+        '/uwv/reference: 90 of 95 messages in the bag (published by uwv_trajectory once its readers were '
+        'matched, 100 in all)']
+    logs['uwv_estimator'] = ['uwv_estimator: published {"/uwv/odom": 99}']
+    assert vehicle_bag_problems(bag, logs)[-1] == ('/uwv/odom: 100 messages in the bag, 99 published by '
+                                                   'uwv_estimator: 1 from a foreign publisher')
+    logs['uwv_estimator'] = []
+    assert vehicle_bag_problems(bag, logs)[-1] == 'no publication counts from uwv_estimator'

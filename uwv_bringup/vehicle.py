@@ -1,0 +1,387 @@
+"""The supervisor of the vehicle-side nodes on a vehicle (``scripts/run_vehicle.sh`` execs it).
+
+    python -m uwv_bringup.vehicle [CONTROLLER] [--clock wall|drivers] [--sensor-qos best_effort|reliable]
+                                  [--scenario FILE] [--params FILE] [--bag DIR] [--ready-timeout S]
+
+The six nodes of README "On a vehicle" (estimator in realtime, trajectory, observer, controller,
+allocator, recorder), no simulator, against the vehicle's drivers. What it guarantees:
+
+* Every argument and the structure of every params file are checked before anything starts,
+  and ``ROS_DOMAIN_ID`` must be set (the drivers' domain: there is nothing to reserve); a bad
+  one is one line on stderr and exit code 2. ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is LOCALHOST
+  unless set (drivers on another computer: SUBNET).
+* Each node is a process of its own (a process group of its own: a terminal's Ctrl-C reaches
+  only this supervisor), logging to ``<bag>.logs/<node>.log``.
+* It says when the loop is connected (the five nodes of the loop have announced on
+  ``/uwv/ready`` that their endpoints are matched), and, if that has not happened after
+  ``--ready-timeout``, what is missing: which nodes wait, which driver topics have no
+  publisher, whether anything takes ``/uwv/thrusters/cmd``. It keeps waiting (drivers may come
+  later).
+* A node that ends on its own stops the others (SIGINT, the bag is closed) and the script exits
+  non-zero with the node's own error as its last line (2 for a configuration error, 1 otherwise).
+* Ctrl-C or SIGTERM is the normal end: the sources of the loop stop first (estimator,
+  trajectory), then the rest, the recorder last, so it has every message the nodes published;
+  the bag is checked against the nodes' own counts. Exit 0 if complete, 1 (naming the topics)
+  if not; 130 if the loop was never connected (nothing to check).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
+
+from .launch import (
+    BASE_FILES,
+    CODE_CONFIG,
+    NODES,
+    PARAMS,
+    RECORDER,
+    ROOT,
+    STOP_GRACE,
+    ShmClean,
+    UsageError,
+    _error_line,
+    _json_after,
+    _log_lines,
+    _seconds,
+    _why,
+    bag_counts,
+    check_params_files,
+)
+
+EARLY = 'published before every reader was matched'  # uwv_ros.node.EARLY (that module imports rclpy)
+
+PROG = 'run_vehicle'
+# the order they stop in: the sources of the loop first, the recorder last
+SOURCES = ('uwv_estimator', 'uwv_trajectory')
+MIDDLE = ('uwv_observer', 'uwv_controller', 'uwv_allocator')
+VEHICLE_NODES = (*SOURCES, *MIDDLE, RECORDER)
+LOOP = (*SOURCES, *MIDDLE)  # the recorder also reads the ground truth, which no vehicle publishes
+DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
+
+USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
+
+The vehicle-side nodes against a vehicle's drivers (README "On a vehicle"), no simulator,
+until Ctrl-C. ROS_DOMAIN_ID must be the drivers' domain.
+
+  CONTROLLER  anlpd (default) | nlpd | abs | bs | a plugin: module:Class or an entry-point name
+
+options:
+  --clock C            wall (default): no /clock, every node on the ROS (system) time the
+                       drivers stamp with; drivers: a /clock of the drivers (use_sim_time)
+  --sensor-qos Q       best_effort (default; hears best-effort and reliable drivers) | reliable
+  --scenario FILE      the trajectory and the control period (default params/nominal.yaml)
+  --params FILE        one more ROS 2 params file, read after the others (repeatable): the
+                       vehicle's own sensors, gains
+  --bag DIR            bag folder to create (default bags/vehicle_<controller>_<UTC time>)
+  --ready-timeout S    say what is missing if the loop is not connected after S (default 10)
+  -h, --help           this text
+
+The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
+
+
+@dataclass
+class VehicleOptions:
+    controller: str = 'anlpd'
+    clock: str = 'wall'
+    sensor_qos: str = 'best_effort'
+    scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
+    params: list[Path] = field(default_factory=list)
+    bag: Path | None = None
+    ready_timeout: float = 10.0
+
+
+def parse_args(argv: list[str]) -> VehicleOptions:
+    opts = VehicleOptions()
+    positional: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in ('-h', '--help'):
+            print(USAGE)
+            raise SystemExit(0)
+        if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
+                                               '--ready-timeout'):
+            raise UsageError(f'unknown option {arg} (see --help)')
+        if arg.startswith('-'):
+            if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
+                raise UsageError(f'{arg}: expected a value')
+            value = argv[i + 1]
+            i += 2
+            if arg == '--clock':
+                if value not in ('wall', 'drivers'):
+                    raise UsageError(f'--clock: expected wall or drivers, got {value!r}')
+                opts.clock = value
+            elif arg == '--sensor-qos':
+                if value not in ('best_effort', 'reliable'):
+                    raise UsageError(f'--sensor-qos: expected best_effort or reliable, got {value!r}')
+                opts.sensor_qos = value
+            elif arg in ('--scenario', '--params'):
+                if not Path(value).is_file():
+                    raise UsageError(f'{arg}: no such params file {value!r}')
+                if arg == '--scenario':
+                    opts.scenario_file = Path(value).absolute()
+                else:
+                    opts.params.append(Path(value).absolute())
+            elif arg == '--bag':
+                opts.bag = Path(value).absolute()
+            else:
+                opts.ready_timeout = _seconds(arg, value)
+            continue
+        positional.append(arg)
+        i += 1
+    if len(positional) > 1:
+        raise UsageError(f'unexpected argument {positional[1]!r} (expected at most CONTROLLER)')
+    if positional:
+        opts.controller = positional[0]
+    if opts.controller not in CONTROLLERS:
+        if ':' not in opts.controller and not _entry_point(opts.controller):
+            raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}, "
+                             'an entry-point name or module:Class')
+        from uwv_dynamics.errors import ConfigError
+
+        try:
+            info(opts.controller)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+    if opts.bag is None:
+        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+        opts.bag = ROOT / 'bags' / f'vehicle_{label(opts.controller)}_{stamp}'
+    if opts.bag.exists():
+        raise UsageError(f'{opts.bag} exists already')
+    return opts
+
+
+def vehicle_bag_problems(bag: Path, logs: dict[str, list[str]]) -> list[str]:
+    """What the bag lacks, against each node's own counts (its exit lines). A node also counts
+    what it published before every reader of the topic was matched (``uwv_ros.node.EARLY``):
+    the recorder may or may not have those, so a topic's bag count must lie in
+    [published - early, published]."""
+    written = bag_counts(bag)
+    if written is None:
+        return ['the bag has no metadata.yaml (the recorder did not close it)']
+    problems = []
+    for name, lines in logs.items():
+        counts = _json_after(f'{name}: published ', [ln for ln in lines if ln.startswith(f'{name}: published {{')])
+        if counts is None:
+            problems.append(f'no publication counts from {name}')
+            continue
+        early = _json_after(f'{name}: {EARLY} ', lines) or {}
+        for topic, n in sorted(counts.items()):
+            got, lo = written.get(topic, 0), n - early.get(topic, 0)
+            if got < lo:
+                problems.append(f'{topic}: {got} of {lo} messages in the bag (published by {name} once its '
+                                f'readers were matched{f", {n} in all" if n != lo else ""})')
+            elif got > n:
+                problems.append(f'{topic}: {got} messages in the bag, {n} published by {name}: '
+                                f'{got - n} from a foreign publisher')
+    return problems
+
+
+def _say(msg: str) -> None:
+    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+
+
+class VehicleSupervisor:
+    def __init__(self, opts: VehicleOptions, env: dict[str, str]) -> None:
+        self.opts = opts
+        self.env = env
+        self.bag = opts.bag
+        self.logs = Path(str(opts.bag) + '.logs')
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.codes: dict[str, int] = {}
+        self.interrupted = 0
+        self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
+
+    def argv(self, name: str) -> list[str]:
+        o = self.opts
+        exe = {n: e for n, e, _m, _nice in NODES}[name]
+        args = [str(Path(sys.executable).parent / exe), '--ros-args']
+        for f in (*(PARAMS / n for n in BASE_FILES), o.scenario_file, *o.params):
+            args += ['--params-file', str(f)]
+        args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
+                 f'controller:={o.controller}']
+        own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}'],
+               'uwv_trajectory': ['-p', 'time_origin:=first'],
+               RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
+        return args + own.get(name, [])
+
+    def start(self) -> None:
+        self.logs.mkdir(parents=True, exist_ok=True)
+        nice = {n: v for n, _e, _m, v in NODES}
+        for name in VEHICLE_NODES:
+            cmd = self.argv(name)
+            if nice[name]:
+                cmd = ['nice', '-n', str(nice[name]), *cmd]
+            with open(self.logs / f'{name}.log', 'wb') as log:
+                self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
+                                                    stderr=subprocess.STDOUT, env=self.env, process_group=0)
+        (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+
+    def poll(self) -> list[str]:
+        ended = []
+        for name, p in self.procs.items():
+            if name not in self.codes and p.poll() is not None:
+                self.codes[name] = p.returncode
+                ended.append(name)
+        return ended
+
+    def stop(self, names: tuple[str, ...]) -> None:
+        """SIGINT to these nodes (each closes cleanly), SIGKILL after STOP_GRACE seconds."""
+        live = [n for n in names if n in self.procs and self.procs[n].poll() is None]
+        for n in live:
+            self.procs[n].send_signal(signal.SIGINT)
+        end = time.monotonic() + STOP_GRACE
+        for n in live:
+            try:
+                self.procs[n].wait(timeout=max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.procs[n].kill()
+                self.procs[n].wait(timeout=5)
+        self.poll()
+
+    def stop_in_order(self) -> None:
+        self.stop(SOURCES)
+        self.stop(MIDDLE)
+        time.sleep(DRAIN)
+        self.stop((RECORDER,))
+
+    def on_signal(self, signum, _frame) -> None:
+        self.interrupted = signum
+
+    def missing(self, watcher, ready: set[str]) -> str:
+        """What keeps the loop from connecting, for the user."""
+        parts = []
+        waiting = [n for n in LOOP if n not in ready]
+        if waiting:
+            parts.append(f'not announced: {", ".join(waiting)}')
+        topics = ['/uwv/sensors/imu', '/uwv/sensors/depth'] + (['/clock'] if self.opts.clock == 'drivers' else [])
+        silent = [t for t in topics if watcher.count_publishers(t) == 0]
+        if silent:
+            parts.append(f'no publisher of {", ".join(silent)} (the drivers: running, on ROS_DOMAIN_ID='
+                         f'{self.env["ROS_DOMAIN_ID"]}, ROS_AUTOMATIC_DISCOVERY_RANGE='
+                         f'{self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}?)')
+        if watcher.count_subscribers('/uwv/thrusters/cmd') < 2:  # the recorder and the thrusters' driver
+            parts.append('nothing but the recorder takes /uwv/thrusters/cmd (the thrusters\' driver)')
+        return '; '.join(parts) or 'every endpoint is there; waiting for the announcements'
+
+    def supervise(self) -> int:
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        from uwv_ros import graph
+
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        watcher = rclpy.create_node('uwv_vehicle_supervisor')
+        ready: set[str] = set()
+        watcher.create_subscription(String, graph.READY_TOPIC, lambda m: ready.add(m.data.split(' ')[0]),
+                                    graph.LATCHED_QOS)
+        started = time.monotonic()
+        next_report = started + self.opts.ready_timeout
+        connected = False
+        try:
+            while True:
+                if self.interrupted and not connected:  # nothing ran: no bag to check
+                    _say('interrupted before the loop was connected, stopping every node')
+                    self.stop_in_order()
+                    self.write_codes()
+                    _say(f'stopped; bag {self.bag}')
+                    return 130
+                if self.interrupted:
+                    _say('stopping: the sources of the loop first, the recorder last')
+                    self.stop_in_order()
+                    return self.finished()
+                for name in self.poll():
+                    return self.node_failed(name, self.codes[name])
+                rclpy.spin_once(watcher, timeout_sec=0.05)
+                if not connected and set(LOOP) <= ready:
+                    connected = True
+                    _say(f'connected after {time.monotonic() - started:.1f} s: the loop runs; Ctrl-C ends the run')
+                elif not connected and time.monotonic() > next_report:
+                    _say(f'not connected after {time.monotonic() - started:.0f} s: {self.missing(watcher, ready)}')
+                    next_report += max(self.opts.ready_timeout, 10.0)
+        finally:
+            watcher.destroy_node()
+            rclpy.try_shutdown()
+
+    def node_failed(self, name: str, rc: int) -> int:
+        time.sleep(0.3)  # a node that died often takes peers with it: name the first
+        self.poll()
+        what = f'{name} left (exit code 0)' if rc == 0 else f'{name} died ({_why(rc)})'
+        _say(f'{what}; stopping the other nodes')
+        self.stop_in_order()
+        self.write_codes()
+        _say(f'FAILED: {what}; bag up to that point in {self.bag}')
+        last = _error_line(name, _log_lines(self.logs / f'{name}.log'))
+        if last:
+            print(last, file=sys.stderr, flush=True)
+        return CODE_CONFIG if rc == CODE_CONFIG else 1
+
+    def finished(self) -> int:
+        self.write_codes()
+        problems = vehicle_bag_problems(self.bag, {n: _log_lines(self.logs / f'{n}.log') for n in LOOP})
+        written = bag_counts(self.bag) or {}
+        print('bag: ' + json.dumps(written), file=sys.stderr, flush=True)
+        if problems:
+            _say(f'FAILED: the bag {self.bag} does not hold what was published: ' + '; '.join(problems))
+            return 1
+        _say(f'stopped; bag {self.bag} ({sum(written.values())} messages: every one the nodes published '
+             'once the recorder was matched)')
+        return 0
+
+    def write_codes(self) -> None:
+        (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        opts = parse_args(argv)
+        check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        env = dict(os.environ)
+        given = env.get('ROS_DOMAIN_ID', '').strip()
+        if not given:
+            raise UsageError('ROS_DOMAIN_ID: not set; set it to the domain of the vehicle\'s drivers')
+        if not re.fullmatch(r'\d+', given) or int(given) > 232:
+            raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        env['PYTHONUNBUFFERED'] = '1'
+    except UsageError as exc:
+        _say(str(exc))
+        return 2
+    from uwv_ros import dds
+
+    profile = dds.use_default_profile(env)  # the nodes would apply it; the supervisor's watcher too
+    dds.use_default_profile()
+    sup = VehicleSupervisor(opts, env)
+    sup.logs.mkdir(parents=True, exist_ok=True)
+    (sup.logs / 'run.json').write_text(json.dumps({
+        'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
+        'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
+    signal.signal(signal.SIGINT, sup.on_signal)
+    signal.signal(signal.SIGTERM, sup.on_signal)
+    _say(f'{opts.controller}, clock {opts.clock}, sensors {opts.sensor_qos}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]} '
+         f'({env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), bag {opts.bag}')
+    try:
+        sup.start()
+        code = sup.supervise()
+    except BaseException:
+        sup.stop_in_order()
+        raise
+    finally:
+        sup.shm_clean.wait()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
