@@ -17,7 +17,8 @@ step the estimator gives the IMU reading: its stamp rounded down to the period, 
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
-60 s), and ends after N ticks plus 0.5 s for the last commands.
+60 s; ``--start-now``: at once, as drivers that run before the nodes start), and ends after N
+ticks plus 0.5 s for the last commands.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def main() -> None:
     ap.add_argument('--t0', type=int, default=0)
     ap.add_argument('--wall', action='store_true')
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
+    ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
     rclpy.init()
@@ -78,7 +80,7 @@ def main() -> None:
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(String, '/uwv/ready', lambda m: ready.add(m.data.split(' ')[0]), latched)
     wait_for = {n for n in a.wait_for.split(',') if n}
-    deadline = time.monotonic() + 60.0
+    deadline = time.monotonic() + (0.0 if a.start_now else 60.0)
     while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1):
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()

@@ -241,20 +241,32 @@ def _stop(proc: subprocess.Popen, bag: Path) -> None:
             os.kill(pid, signal.SIGKILL)
 
 
-def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path):
+@pytest.mark.parametrize('drivers', ['after', 'before'])
+def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path, drivers):
     """The script starts the six nodes, says when the loop is connected, and on Ctrl-C stops
     the loop before the recorder: exit 0, a closed bag holding every message the nodes
-    published once the recorder was matched, every node gone."""
+    published once the recorder was matched, every node gone. The drivers start once the loop
+    is connected (``after``), or run already when the script starts (``before``, as on a
+    vehicle: the loop then runs from the first moment it can, and what went out before the
+    recorder was matched is allowed for)."""
+    out = tmp_path / 'driver.json'
+    cmd = [sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), '--wall']
+    env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
+    early = None
+    if drivers == 'before':  # 6 s: the nodes' start-up, then the loop
+        early = subprocess.Popen([*cmd, '--steps', str(2 * STEPS), '--start-now'], env=env,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        time.sleep(0.5)
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
     try:
-        out = tmp_path / 'driver.json'
-        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                 '--steps', str(STEPS), '--wall', '--wait-for', ','.join(LOOP)],
-                                env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                capture_output=True, text=True, timeout=150)
-        assert driver.returncode == 0, driver.stderr
+        if early is None:
+            driver = subprocess.run([*cmd, '--steps', str(STEPS), '--wait-for', ','.join(LOOP)], env=env,
+                                    capture_output=True, text=True, timeout=150)
+            assert driver.returncode == 0, driver.stderr
+        else:
+            assert early.wait(timeout=150) == 0, early.stderr.read()
         cmds = json.loads(out.read_text())['commands']
-        assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands for {STEPS} IMU readings'
+        assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands'
         assert proc.poll() is None, err.read_text()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
@@ -263,9 +275,14 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         from uwv_bringup.launch import bag_counts
 
         counts = bag_counts(bag)
-        assert counts['/uwv/thrusters/cmd'] >= len(cmds) and counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
+        assert counts['/uwv/thrusters/cmd'] >= 0.9 * STEPS
+        if drivers == 'after':  # the driver heard every command, and the bag has them
+            assert counts['/uwv/thrusters/cmd'] >= len(cmds) and counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
+        if early is not None and early.poll() is None:
+            early.kill()
+            early.wait(timeout=10)
         _stop(proc, bag)
 
 
