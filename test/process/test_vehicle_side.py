@@ -353,3 +353,48 @@ def test_the_vehicle_bag_check_allows_only_what_came_before_the_recorder(tmp_pat
                                                    'uwv_estimator: 1 from a foreign publisher')
     logs['uwv_estimator'] = []
     assert vehicle_bag_problems(bag, logs)[-1] == 'no publication counts from uwv_estimator'
+
+
+def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
+    """The loop runs before the trajectory is there (drivers up, the trajectory node started
+    late): the controller has odometry but nothing to track. It then keeps only the newest
+    step, so the first command, once the trajectory comes, is for a current step, not the
+    first of a second's backlog sent at once."""
+    wall = ('-p', 'use_sim_time:=false')
+    own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', 'sensor_qos:=best_effort', '-p', 'expect_recorder:=false'),
+           'uwv-trajectory': ('-p', 'time_origin:=first', '-p', 'expect_recorder:=false')}
+    procs: dict[str, subprocess.Popen] = {}
+    logs = {exe: open(tmp_path / f'{exe}.log', 'w') for exe in VEHICLE_SIDE}
+    out = tmp_path / 'driver.json'
+    try:
+        for exe in ('uwv-estimator', 'uwv-observer', 'uwv-controller', 'uwv-allocator'):
+            procs[exe] = subprocess.Popen(_cmd(exe, *own.get(exe, ('-p', 'expect_recorder:=false')), *wall),
+                                          env=ros_env, stdout=logs[exe], stderr=subprocess.STDOUT,
+                                          stdin=subprocess.DEVNULL)
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--steps', '400', '--wall', '--wait-for', 'uwv_estimator,uwv_observer'],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)  # the loop has odometry for about a second before the trajectory is up
+        procs['uwv-trajectory'] = subprocess.Popen(_cmd('uwv-trajectory', *own['uwv-trajectory'], *wall),
+                                                   env=ros_env, stdout=logs['uwv-trajectory'],
+                                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        assert driver.wait(timeout=120) == 0, driver.stderr.read()
+        cmds = json.loads(out.read_text())['commands']
+        assert len(cmds) > 50, f'{len(cmds)} commands'
+        delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
+        assert delays.max() < MAX_DELAY_MS / 5, f'a command {delays.max():.0f} ms after its step'
+        # the case was the one meant: the loop ran while there was no reference
+        assert 'no reference yet' in (tmp_path / 'uwv-controller.log').read_text()
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=10)
+        for fh in logs.values():
+            fh.close()

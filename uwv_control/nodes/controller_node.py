@@ -6,7 +6,9 @@ on ``/uwv/wrench_cmd`` and the earth-fixed output tau_eta on ``/uwv/controller/t
 (for the INT metric), both stamped t_k. The estimate arrives as the force M_eta d_hat and is
 turned back into d_hat with the nominal M_eta at the same measured state. If a later step's
 odometry is already waiting, a step missing an input goes ahead with the latest one known
-(realtime mode only ever needs this).
+(realtime mode only ever needs this). Before the first reference (realtime, the trajectory not
+yet there) only the newest odometry is kept: no backlog of stale steps, no burst of commands
+when the reference comes.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ class ControllerNode(UwvNode):
         self.latest_ref = None
         self.latest_dist = np.zeros(6)
         self.prev_ns: int | None = None
+        self.skipped = 0  # steps dropped while there was no reference yet
 
     def on_odom(self, msg) -> None:
         parsed = self.parse(cdr.odometry, msg)
@@ -78,6 +81,17 @@ class ControllerNode(UwvNode):
         self.process()
 
     def process(self) -> None:
+        if self.latest_ref is None and len(self.odom) > 1:
+            # nothing to track yet (realtime, the trajectory not there): keep the newest step
+            # only, so the first command, when a reference comes, is for a current step and
+            # not the first of a backlog sent at once
+            newest = max(self.odom)
+            self.skipped += len(self.odom) - 1
+            self.odom = {newest: self.odom[newest]}
+            for old in [s for s in self.dist if s < newest]:
+                del self.dist[old]
+            self.get_logger().warning(f'no reference yet: {self.skipped} steps skipped so far',
+                                      throttle_duration_sec=1.0)
         while self.odom:
             ns = min(self.odom)
             need_d = self.law.uses_disturbance
