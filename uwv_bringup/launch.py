@@ -126,6 +126,22 @@ def _seconds(option: str, text: str) -> float:
     return value
 
 
+def check_controller(name: str) -> None:
+    """A built-in law, an entry-point name or module:Class; a plugin is imported here, so a bad
+    one fails before anything starts."""
+    if name in CONTROLLERS:
+        return
+    if ':' not in name and not _entry_point(name):
+        raise UsageError(f"unknown controller '{name}'; expected one of {', '.join(CONTROLLERS)}, "
+                         'an entry-point name or module:Class')
+    from uwv_dynamics.errors import ConfigError
+
+    try:
+        info(name)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def parse_args(argv: list[str]) -> Options:
     opts = Options()
     positional: list[str] = []
@@ -173,16 +189,7 @@ def parse_args(argv: list[str]) -> Options:
         opts.scenario = positional[0]
     if len(positional) > 1:
         opts.controller = positional[1]
-    if opts.controller not in CONTROLLERS:
-        if ':' not in opts.controller and not _entry_point(opts.controller):
-            raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}, "
-                             'an entry-point name or module:Class')
-        from uwv_dynamics.errors import ConfigError
-
-        try:
-            info(opts.controller)  # imports the plugin: a bad one fails here, before anything starts
-        except ConfigError as exc:
-            raise UsageError(str(exc)) from None
+    check_controller(opts.controller)
     p = Path(opts.scenario)
     if p.is_file():
         opts.scenario_file, opts.scenario_name = p.absolute(), p.stem

@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
+from uwv_control.registry import label  # light: no numba, no numpy
 
 from .launch import (
     BASE_FILES,
@@ -55,6 +55,7 @@ from .launch import (
     _seconds,
     _why,
     bag_counts,
+    check_controller,
     check_params_files,
 )
 
@@ -143,16 +144,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
         raise UsageError(f'unexpected argument {positional[1]!r} (expected at most CONTROLLER)')
     if positional:
         opts.controller = positional[0]
-    if opts.controller not in CONTROLLERS:
-        if ':' not in opts.controller and not _entry_point(opts.controller):
-            raise UsageError(f"unknown controller '{opts.controller}'; expected one of {', '.join(CONTROLLERS)}, "
-                             'an entry-point name or module:Class')
-        from uwv_dynamics.errors import ConfigError
-
-        try:
-            info(opts.controller)
-        except ConfigError as exc:
-            raise UsageError(str(exc)) from None
+    check_controller(opts.controller)
     if opts.bag is None:
         stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
         opts.bag = ROOT / 'bags' / f'vehicle_{label(opts.controller)}_{stamp}'

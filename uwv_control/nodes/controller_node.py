@@ -7,8 +7,8 @@ on ``/uwv/wrench_cmd`` and the earth-fixed output tau_eta on ``/uwv/controller/t
 turned back into d_hat with the nominal M_eta at the same measured state. If a later step's
 odometry is already waiting, a step missing an input goes ahead with the latest one known
 (realtime mode only ever needs this). Before the first reference (realtime, the trajectory not
-yet there) only the newest odometry is kept: no backlog of stale steps, no burst of commands
-when the reference comes.
+yet there) only the odometry of the last 0.1 s is kept: no backlog of stale steps, no burst of
+commands for them when the reference comes.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare_controller, declare_groups
 from uwv_wire.codec import wire as cdr
+
+NO_REF_WINDOW_NS = 100_000_000  # [ns] before the first reference: the odometry kept waiting for one
 
 
 class ControllerNode(UwvNode):
@@ -82,16 +84,18 @@ class ControllerNode(UwvNode):
 
     def process(self) -> None:
         if self.latest_ref is None and len(self.odom) > 1:
-            # nothing to track yet (realtime, the trajectory not there): keep the newest step
-            # only, so the first command, when a reference comes, is for a current step and
-            # not the first of a backlog sent at once
+            # nothing to track yet (realtime, the trajectory not there): keep only the steps of
+            # the last NO_REF_WINDOW (their references may still come), so the first command,
+            # when a reference comes, is for a current step, not the first of a backlog sent at once
             newest = max(self.odom)
-            self.skipped += len(self.odom) - 1
-            self.odom = {newest: self.odom[newest]}
-            for old in [s for s in self.dist if s < newest]:
-                del self.dist[old]
-            self.get_logger().warning(f'no reference yet: {self.skipped} steps skipped so far',
-                                      throttle_duration_sec=1.0)
+            stale = [s for s in self.odom if s < newest - NO_REF_WINDOW_NS]
+            for old in stale:
+                del self.odom[old]
+                self.dist.pop(old, None)
+            if stale:
+                self.skipped += len(stale)
+                self.get_logger().warning(f'no reference yet: {self.skipped} steps skipped so far',
+                                          throttle_duration_sec=1.0)
         while self.odom:
             ns = min(self.odom)
             need_d = self.law.uses_disturbance
