@@ -66,7 +66,7 @@ PROG = 'run_vehicle'
 SOURCES = ('uwv_estimator', 'uwv_trajectory')
 MIDDLE = ('uwv_observer', 'uwv_controller', 'uwv_allocator')
 VEHICLE_NODES = (*SOURCES, *MIDDLE, RECORDER)
-LOOP = (*SOURCES, *MIDDLE)  # the recorder also reads the ground truth, which no vehicle publishes
+LOOP = (*SOURCES, *MIDDLE)  # = uwv_ros.graph.LOOP (the recorder also reads the ground truth: no vehicle has it)
 DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
@@ -203,7 +203,7 @@ class VehicleSupervisor:
         args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
                  f'controller:={o.controller}']
         own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}'],
-               'uwv_trajectory': ['-p', 'time_origin:=first'],
+               'uwv_trajectory': ['-p', 'time_origin:=first', '-p', 'start:=connected'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
         return args + own.get(name, [])
 

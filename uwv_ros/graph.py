@@ -13,6 +13,7 @@ SIM, ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER = (
     'uwv_sim', 'uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator', 'uwv_recorder'
 )
 NODES = (SIM, ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)
+LOOP = (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR)  # the control loop: what a vehicle runs
 # The readers of /clock: the nodes whose code reads it (the estimator and the trajectory for
 # the step, the recorder to record it). Every node runs on sim time, but the others' clocks
 # follow what they know already (uwv_ros.node._share_clock); UWV_SHARED_CLOCK=0 gives every

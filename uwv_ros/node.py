@@ -253,6 +253,11 @@ class UwvNode(Node):
         else:
             self.ready.add(word)
 
+    def loop_connected(self) -> bool:
+        """Every node of the control loop (graph.LOOP) has announced that its endpoints are
+        matched, this one included."""
+        return self._announced and set(graph.LOOP) - {self.node_name} <= self.ready
+
     def peers(self) -> set[str]:
         """Every node of the graph (the recorder only if one is expected)."""
         return set(graph.NODES) if self.with_recorder else set(graph.NODES) - {graph.RECORDER}

@@ -194,6 +194,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-recorder', ('-p', 'output:={bag}', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected'),
     ('uwv-trajectory', ('-p', 'time_origin:=later'), 'time_origin: expected zero or first'),
     ('uwv-trajectory', ('-p', 'use_sim_time:=false'), 'time_origin: zero needs the simulator'),
+    ('uwv-trajectory', ('-p', 'time_origin:=first', '-p', 'start:=later'), 'start: expected now or connected'),
+    ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
     """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""
@@ -277,7 +279,15 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         counts = bag_counts(bag)
         assert counts['/uwv/thrusters/cmd'] >= 0.9 * STEPS
         if drivers == 'after':  # the driver heard every command, and the bag has them
-            assert counts['/uwv/thrusters/cmd'] >= len(cmds) and counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
+            assert counts['/uwv/thrusters/cmd'] >= len(cmds)
+        # the trajectory (start:=connected) began once the loop was connected: none of its
+        # references went out before its readers were matched, and the first is the trajectory's t = 0
+        assert 'published before every reader' not in (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        from rosbags.highlevel import AnyReader
+
+        with AnyReader([bag]) as reader:
+            first = next(cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference')
+        np.testing.assert_allclose(first[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0], atol=1e-12)
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
         if early is not None and early.poll() is None:
@@ -334,6 +344,10 @@ def test_the_vehicle_bag_check_allows_only_what_came_before_the_recorder(tmp_pat
     from uwv_ros.node import EARLY as NODE_EARLY
 
     assert EARLY == NODE_EARLY
+    from uwv_bringup.vehicle import LOOP as VEHICLE_LOOP
+    from uwv_ros.graph import LOOP
+
+    assert VEHICLE_LOOP == LOOP
     bag = tmp_path / 'bag'
     bag.mkdir()
     (bag / 'metadata.yaml').write_text(

@@ -13,6 +13,11 @@ ROS time) a steady timer publishes the reference of every control step (the mult
 control period, the estimator's steps) up to ``LEAD`` steps ahead of now, so that it is there
 before the step's odometry; the trajectory starts at the node's first step (``time_origin:=first``:
 start the node to start the run), which it logs.
+
+``start`` (``now``, the default, or ``connected``, with ``time_origin:=first``): ``connected``
+publishes nothing until every node of the loop has announced that its endpoints are matched,
+so that on a vehicle the trajectory (the paper's opens with a 2 s hold) starts under control,
+not while the other nodes are still starting. ``scripts/run_vehicle.sh`` sets it.
 """
 
 from __future__ import annotations
@@ -45,6 +50,14 @@ class TrajectoryNode(UwvNode):
         if origin not in ('zero', 'first'):
             raise ConfigError(f'time_origin: expected zero or first, got {origin!r}')
         self.origin_ns: int | None = 0 if origin == 'zero' else None
+        start = declare(self, 'start', Parameter.Type.STRING,
+                        'now | connected: publish from the first step, or from the first once every node of '
+                        'the loop has announced (a vehicle: the trajectory starts under control)', 'now')
+        if start not in ('now', 'connected'):
+            raise ConfigError(f'start: expected now or connected, got {start!r}')
+        if start == 'connected' and origin == 'zero':
+            raise ConfigError('start: connected needs time_origin:=first (the trajectory starts when the loop does)')
+        self.wait_for_loop = start == 'connected'
         self.last_ns = -1
         if self.get_parameter('use_sim_time').value:
             self.graph_subscription('/clock', self.on_clock, raw=True)
@@ -70,6 +83,10 @@ class TrajectoryNode(UwvNode):
             self.publish(ns)
 
     def publish(self, ns: int) -> None:
+        if self.wait_for_loop:
+            if not self.loop_connected():
+                return
+            self.wait_for_loop = False
         self.last_ns = ns
         if self.origin_ns is None:
             self.origin_ns = ns
