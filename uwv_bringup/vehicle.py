@@ -202,7 +202,7 @@ class VehicleSupervisor:
             args += ['--params-file', str(f)]
         args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
                  f'controller:={o.controller}']
-        own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}'],
+        own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected'],
                'uwv_trajectory': ['-p', 'time_origin:=first', '-p', 'start:=connected'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
         return args + own.get(name, [])

@@ -184,6 +184,18 @@ def declare_sensor_qos(node: Node, mode: str | None = None):
     return graph.SENSOR_QOS if value == 'best_effort' else None
 
 
+def declare_start(node: Node, what: str) -> bool:
+    """The ``start`` parameter (now | connected) of the loop's sources: True for ``connected``,
+    where the node waits until every node of the loop has announced that its endpoints are
+    matched (UwvNode.loop_connected) before it publishes ``what``: on a vehicle, whose drivers
+    run already, the loop then begins connected, recorded and under control."""
+    value = declare(node, 'start', S, f'now | connected: publish {what} from the start, or once every node of '
+                    'the loop has announced that its endpoints are matched', 'now')
+    if value not in ('now', 'connected'):
+        raise ConfigError(f'start: expected now or connected, got {value!r}')
+    return value == 'connected'
+
+
 def declare_controller(node: Node, description: str) -> str:
     """The ``controller`` parameter (bs | abs | nlpd | anlpd), validated."""
     from uwv_control.registry import info

@@ -196,6 +196,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-trajectory', ('-p', 'use_sim_time:=false'), 'time_origin: zero needs the simulator'),
     ('uwv-trajectory', ('-p', 'time_origin:=first', '-p', 'start:=later'), 'start: expected now or connected'),
     ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
+    ('uwv-estimator', ('-p', 'start:=connected'), 'start: connected needs mode:=realtime'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=soon'), 'start: expected now or connected'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
     """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""
@@ -280,9 +282,13 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert counts['/uwv/thrusters/cmd'] >= 0.9 * STEPS
         if drivers == 'after':  # the driver heard every command, and the bag has them
             assert counts['/uwv/thrusters/cmd'] >= len(cmds)
-        # the trajectory (start:=connected) began once the loop was connected: none of its
-        # references went out before its readers were matched, and the first is the trajectory's t = 0
-        assert 'published before every reader' not in (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        # the estimator and the trajectory (start:=connected) began once the loop was connected:
+        # no node published anything before its readers were matched, so the bag has the run
+        # from its first step, whenever the drivers started; the first reference is the trajectory's t = 0
+        for name in ('uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator'):
+            log = (Path(f'{bag}.logs') / f'{name}.log').read_text()
+            assert 'published before every reader' not in log, log
+        assert counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
         from rosbags.highlevel import AnyReader
 
         with AnyReader([bag]) as reader:

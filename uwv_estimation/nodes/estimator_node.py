@@ -27,6 +27,11 @@ the prior, as at lockstep's step 0). So a sensor that dies, or drivers the node 
 it the controller's commands (the drivers' failsafe then stops the thrusters), instead of the
 loop going on with a dead-reckoned state. It logs each silence once, and the resumption.
 
+``start`` (``now``, the default, or ``connected``, realtime only): with ``connected`` no step
+goes until every node of the loop has announced that its endpoints are matched, so on a
+vehicle whose drivers run already the first odometry, and with it the first command, is one
+the recorder and every other reader can have (``scripts/run_vehicle.sh`` sets it).
+
 ``sensor_qos`` (``reliable``, the default, or ``best_effort``): the QoS of the two sensor
 subscriptions (:func:`uwv_ros.params.declare_sensor_qos`). Drivers that publish with the
 sensor-data QoS (best effort) reach only a best-effort reader; lockstep needs every reading,
@@ -43,7 +48,7 @@ from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare, declare_groups, declare_mode, declare_sensor_qos
+from uwv_ros.params import control_period, declare, declare_groups, declare_mode, declare_sensor_qos, declare_start
 from uwv_wire.codec import wire as cdr
 
 
@@ -59,6 +64,9 @@ class EstimatorNode(UwvNode):
         if not (timeout > 0.0 and timeout < float('inf')):
             raise ConfigError(f'sensor_timeout: expected a number of seconds > 0, got {timeout!r}')
         self.timeout_ns = int(round(timeout * 1e9))
+        self.wait_for_loop = declare_start(self, 'the odometry')
+        if self.wait_for_loop and self.mode != 'realtime':
+            raise ConfigError('start: connected needs mode:=realtime (in lockstep the simulator starts the loop)')
         self.newest = {'imu': None, 'depth': None}  # realtime: the newest sample time of each sensor
         self.first_ns: int | None = None
         self.silent: str | None = None  # the sensor the odometry is stopped for, while it is
@@ -151,6 +159,16 @@ class EstimatorNode(UwvNode):
         return [store[stamp]] if stamp in store else None
 
     def process(self) -> None:
+        if self.wait_for_loop:  # start:=connected: no step before the loop is connected
+            if not self.loop_connected():
+                self.ticks.clear()
+                for store in (self.depth, self.imu):  # keep the readings of the last 10 periods
+                    newest = max(store, default=0)
+                    for old in [s for s in store if s < newest - 10 * self.period_ns]:
+                        del store[old]
+                return
+            self.wait_for_loop = False
+            self.get_logger().info('the loop is connected: odometry from the next IMU reading')
         while self.ticks:
             ns = self.ticks[0]
             if self.mode == 'lockstep':

@@ -28,7 +28,7 @@ from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.validation import as_vector, sub_mapping
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare, declare_groups
+from uwv_ros.params import control_period, declare, declare_groups, declare_start
 from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
 
@@ -50,14 +50,9 @@ class TrajectoryNode(UwvNode):
         if origin not in ('zero', 'first'):
             raise ConfigError(f'time_origin: expected zero or first, got {origin!r}')
         self.origin_ns: int | None = 0 if origin == 'zero' else None
-        start = declare(self, 'start', Parameter.Type.STRING,
-                        'now | connected: publish from the first step, or from the first once every node of '
-                        'the loop has announced (a vehicle: the trajectory starts under control)', 'now')
-        if start not in ('now', 'connected'):
-            raise ConfigError(f'start: expected now or connected, got {start!r}')
-        if start == 'connected' and origin == 'zero':
+        self.wait_for_loop = declare_start(self, 'the references')
+        if self.wait_for_loop and origin == 'zero':
             raise ConfigError('start: connected needs time_origin:=first (the trajectory starts when the loop does)')
-        self.wait_for_loop = start == 'connected'
         self.last_ns = -1
         if self.get_parameter('use_sim_time').value:
             self.graph_subscription('/clock', self.on_clock, raw=True)
