@@ -17,8 +17,8 @@ step the estimator gives the IMU reading: its stamp rounded down to the period, 
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
-60 s; ``--start-now``: at once, as drivers that run before the nodes start), and ends after N
-ticks plus 0.5 s for the last commands.
+60 s; ``--start-now``: it ticks at once, as drivers that run before the nodes start, and counts the
+N ticks from that moment on), and ends after N ticks plus 0.5 s for the last commands.
 """
 
 from __future__ import annotations
@@ -85,17 +85,21 @@ def main() -> None:
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()
     k = 0
+    before = 0  # --start-now: the ticks before the nodes were ready (not counted in --steps)
 
     def tick() -> None:
-        nonlocal k
+        nonlocal k, before
         if k >= a.steps:
             return
-        k += 1
+        if a.start_now and not (wait_for <= ready and cmd_sub.get_publisher_count() >= 1):
+            before += 1
+        else:
+            k += 1
         if a.wall:  # sampled now, the step is the estimator's (its stamp rounded down, plus one)
             sample = time.time_ns()
             t = (sample // PERIOD_NS + 1) * PERIOD_NS
         else:
-            t = a.t0 * 1_000_000_000 + k * PERIOD_NS
+            t = a.t0 * 1_000_000_000 + (k + before) * PERIOD_NS
             sample = t - PERIOD_NS
         sent.setdefault(t, time.monotonic())
         if k in gap:
@@ -107,7 +111,7 @@ def main() -> None:
         imu.orientation.w = 1.0
         imu.linear_acceleration_covariance[0] = -1.0
         pub_imu.publish(imu)
-        if k % 2 == 0:
+        if (k + before) % 2 == 0:
             p = FluidPressure()
             p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
             p.fluid_pressure = P_ATM + RHO * G * DEPTH
@@ -122,7 +126,8 @@ def main() -> None:
     while time.monotonic() < stop:
         rclpy.spin_once(node, timeout_sec=0.05)
     with open(a.out, 'w') as fh:
-        json.dump({'ticks': sorted(sent), 'commands': got, 'waited_s': end_of_graph_wait - (deadline - 60.0)}, fh)
+        json.dump({'ticks': sorted(sent), 'commands': got, 'waited_s': end_of_graph_wait - (deadline - 60.0),
+                   'ticks_before_ready': before}, fh)
     node.destroy_node()
     rclpy.try_shutdown()
 

@@ -257,8 +257,8 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
     cmd = [sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), '--wall']
     env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
     early = None
-    if drivers == 'before':  # 6 s: the nodes' start-up, then the loop
-        early = subprocess.Popen([*cmd, '--steps', str(2 * STEPS), '--start-now'], env=env,
+    if drivers == 'before':  # sensors from the start, STEPS of them counted once the loop is connected
+        early = subprocess.Popen([*cmd, '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP)], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         time.sleep(0.5)
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
@@ -269,8 +269,10 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
             assert driver.returncode == 0, driver.stderr
         else:
             assert early.wait(timeout=150) == 0, early.stderr.read()
-        cmds = json.loads(out.read_text())['commands']
+        result = json.loads(out.read_text())
+        cmds = result['commands']
         assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands'
+        assert drivers == 'after' or result['ticks_before_ready'] > 50  # the sensors ran before the loop
         assert proc.poll() is None, err.read_text()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
@@ -395,7 +397,13 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
                                    '--steps', '400', '--wall', '--wait-for', 'uwv_estimator,uwv_observer'],
                                   env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        time.sleep(3.0)  # the loop has odometry for about a second before the trajectory is up
+        # the loop runs with nothing to track (the controller says so at its first skip), for
+        # half a second more, then the trajectory starts
+        ctrl_log = tmp_path / 'uwv-controller.log'
+        end = time.monotonic() + 60
+        while 'no reference yet' not in ctrl_log.read_text() and time.monotonic() < end and driver.poll() is None:
+            time.sleep(0.05)
+        time.sleep(0.5)
         procs['uwv-trajectory'] = subprocess.Popen(_cmd('uwv-trajectory', *own['uwv-trajectory'], *wall),
                                                    env=ros_env, stdout=logs['uwv-trajectory'],
                                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
@@ -405,7 +413,7 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
         delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
         assert delays.max() < MAX_DELAY_MS / 5, f'a command {delays.max():.0f} ms after its step'
         # the case was the one meant: the loop ran while there was no reference
-        assert 'no reference yet' in (tmp_path / 'uwv-controller.log').read_text()
+        assert 'no reference yet' in ctrl_log.read_text()
     finally:
         for p in procs.values():
             if p.poll() is None:
