@@ -198,12 +198,16 @@ def parse_args(argv: list[str]) -> Options:
     else:
         raise UsageError(f"unknown scenario '{opts.scenario}'; "
                          'expected nominal, parametric, load_drop or a params file')
-    if opts.bag is None:
-        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
-        opts.bag = ROOT / 'bags' / f'{opts.scenario_name}_{label(opts.controller)}_{stamp}'
-    if opts.bag.exists():
-        raise UsageError(f'{opts.bag} exists already')
+    opts.bag = new_bag(opts.bag, f'{opts.scenario_name}_{label(opts.controller)}')
     return opts
+
+
+def new_bag(given: Path | None, name: str) -> Path:
+    """The bag folder to create: ``given``, or bags/<name>_<UTC time>; never one that exists."""
+    bag = given if given is not None else ROOT / 'bags' / f'{name}_{time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())}'
+    if bag.exists():
+        raise UsageError(f'{bag} exists already')
+    return bag
 
 
 def check_params_files(files: list[Path]) -> None:
@@ -259,8 +263,8 @@ class DomainLock:
         raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run')
 
 
-def _say(msg: str) -> None:
-    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+def _say(msg: str, prog: str = PROG) -> None:
+    print(f'{prog}: {msg}', file=sys.stderr, flush=True)
 
 
 def _why(rc: int) -> str:

@@ -45,7 +45,6 @@ from .launch import (
     NODES,
     PARAMS,
     RECORDER,
-    ROOT,
     STOP_GRACE,
     ShmClean,
     UsageError,
@@ -57,7 +56,9 @@ from .launch import (
     bag_counts,
     check_controller,
     check_params_files,
+    new_bag,
 )
+from .launch import _say as say
 
 EARLY = 'published before every reader was matched'  # uwv_ros.node.EARLY (that module imports rclpy)
 
@@ -145,11 +146,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
     if positional:
         opts.controller = positional[0]
     check_controller(opts.controller)
-    if opts.bag is None:
-        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
-        opts.bag = ROOT / 'bags' / f'vehicle_{label(opts.controller)}_{stamp}'
-    if opts.bag.exists():
-        raise UsageError(f'{opts.bag} exists already')
+    opts.bag = new_bag(opts.bag, f'vehicle_{label(opts.controller)}')
     return opts
 
 
@@ -180,7 +177,7 @@ def vehicle_bag_problems(bag: Path, logs: dict[str, list[str]]) -> list[str]:
 
 
 def _say(msg: str) -> None:
-    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+    say(msg, PROG)
 
 
 class VehicleSupervisor:
@@ -340,6 +337,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        from uwv_ros import dds
+
+        profile = dds.use_default_profile()  # for the nodes and the supervisor's own watcher
         env = dict(os.environ)
         given = env.get('ROS_DOMAIN_ID', '').strip()
         if not given:
@@ -351,10 +351,6 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         _say(str(exc))
         return 2
-    from uwv_ros import dds
-
-    profile = dds.use_default_profile(env)  # the nodes would apply it; the supervisor's watcher too
-    dds.use_default_profile()
     sup = VehicleSupervisor(opts, env)
     sup.logs.mkdir(parents=True, exist_ok=True)
     (sup.logs / 'run.json').write_text(json.dumps({

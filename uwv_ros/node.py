@@ -111,12 +111,7 @@ class TracedPublisher(GraphPublisher):
 
     def publish(self, msg) -> None:
         self.trace.append((time.monotonic_ns(), 'P', self.topic))
-        if self.feed:
-            _set_clocks(self.feed, clock_ns(msg))
-        if self.waiting:
-            self._note_early()
-        self.pub.publish(msg)
-        self.count += 1
+        super().publish(msg)
         self.trace.append((time.monotonic_ns(), 'p', self.topic))
 
 

@@ -144,6 +144,11 @@ class EstimatorNode(UwvNode):
                              f'no depth reading for {(ns - depth) * 1e-9:.3f} s')
         return None
 
+    def _drop_readings_before(self, ns: int) -> None:
+        for store in (self.depth, self.imu):
+            for old in [s for s in store if s < ns]:
+                del store[old]
+
     def _tick_of(self, stamp_ns: int, schedule) -> None:
         """A reading sampled at ``stamp_ns`` is published at step sample + delay: that step is due."""
         ns = (stamp_ns // self.period_ns + schedule.delay) * self.period_ns
@@ -162,10 +167,8 @@ class EstimatorNode(UwvNode):
         if self.wait_for_loop:  # start:=connected: no step before the loop is connected
             if not self.loop_connected():
                 self.ticks.clear()
-                for store in (self.depth, self.imu):  # keep the readings of the last 10 periods
-                    newest = max(store, default=0)
-                    for old in [s for s in store if s < newest - 10 * self.period_ns]:
-                        del store[old]
+                newest = max(max(self.imu, default=0), max(self.depth, default=0))
+                self._drop_readings_before(newest - 10 * self.period_ns)  # keep the last 10 periods
                 return
             self.wait_for_loop = False
             self.get_logger().info('the loop is connected: odometry from the next IMU reading')
@@ -185,9 +188,7 @@ class EstimatorNode(UwvNode):
                 self.depth.pop(r.stamp_ns, None)
             for r in imu:
                 self.imu.pop(r.stamp_ns, None)
-            for store in (self.depth, self.imu):  # readings older than the step can no longer be used
-                for old in [s for s in store if s < ns - 100 * self.period_ns]:
-                    del store[old]
+            self._drop_readings_before(ns - 100 * self.period_ns)  # too old to be used any more
             eta, nu = self.estimator.update(ns, depth, imu)
             self.last_ns = ns
             if self.mode == 'realtime':
