@@ -2,6 +2,7 @@
 
     python -m uwv_bringup.vehicle [CONTROLLER] [--clock wall|drivers] [--sensor-qos best_effort|reliable]
                                   [--scenario FILE] [--params FILE] [--bag DIR] [--ready-timeout S]
+                                  [--writer-depth N]
 
 The six nodes of README "On a vehicle" (estimator in realtime, trajectory, observer, controller,
 allocator, recorder), no simulator, against the vehicle's drivers. What it guarantees:
@@ -19,6 +20,12 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
   later).
 * A node that ends on its own stops the others (SIGINT, the bag is closed) and the script exits
   non-zero with the node's own error as its last line (2 for a configuration error, 1 otherwise).
+* Control never waits for the recorder: the nodes' publishers keep the last ``--writer-depth``
+  samples for each reader (``writer_depth:=N``, default WRITER_DEPTH: 10 s at 100 Hz), so a
+  recorder that hangs or falls that far behind loses the oldest messages (the bag check at the
+  end says so) instead of blocking the loop; and the recorder reads over UDP, not shared
+  memory (RECORDER_TRANSPORT). ``--writer-depth 0`` gives the simulator's backpressure (the
+  loop slows down for the recorder: a publish waits up to 5 s once 20,000 samples wait).
 * Ctrl-C or SIGTERM is the normal end: the sources of the loop stop first (estimator,
   trajectory), then the rest, the recorder last, so it has every message the nodes published;
   the bag is checked against the nodes' own counts. Exit 0 if complete, 1 (naming the topics)
@@ -38,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uwv_control.registry import label  # light: no numba, no numpy
+from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
 
 from .launch import (
     BASE_FILES,
@@ -69,6 +77,13 @@ MIDDLE = ('uwv_observer', 'uwv_controller', 'uwv_allocator')
 VEHICLE_NODES = (*SOURCES, *MIDDLE, RECORDER)
 LOOP = (*SOURCES, *MIDDLE)  # = uwv_ros.graph.LOOP (the recorder also reads the ground truth: no vehicle has it)
 DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
+WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behind (10 s at 100 Hz)
+# The recorder takes its data over UDP (loopback), not Fast DDS's shared memory. A writer whose
+# shared-memory segment is full of buffers a hung reader holds waits for one to come free: with
+# the recorder stopped (SIGSTOP) the loop's commands came up to 1010 ms late once, even with the
+# bounded history; over UDP a full socket buffer drops the datagram and the reliable writer
+# repairs it later, and every command stayed under 23 ms (test_a_hung_recorder_never_holds_the_loop_back).
+RECORDER_TRANSPORT = 'UDPv4'  # FASTDDS_BUILTIN_TRANSPORTS of the recorder's process
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
 
@@ -86,6 +101,10 @@ options:
                        vehicle's own sensors, gains
   --bag DIR            bag folder to create (default bags/vehicle_<controller>_<UTC time>)
   --ready-timeout S    say what is missing if the loop is not connected after S (default 10)
+  --writer-depth N     samples each publisher keeps for a reader that falls behind (default
+                       1000: 10 s at 100 Hz); a recorder further behind loses the oldest
+                       (the bag check says so), the loop never waits for it; 0: the loop
+                       waits for the recorder (complete bag, the simulator's rule)
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -100,6 +119,7 @@ class VehicleOptions:
     params: list[Path] = field(default_factory=list)
     bag: Path | None = None
     ready_timeout: float = 10.0
+    writer_depth: int = WRITER_DEPTH
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -112,7 +132,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             print(USAGE)
             raise SystemExit(0)
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
-                                               '--ready-timeout'):
+                                               '--ready-timeout', '--writer-depth'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -136,6 +156,10 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                     opts.params.append(Path(value).absolute())
             elif arg == '--bag':
                 opts.bag = Path(value).absolute()
+            elif arg == '--writer-depth':
+                if not re.fullmatch(r'\d+', value) or int(value) > WRITER_SAMPLES:
+                    raise UsageError(f'--writer-depth: expected an integer in [0, {WRITER_SAMPLES}], got {value!r}')
+                opts.writer_depth = int(value)
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -198,7 +222,7 @@ class VehicleSupervisor:
         for f in (*(PARAMS / n for n in BASE_FILES), o.scenario_file, *o.params):
             args += ['--params-file', str(f)]
         args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
-                 f'controller:={o.controller}']
+                 f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
         own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected'],
                'uwv_trajectory': ['-p', 'time_origin:=first', '-p', 'start:=connected'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
@@ -212,8 +236,9 @@ class VehicleSupervisor:
             if nice[name]:
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
             with open(self.logs / f'{name}.log', 'wb') as log:
+                env = self.env if name != RECORDER else dict(self.env, FASTDDS_BUILTIN_TRANSPORTS=RECORDER_TRANSPORT)
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
-                                                    stderr=subprocess.STDOUT, env=self.env, process_group=0)
+                                                    stderr=subprocess.STDOUT, env=env, process_group=0)
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
 
     def poll(self) -> list[str]:
@@ -355,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     sup.logs.mkdir(parents=True, exist_ok=True)
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
+        'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)

@@ -67,8 +67,21 @@ SENSOR_QOS = QoSProfile(
 )
 
 
-def qos_for(topic: str) -> QoSProfile:
-    return LATCHED_QOS if topic in ('/uwv/sim/status', READY_TOPIC) else DATA_QOS
+def bounded_qos(depth: int) -> QoSProfile:
+    """A data writer that never waits for its readers (the nodes' ``writer_depth:=N``): reliable,
+    KEEP_LAST ``depth``. A reader more than ``depth`` samples behind (a recorder that hangs)
+    loses the oldest instead of holding the writer back; on a vehicle control must not wait
+    for a recorder."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def qos_for(topic: str, writer_depth: int = 0) -> QoSProfile:
+    """The QoS of a graph topic; ``writer_depth`` > 0: a data publisher's bounded history
+    (:func:`bounded_qos`). History is not a request/offer policy, so every reader still matches."""
+    if topic in ('/uwv/sim/status', READY_TOPIC):
+        return LATCHED_QOS
+    return bounded_qos(writer_depth) if writer_depth > 0 else DATA_QOS
 
 
 def msg_class(type_name: str):

@@ -41,7 +41,7 @@ from uwv_dynamics.errors import ConfigError
 from uwv_wire.cdr import MessageError, clock_ns
 
 from . import dds, graph
-from .params import declare
+from .params import declare, declare_writer_depth
 
 EARLY = 'published before every reader was matched'  # the line of GraphPublisher.early counts at exit
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
@@ -127,6 +127,7 @@ class UwvNode(Node):
         self.rejected = 0  # input messages rejected by parse()
         self.with_recorder = declare(self, 'expect_recorder', Parameter.Type.BOOL,
                                      'wait for the recorder before starting (no lost messages)', True)
+        self.writer_depth = declare_writer_depth(self)
         self._graph_pubs: dict[str, GraphPublisher] = {}
         # developer aid: UWV_TRACE=DIR writes DIR/<node>.trace (monotonic ns, event, topic) for
         # every publish and every callback of the graph (benchmarks/trace_step.py reads them)
@@ -151,7 +152,7 @@ class UwvNode(Node):
     def graph_publisher(self, topic: str, skip: tuple[str, ...] = ()):
         """A publisher of the graph; ``skip`` names subscribers not to wait for at start."""
         type_name = graph.TOPICS[topic][0]
-        raw = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic))
+        raw = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic, self.writer_depth))
         self._skip[topic] = skip
         n = self._expected(topic)
         pub = GraphPublisher(topic, raw, n) if self.trace is None else TracedPublisher(topic, raw, n, self.trace)

@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.paramfile import nest
 
-from . import graph
+from . import dds, graph
 
 D, DA, S, SA, I, B = (
     Parameter.Type.DOUBLE,
@@ -182,6 +182,21 @@ def declare_sensor_qos(node: Node, mode: str | None = None):
         raise ConfigError('sensor_qos: best_effort needs mode:=realtime (lockstep waits for every reading, '
                           'and a best-effort reader may lose one)')
     return graph.SENSOR_QOS if value == 'best_effort' else None
+
+
+def declare_writer_depth(node: Node) -> int:
+    """The ``writer_depth`` parameter of every node: 0 (the default) for reliable KEEP_ALL
+    publishers, which a reader that falls behind slows down (the simulator's runs: the bag is
+    complete whatever the recorder's share of the CPU); N > 0 for KEEP_LAST N, whose publish
+    never waits, and a reader more than N samples behind loses the oldest (on a vehicle, where
+    control must not wait for the recorder: run_vehicle.sh)."""
+    value = declare(node, 'writer_depth', Parameter.Type.INTEGER,
+                    '0: publishers wait for slow readers (complete bags); N > 0: keep the last N samples '
+                    'for each reader, never wait', 0)
+    if not 0 <= value <= dds.WRITER_SAMPLES:  # the profile's history limit
+        raise ConfigError(f'writer_depth: expected 0 (keep every sample) or a depth in [1, {dds.WRITER_SAMPLES}], '
+                          f'got {value!r}')
+    return int(value)
 
 
 def declare_start(node: Node, what: str) -> bool:

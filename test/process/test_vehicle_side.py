@@ -198,6 +198,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
     ('uwv-estimator', ('-p', 'start:=connected'), 'start: connected needs mode:=realtime'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=soon'), 'start: expected now or connected'),
+    ('uwv-allocator', ('-p', 'writer_depth:=-1'), 'writer_depth: expected 0 (keep every sample) or a depth'),
+    ('uwv-controller', ('-p', 'writer_depth:=50000'), 'writer_depth: expected 0'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
     """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""
@@ -426,3 +428,63 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
                 p.wait(timeout=10)
         for fh in logs.values():
             fh.close()
+
+
+HUNG_S = 4.0  # [s] the recorder stopped (SIGSTOP) while the loop runs
+
+
+@pytest.mark.parametrize('history', ['bounded', 'keep_all'])
+def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
+    """The recorder hangs for HUNG_S (SIGSTOP: no reads, no acknowledgements) while the loop
+    runs on the drivers. ``bounded`` (run_vehicle.sh's rule, here --writer-depth 100: 1 s at
+    100 Hz): every command still goes out on time, and at Ctrl-C the bag check names what the
+    recorder lost (exit 1). ``keep_all`` (--writer-depth 0, the simulator's backpressure, with a
+    writer history of 100 samples so that it fills within the stop, as 20,000 would after
+    200 s): the loop's publishes wait for the recorder, and commands come seconds late; the case
+    the bounded history exists for."""
+    out = tmp_path / 'driver.json'
+    env = dict(ros_env)
+    depth = '100'
+    if history == 'keep_all':
+        from uwv_ros import dds
+
+        small = tmp_path / 'small_history.xml'
+        small.write_text(dds.profile_xml().replace(f'>{dds.WRITER_SAMPLES}<', '>100<'))
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(small)
+        depth = '0'
+    proc, bag, err = _start_vehicle(env, tmp_path, '--writer-depth', depth)
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--wall', '--steps', '800', '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _wait_for_text(err, 'connected after', proc, 60)
+        time.sleep(1.5)
+        recorder = _pids(bag)['uwv_recorder']
+        os.kill(recorder, signal.SIGSTOP)
+        stopped = time.monotonic()
+        try:
+            time.sleep(HUNG_S)
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        assert time.monotonic() - stopped < HUNG_S + 1.0
+        assert driver.wait(timeout=120) == 0, driver.stderr.read()
+        cmds = json.loads(out.read_text())['commands']
+        delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=60)
+        text = err.read_text()
+        if history == 'bounded':
+            assert len(cmds) >= 0.9 * 800, f'{len(cmds)} commands'
+            assert delays.max() < 200.0, f'a command {delays.max():.0f} ms late while the recorder hung'
+            assert code == 1, text
+            assert 'FAILED: the bag' in text and '/uwv/odom:' in text, text
+        else:
+            assert delays.max() > 1000.0, f'the loop did not wait for the recorder (max delay {delays.max():.0f} ms)'
+        assert all(not alive(pid) for pid in _pids(bag).values())
+    finally:
+        if driver is not None and driver.poll() is None:
+            driver.kill()
+            driver.wait(timeout=10)
+        _stop(proc, bag)

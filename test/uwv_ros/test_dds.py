@@ -35,3 +35,36 @@ def test_the_default_applies_only_when_no_profile_is_named():
     assert mine == {'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/vehicle/dds.xml'}  # the user's wins, untouched
     other = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
     assert dds.use_default_profile(other) is None and other == {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+
+
+def test_a_bounded_writer_history_keeps_the_last_n_and_leaves_the_latched_topics_alone():
+    """writer_depth:=N (uwv_ros.params.declare_writer_depth): the data publishers keep the last
+    N samples for each reader, reliable still; 0 is the simulator's KEEP_ALL backpressure. The
+    run-control topics stay latched whatever N."""
+    from rclpy.qos import HistoryPolicy, ReliabilityPolicy
+
+    from uwv_ros import graph
+
+    assert graph.qos_for('/uwv/odom') == graph.DATA_QOS and graph.DATA_QOS.history == HistoryPolicy.KEEP_ALL
+    bounded = graph.qos_for('/uwv/thrusters/cmd', 1000)
+    assert bounded.history == HistoryPolicy.KEEP_LAST and bounded.depth == 1000
+    assert bounded.reliability == ReliabilityPolicy.RELIABLE and bounded.durability == graph.DATA_QOS.durability
+    assert graph.qos_for(graph.READY_TOPIC, 1000) == graph.LATCHED_QOS
+    assert graph.qos_for('/uwv/sim/status', 5) == graph.LATCHED_QOS
+
+
+def test_run_vehicle_checks_its_writer_depth_and_passes_it_to_every_node(tmp_path):
+    import pytest
+
+    from uwv_bringup import vehicle
+    from uwv_bringup.launch import UsageError
+
+    opts = vehicle.parse_args(['abs', '--bag', str(tmp_path / 'b')])
+    assert opts.writer_depth == vehicle.WRITER_DEPTH == 1000
+    sup = vehicle.VehicleSupervisor(opts, {'ROS_DOMAIN_ID': '7'})
+    for name in vehicle.VEHICLE_NODES:
+        assert 'writer_depth:=1000' in sup.argv(name)
+    assert vehicle.parse_args(['--writer-depth', '0', '--bag', str(tmp_path / 'c')]).writer_depth == 0
+    for bad in ('-1', 'many', str(dds.WRITER_SAMPLES + 1)):
+        with pytest.raises(UsageError, match='--writer-depth: expected an integer'):
+            vehicle.parse_args(['--writer-depth', bad, '--bag', str(tmp_path / 'd')])
