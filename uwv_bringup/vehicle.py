@@ -2,7 +2,7 @@
 
     python -m uwv_bringup.vehicle [CONTROLLER] [--clock wall|drivers] [--sensor-qos best_effort|reliable]
                                   [--scenario FILE] [--params FILE] [--bag DIR] [--ready-timeout S]
-                                  [--writer-depth N]
+                                  [--writer-depth N] [--stall-timeout S]
 
 The six nodes of README "On a vehicle" (estimator in realtime, trajectory, observer, controller,
 allocator, recorder), no simulator, against the vehicle's drivers. What it guarantees:
@@ -18,6 +18,11 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
   ``--ready-timeout``, what is missing: which nodes wait, which driver topics have no
   publisher, whether anything takes ``/uwv/thrusters/cmd``. It keeps waiting (drivers may come
   later).
+* Once connected it watches the loop's topics (raw, best effort: nothing for a writer to wait
+  for). A topic silent for ``--stall-timeout`` while its inputs are live names its publisher
+  (``no /uwv/disturbance_estimate for 0.5 s: uwv_observer stopped publishing it, ...``; the
+  sensors' silence names the drivers), once, and its end says how long; a summary line at
+  the end. The run goes on (the drivers' failsafe is what stops the thrusters).
 * A node that ends on its own stops the others (SIGINT, the bag is closed) and the script exits
   non-zero with the node's own error as its last line (2 for a configuration error, 1 otherwise).
 * Control never waits for the recorder: the nodes' publishers keep the last ``--writer-depth``
@@ -84,6 +89,21 @@ WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behi
 # bounded history; over UDP a full socket buffer drops the datagram and the reliable writer
 # repairs it later, and every command stayed under 23 ms (test_a_hung_recorder_never_holds_the_loop_back).
 RECORDER_TRANSPORT = 'UDPv4'  # FASTDDS_BUILTIN_TRANSPORTS of the recorder's process
+CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
+STALL_TIMEOUT = 0.5  # [s] a topic of the loop silent this long (50 control periods) is reported
+# What the loop watch listens to: topic, who publishes it, the inputs (among these) it needs.
+# A silent topic whose inputs are live names its publisher; one whose input is silent too is
+# the input's consequence. (The observer and the controller go on without a fresh estimate or
+# reference, with the latest one: their silence is their own.)
+WATCHED: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ('/uwv/sensors/imu', 'the drivers', ()),
+    ('/uwv/sensors/depth', 'the drivers', ()),
+    ('/uwv/odom', 'uwv_estimator', ('/uwv/sensors/imu', '/uwv/sensors/depth')),
+    ('/uwv/reference', 'uwv_trajectory', ()),
+    ('/uwv/disturbance_estimate', 'uwv_observer', ('/uwv/odom',)),
+    ('/uwv/wrench_cmd', 'uwv_controller', ('/uwv/odom',)),
+    ('/uwv/thrusters/cmd', 'uwv_allocator', ('/uwv/wrench_cmd',)),
+)
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
 
@@ -105,6 +125,8 @@ options:
                        1000: 10 s at 100 Hz); a recorder further behind loses the oldest
                        (the bag check says so), the loop never waits for it; 0: the loop
                        waits for the recorder (complete bag, the simulator's rule)
+  --stall-timeout S    once connected, say which node stopped publishing if a topic of the
+                       loop is silent for S (default 0.5) while its inputs are not
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -120,6 +142,7 @@ class VehicleOptions:
     bag: Path | None = None
     ready_timeout: float = 10.0
     writer_depth: int = WRITER_DEPTH
+    stall_timeout: float = STALL_TIMEOUT
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -132,7 +155,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             print(USAGE)
             raise SystemExit(0)
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
-                                               '--ready-timeout', '--writer-depth'):
+                                               '--ready-timeout', '--writer-depth', '--stall-timeout'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -160,6 +183,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 if not re.fullmatch(r'\d+', value) or int(value) > WRITER_SAMPLES:
                     raise UsageError(f'--writer-depth: expected an integer in [0, {WRITER_SAMPLES}], got {value!r}')
                 opts.writer_depth = int(value)
+            elif arg == '--stall-timeout':
+                opts.stall_timeout = _seconds(arg, value)
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -204,6 +229,53 @@ def _say(msg: str) -> None:
     say(msg, PROG)
 
 
+class LoopWatch:
+    """Which node of the connected loop stopped publishing (no ROS here: the supervisor feeds
+    it the arrival times). ``heard(topic, t)`` for each message; ``check(t)`` returns the lines
+    to say: a topic silent for ``timeout`` whose inputs are live names its publisher; its
+    recovery says how long it was silent. ``summary()`` the episodes at the end."""
+
+    def __init__(self, timeout: float, now: float, watched=WATCHED) -> None:
+        self.timeout = timeout
+        self.watched = watched
+        self.last = {topic: now for topic, _who, _inputs in watched}  # silence counts from the connection
+        self.silent_since: dict[str, float] = {}  # topic -> start of its reported silence
+        self.episodes: dict[str, list[float]] = {}  # topic -> the length of each silence [s]
+
+    def heard(self, topic: str, t: float) -> None:
+        self.last[topic] = t
+
+    def check(self, t: float) -> list[str]:
+        out = []
+        quiet = {topic for topic, last in self.last.items() if t - last > self.timeout}
+        for topic, who, inputs in self.watched:
+            if topic in self.silent_since and topic not in quiet:
+                start = self.silent_since.pop(topic)
+                gap = self.last[topic] - start
+                self.episodes.setdefault(topic, []).append(gap)
+                out.append(f'{topic} again after {gap:.1f} s')
+            elif topic in quiet and topic not in self.silent_since and not quiet & set(inputs):
+                self.silent_since[topic] = self.last[topic]
+                since = t - self.last[topic]
+                if not inputs:
+                    why = f'{who} stopped sending it'
+                    if topic.startswith('/uwv/sensors/'):
+                        why += (' (without it the estimator publishes no state, so no command goes out: the '
+                                'thrusters\' driver must stop them)')
+                else:
+                    why = f'{who} stopped publishing it, with its inputs ({", ".join(inputs)}) live'
+                out.append(f'no {topic} for {since:.1f} s: {why}')
+        return out
+
+    def summary(self, t: float) -> str:
+        for topic in list(self.silent_since):
+            self.episodes.setdefault(topic, []).append(t - self.silent_since.pop(topic))
+        if not self.episodes:
+            return ''
+        return 'silences in the loop: ' + '; '.join(
+            f'{topic} {len(g)}x, longest {max(g):.1f} s' for topic, g in self.episodes.items())
+
+
 class VehicleSupervisor:
     def __init__(self, opts: VehicleOptions, env: dict[str, str]) -> None:
         self.opts = opts
@@ -213,6 +285,7 @@ class VehicleSupervisor:
         self.procs: dict[str, subprocess.Popen] = {}
         self.codes: dict[str, int] = {}
         self.interrupted = 0
+        self.watch: LoopWatch | None = None
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
 
     def argv(self, name: str) -> list[str]:
@@ -290,6 +363,7 @@ class VehicleSupervisor:
 
     def supervise(self) -> int:
         import rclpy
+        from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
@@ -297,6 +371,8 @@ class VehicleSupervisor:
 
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         watcher = rclpy.create_node('uwv_vehicle_supervisor')
+        executor = EventsExecutor()
+        executor.add_node(watcher)
         ready: set[str] = set()
         watcher.create_subscription(String, graph.READY_TOPIC, lambda m: ready.add(m.data.split(' ')[0]),
                                     graph.LATCHED_QOS)
@@ -317,16 +393,35 @@ class VehicleSupervisor:
                     return self.finished()
                 for name in self.poll():
                     return self.node_failed(name, self.codes[name])
-                rclpy.spin_once(watcher, timeout_sec=0.05)
+                end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
+                while (now := time.monotonic()) < end:
+                    executor.spin_once(timeout_sec=end - now)
                 if not connected and set(LOOP) <= ready:
                     connected = True
-                    _say(f'connected after {time.monotonic() - started:.1f} s: the loop runs; Ctrl-C ends the run')
-                elif not connected and time.monotonic() > next_report:
-                    _say(f'not connected after {time.monotonic() - started:.0f} s: {self.missing(watcher, ready)}')
+                    _say(f'connected after {now - started:.1f} s: the loop runs; Ctrl-C ends the run')
+                    self.watch = self.start_watch(watcher, graph, now)
+                elif not connected and now > next_report:
+                    _say(f'not connected after {now - started:.0f} s: {self.missing(watcher, ready)}')
                     next_report += max(self.opts.ready_timeout, 10.0)
+                elif connected:
+                    for line in self.watch.check(now):
+                        _say(line)
         finally:
+            executor.shutdown(timeout_sec=1.0)
             watcher.destroy_node()
             rclpy.try_shutdown()
+
+    def start_watch(self, watcher, graph, now: float) -> LoopWatch:
+        """Subscribe to the watched topics: raw (no deserialization) and best effort, so the
+        supervisor costs the loop nothing it could wait for."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        watch = LoopWatch(self.opts.stall_timeout, now)
+        qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+        for topic, _who, _inputs in WATCHED:
+            watcher.create_subscription(graph.msg_class(graph.TOPICS[topic][0]), topic,
+                                        lambda _m, t=topic: watch.heard(t, time.monotonic()), qos, raw=True)
+        return watch
 
     def node_failed(self, name: str, rc: int) -> int:
         time.sleep(0.3)  # a node that died often takes peers with it: name the first
@@ -343,6 +438,8 @@ class VehicleSupervisor:
 
     def finished(self) -> int:
         self.write_codes()
+        if self.watch is not None and (line := self.watch.summary(time.monotonic())):
+            _say(line)
         problems = vehicle_bag_problems(self.bag, {n: _log_lines(self.logs / f'{n}.log') for n in LOOP})
         written = bag_counts(self.bag) or {}
         print('bag: ' + json.dumps(written), file=sys.stderr, flush=True)

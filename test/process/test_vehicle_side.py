@@ -488,3 +488,87 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
             driver.kill()
             driver.wait(timeout=10)
         _stop(proc, bag)
+
+
+def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
+    """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s
+    (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
+    (SIGSTOP) for 1.5 s later is named as the observer, with its input live; each silence's end
+    is said, and at Ctrl-C a summary line; the run itself is unharmed (exit 0, bag complete)."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--stall-timeout', '0.3')
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--wall', '--steps', '800', '--gap', '150-250', '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _wait_for_text(err, 'connected after', proc, 60)
+        _wait_for_text(err, '/uwv/sensors/imu again after', proc, 30)
+        time.sleep(1.0)
+        observer = _pids(bag)['uwv_observer']
+        os.kill(observer, signal.SIGSTOP)
+        try:
+            time.sleep(1.5)
+        finally:
+            os.kill(observer, signal.SIGCONT)
+        _wait_for_text(err, '/uwv/disturbance_estimate again after', proc, 30)
+        assert driver.wait(timeout=120) == 0, driver.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=60)
+        text = err.read_text()
+        lines = [ln.removeprefix('run_vehicle: ') for ln in text.splitlines()]
+        # (the drivers end before the Ctrl-C: a second silence of the sensors, at the end)
+        imu = [i for i, ln in enumerate(lines) if ln.startswith('no /uwv/sensors/imu for')]
+        assert imu and 'the drivers stopped sending it' in lines[imu[0]], text
+        gap = float(re.search(r'/uwv/sensors/imu again after ([\d.]+) s', text).group(1))
+        assert 0.8 <= gap <= 1.4, text  # 100 ticks without a reading
+        obs = [i for i, ln in enumerate(lines) if ln.startswith('no /uwv/disturbance_estimate for')]
+        assert len(obs) == 1 and imu[0] < obs[0], text
+        assert 'uwv_observer stopped publishing it, with its inputs (/uwv/odom) live' in lines[obs[0]], text
+        gap = float(re.search(r'/uwv/disturbance_estimate again after ([\d.]+) s', text).group(1))
+        assert 1.2 <= gap <= 2.5, text
+        # the sensors' silence silenced the estimator too, but that is not the estimator's
+        assert 'uwv_estimator stopped' not in text, text
+        assert 'silences in the loop: ' in text, text
+        assert code == 0, text
+    finally:
+        if driver is not None and driver.poll() is None:
+            driver.kill()
+            driver.wait(timeout=10)
+        _stop(proc, bag)
+
+
+def test_the_loop_watch_names_the_first_silent_link_and_only_it():
+    """LoopWatch on made-up arrival times (100 Hz): a silence that starts upstream is reported
+    once, at its source; a topic silent while its inputs are live names its publisher; each
+    silence's end gives its length."""
+    from uwv_bringup.vehicle import WATCHED, LoopWatch
+
+    w = LoopWatch(0.3, now=0.0)
+    topics = [t for t, _w, _i in WATCHED]
+
+    def run(t0: float, t1: float, silent: set[str]) -> list[str]:
+        said = []
+        for k in range(int(round(t0 * 100)), int(round(t1 * 100))):
+            t = k / 100
+            for topic in topics:
+                if topic not in silent:
+                    w.heard(topic, t)
+            said += w.check(t)
+        return said
+
+    assert run(0.0, 1.0, set()) == []
+    # the IMU stops: the estimator, observer, controller and allocator go quiet with it
+    said = run(1.0, 2.0, set(topics) - {'/uwv/sensors/depth', '/uwv/reference'})
+    assert len(said) == 1 and said[0].startswith('no /uwv/sensors/imu for 0.3') and 'the drivers' in said[0], said
+    said = run(2.0, 3.0, set())
+    assert len(said) == 1 and said[0] == '/uwv/sensors/imu again after 1.0 s', said
+    # the controller stops (its input, the odometry, live): it and the allocator after it
+    said = run(3.0, 4.0, {'/uwv/wrench_cmd', '/uwv/thrusters/cmd'})
+    assert said == ['no /uwv/wrench_cmd for 0.3 s: uwv_controller stopped publishing it, with its inputs '
+                    '(/uwv/odom) live'], said
+    said = run(4.0, 4.5, set())
+    assert said == ['/uwv/wrench_cmd again after 1.0 s'], said
+    assert w.summary(5.0) == ('silences in the loop: /uwv/sensors/imu 1x, longest 1.0 s; '
+                              '/uwv/wrench_cmd 1x, longest 1.0 s')
