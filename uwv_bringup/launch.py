@@ -381,15 +381,17 @@ def preload() -> float:
     return time.monotonic() - t0
 
 
-def recorder_nice(composed: bool) -> int:
+def recorder_nice(composed: bool, default: int | None = None) -> int:
     """The recorder's nice level: 19 beside one process per node, where it must yield the two
     cores to the five processes of the critical path (measured: lockstep 3.2-3.4x real time at
     19 against 2.8-2.9x at 0); 0 composed, where the loop is one process and the recorder has the
     other core (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice
     recorder until its shared-memory port overflowed and the bags came out short (run_paper
     --jobs 3: 2 of 12 cases failed at 19, none at 0); composed, it is the bag writer's
-    (bag_pipe). ``UWV_RECORDER_NICE`` sets it."""
+    (bag_pipe). ``UWV_RECORDER_NICE`` sets it; ``default`` replaces both (run_vehicle's)."""
     given = os.environ.get('UWV_RECORDER_NICE', '').strip()
+    if not given and default is not None:
+        return default
     if not given:
         return 0 if composed else next(nice for name, _exe, _module, nice in NODES if name == RECORDER)
     if not re.fullmatch(r'\d+', given) or int(given) > 19:

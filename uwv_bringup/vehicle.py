@@ -70,6 +70,7 @@ from .launch import (
     check_controller,
     check_params_files,
     new_bag,
+    recorder_nice,
 )
 from .launch import _say as say
 
@@ -90,6 +91,12 @@ WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behi
 # repairs it later, and every command stayed under 23 ms (test_a_hung_recorder_never_holds_the_loop_back).
 RECORDER_TRANSPORT = 'UDPv4'  # FASTDDS_BUILTIN_TRANSPORTS of the recorder's process
 CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
+# The recorder's nice level on a vehicle: behind the loop, but not starved by whatever else the
+# vehicle's computer runs. The simulator's 19 (launch.NODES) gives it 1.5 % of a core beside
+# one busy process: with one CPU hog on this 2-core machine the loop connected only after
+# 35.6 s (the recorder importing; the nodes wait for its readers), against 4.4 s at 10, 2.5 s
+# at 5 and 1.7 s with no hog; at 10 every vehicle-side test passes beside one hog.
+RECORDER_NICE = 10
 STALL_TIMEOUT = 0.5  # [s] a topic of the loop silent this long (50 control periods) is reported
 # What the loop watch listens to: topic, who publishes it, the inputs (among these) it needs.
 # A silent topic whose inputs are live names its publisher; one whose input is silent too is
@@ -239,10 +246,13 @@ class LoopWatch:
         self.timeout = timeout
         self.watched = watched
         self.last = {topic: now for topic, _who, _inputs in watched}  # silence counts from the connection
+        self.live_since = dict(self.last)  # topic -> when it last came back after a silence
         self.silent_since: dict[str, float] = {}  # topic -> start of its reported silence
         self.episodes: dict[str, list[float]] = {}  # topic -> the length of each silence [s]
 
     def heard(self, topic: str, t: float) -> None:
+        if t - self.last[topic] > self.timeout:
+            self.live_since[topic] = t  # back after a silence: what it feeds gets time to follow
         self.last[topic] = t
 
     def check(self, t: float) -> list[str]:
@@ -254,7 +264,9 @@ class LoopWatch:
                 gap = self.last[topic] - start
                 self.episodes.setdefault(topic, []).append(gap)
                 out.append(f'{topic} again after {gap:.1f} s')
-            elif topic in quiet and topic not in self.silent_since and not quiet & set(inputs):
+            elif (topic in quiet and topic not in self.silent_since and not quiet & set(inputs)
+                  and all(t - self.live_since[i] > self.timeout for i in inputs)):
+                # silent, and its inputs live for a timeout at least: not a consequence of theirs
                 self.silent_since[topic] = self.last[topic]
                 since = t - self.last[topic]
                 if not inputs:
@@ -286,6 +298,7 @@ class VehicleSupervisor:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.watch: LoopWatch | None = None
+        self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
 
     def argv(self, name: str) -> list[str]:
@@ -303,7 +316,7 @@ class VehicleSupervisor:
 
     def start(self) -> None:
         self.logs.mkdir(parents=True, exist_ok=True)
-        nice = {n: v for n, _e, _m, v in NODES}
+        nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
         for name in VEHICLE_NODES:
             cmd = self.argv(name)
             if nice[name]:
@@ -470,6 +483,7 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
+        recorder_nice(False, RECORDER_NICE)
     except UsageError as exc:
         _say(str(exc))
         return 2
@@ -478,6 +492,7 @@ def main(argv: list[str] | None = None) -> int:
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
+        'recorder_nice': sup.recorder_nice,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)

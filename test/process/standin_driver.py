@@ -12,8 +12,12 @@ do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to OUT.json the tick
 and, for each command, its stamp, efforts and the wall delay from the tick that has that stamp.
 ``--t0 S``: the time of tick 0 [s] (a vehicle's clock does not start at 0).
 ``--wall``: no /clock; every reading is stamped with the ROS (system) time it was taken at,
-on no grid (the nodes then run with ``use_sim_time:=false``). A command's tick is then the
-step the estimator gives the IMU reading: its stamp rounded down to the period, plus one.
+by the device's own clock: a regular 100 Hz grid half a period off the nodes' grid (the nodes
+then run with ``use_sim_time:=false``). Each timer call sends every reading that is due, so a
+late call (a loaded machine) sends two, each with its own sample time, as a driver that reads
+a device's buffer does; stamping with the time of the call instead would put two readings in
+one control period and lose a step. A command's tick is then the step the estimator gives the
+IMU reading: its stamp rounded down to the period, plus one.
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
@@ -26,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -84,10 +89,24 @@ def main() -> None:
     while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1):
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()
+    Path(a.out + '.ticking').write_text('')  # for a test that acts once the drivers run
     k = 0
     before = 0  # --start-now: the ticks before the nodes were ready (not counted in --steps)
 
+    grid0 = (time.time_ns() // PERIOD_NS) * PERIOD_NS + PERIOD_NS // 2  # --wall: the device's sample instants
+    due = 0  # --wall: the device's samples sent so far
+
     def tick() -> None:
+        nonlocal due
+        if not a.wall:
+            reading(None)
+            return
+        now = time.time_ns()
+        while k < a.steps and grid0 + due * PERIOD_NS <= now:
+            reading(grid0 + due * PERIOD_NS)
+            due += 1
+
+    def reading(device_ns: int | None) -> None:
         nonlocal k, before
         if k >= a.steps:
             return
@@ -95,8 +114,8 @@ def main() -> None:
             before += 1
         else:
             k += 1
-        if a.wall:  # sampled now, the step is the estimator's (its stamp rounded down, plus one)
-            sample = time.time_ns()
+        if device_ns is not None:  # sampled then; the step is the estimator's (its stamp rounded down, plus one)
+            sample = device_ns
             t = (sample // PERIOD_NS + 1) * PERIOD_NS
         else:
             t = a.t0 * 1_000_000_000 + (k + before) * PERIOD_NS

@@ -460,7 +460,11 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
                                   env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         _wait_for_text(err, 'connected after', proc, 60)
-        time.sleep(1.5)
+        ticking = Path(f'{out}.ticking')
+        end = time.monotonic() + 60
+        while not ticking.exists() and time.monotonic() < end and driver.poll() is None:
+            time.sleep(0.05)
+        time.sleep(1.0)  # the loop runs on the drivers' readings, and the recorder has them
         recorder = _pids(bag)['uwv_recorder']
         os.kill(recorder, signal.SIGSTOP)
         stopped = time.monotonic()
@@ -477,7 +481,9 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
         text = err.read_text()
         if history == 'bounded':
             assert len(cmds) >= 0.9 * 800, f'{len(cmds)} commands'
-            assert delays.max() < 200.0, f'a command {delays.max():.0f} ms late while the recorder hung'
+            # (15-23 ms on a quiet machine, 242 ms once beside two CPU hogs; a publish that waits
+            # for the recorder, the keep_all case, is > 1 s late)
+            assert delays.max() < 500.0, f'a command {delays.max():.0f} ms late while the recorder hung'
             assert code == 1, text
             assert 'FAILED: the bag' in text and '/uwv/odom:' in text, text
         else:
@@ -562,8 +568,11 @@ def test_the_loop_watch_names_the_first_silent_link_and_only_it():
     # the IMU stops: the estimator, observer, controller and allocator go quiet with it
     said = run(1.0, 2.0, set(topics) - {'/uwv/sensors/depth', '/uwv/reference'})
     assert len(said) == 1 and said[0].startswith('no /uwv/sensors/imu for 0.3') and 'the drivers' in said[0], said
-    said = run(2.0, 3.0, set())
-    assert len(said) == 1 and said[0] == '/uwv/sensors/imu again after 1.0 s', said
+    # the IMU comes back; the estimator (and all after it) 0.2 s later, as after a real gap:
+    # not blamed, it only follows its input
+    said = run(2.0, 2.2, set(topics) - {'/uwv/sensors/imu', '/uwv/sensors/depth', '/uwv/reference'})
+    said += run(2.2, 3.0, set())
+    assert said == ['/uwv/sensors/imu again after 1.0 s'], said
     # the controller stops (its input, the odometry, live): it and the allocator after it
     said = run(3.0, 4.0, {'/uwv/wrench_cmd', '/uwv/thrusters/cmd'})
     assert said == ['no /uwv/wrench_cmd for 0.3 s: uwv_controller stopped publishing it, with its inputs '
