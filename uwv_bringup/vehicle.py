@@ -2,7 +2,7 @@
 
     python -m uwv_bringup.vehicle [CONTROLLER] [--clock wall|drivers] [--sensor-qos best_effort|reliable]
                                   [--scenario FILE] [--params FILE] [--bag DIR] [--ready-timeout S]
-                                  [--writer-depth N] [--stall-timeout S]
+                                  [--writer-depth N] [--stall-timeout S] [--start connected|enter|topic]
 
 The six nodes of README "On a vehicle" (estimator in realtime, trajectory, observer, controller,
 allocator, recorder), no simulator, against the vehicle's drivers. What it guarantees:
@@ -18,7 +18,11 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
   ``--ready-timeout``, what is missing: which nodes wait, which driver topics have no
   publisher, whether anything takes ``/uwv/thrusters/cmd``. It keeps waiting (drivers may come
   later).
-* Once connected it watches the loop's topics (raw, best effort: nothing for a writer to wait
+* ``--start``: the trajectory starts once the loop is connected (``connected``, the default),
+  or after that when Enter is pressed (``enter``: the supervisor publishes on ``/uwv/start``)
+  or when anything publishes on ``/uwv/start`` (``topic``: an operator's own tool). Until then
+  the loop runs (state, estimate) with nothing to track, so no command goes out.
+* Once the trajectory runs it watches the loop's topics (raw, best effort: nothing for a writer to wait
   for). A topic silent for ``--stall-timeout`` while its inputs are live names its publisher
   (``no /uwv/disturbance_estimate for 0.5 s: uwv_observer stopped publishing it, ...``; the
   sensors' silence names the drivers), once, and its end says how long; a summary line at
@@ -42,6 +46,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -134,6 +139,9 @@ options:
                        waits for the recorder (complete bag, the simulator's rule)
   --stall-timeout S    once connected, say which node stopped publishing if a topic of the
                        loop is silent for S (default 0.5) while its inputs are not
+  --start S            when the trajectory starts: connected (default: once the loop is
+                       connected), enter (then, when Enter is pressed on this terminal), topic
+                       (then, at a message on /uwv/start from any publisher)
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -150,6 +158,7 @@ class VehicleOptions:
     ready_timeout: float = 10.0
     writer_depth: int = WRITER_DEPTH
     stall_timeout: float = STALL_TIMEOUT
+    start: str = 'connected'
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -162,7 +171,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             print(USAGE)
             raise SystemExit(0)
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
-                                               '--ready-timeout', '--writer-depth', '--stall-timeout'):
+                                               '--ready-timeout', '--writer-depth', '--stall-timeout', '--start'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -190,6 +199,10 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 if not re.fullmatch(r'\d+', value) or int(value) > WRITER_SAMPLES:
                     raise UsageError(f'--writer-depth: expected an integer in [0, {WRITER_SAMPLES}], got {value!r}')
                 opts.writer_depth = int(value)
+            elif arg == '--start':
+                if value not in ('connected', 'enter', 'topic'):
+                    raise UsageError(f'--start: expected connected, enter or topic, got {value!r}')
+                opts.start = value
             elif arg == '--stall-timeout':
                 opts.stall_timeout = _seconds(arg, value)
             else:
@@ -298,6 +311,7 @@ class VehicleSupervisor:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.watch: LoopWatch | None = None
+        self.stdin_closed = False
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
 
@@ -310,7 +324,8 @@ class VehicleSupervisor:
         args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
                  f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
         own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected'],
-               'uwv_trajectory': ['-p', 'time_origin:=first', '-p', 'start:=connected'],
+               'uwv_trajectory': ['-p', 'time_origin:=first', '-p',
+                                  f'start:={"connected" if o.start == "connected" else "trigger"}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
         return args + own.get(name, [])
 
@@ -389,9 +404,14 @@ class VehicleSupervisor:
         ready: set[str] = set()
         watcher.create_subscription(String, graph.READY_TOPIC, lambda m: ready.add(m.data.split(' ')[0]),
                                     graph.LATCHED_QOS)
+        go: list[str] = []  # --start enter|topic: what started the trajectory
+        if self.opts.start != 'connected':
+            start_pub = watcher.create_publisher(String, graph.START_TOPIC, graph.START_QOS)
+            watcher.create_subscription(String, graph.START_TOPIC, lambda m: go.append(m.data), graph.START_QOS)
         started = time.monotonic()
         next_report = started + self.opts.ready_timeout
         connected = False
+        running = False  # the trajectory runs: the watch is on
         try:
             while True:
                 if self.interrupted and not connected:  # nothing ran: no bag to check
@@ -411,18 +431,46 @@ class VehicleSupervisor:
                     executor.spin_once(timeout_sec=end - now)
                 if not connected and set(LOOP) <= ready:
                     connected = True
-                    _say(f'connected after {now - started:.1f} s: the loop runs; Ctrl-C ends the run')
-                    self.watch = self.start_watch(watcher, graph, now)
+                    wait = {'connected': '', 'enter': '; press Enter to start the trajectory',
+                            'topic': f'; the trajectory starts at a message on {graph.START_TOPIC}'}[self.opts.start]
+                    _say(f'connected after {now - started:.1f} s: the loop runs{wait}; Ctrl-C ends the run')
+                    running = self.opts.start == 'connected'
+                    if running:
+                        self.watch = self.start_watch(watcher, graph, now)
                 elif not connected and now > next_report:
                     _say(f'not connected after {now - started:.0f} s: {self.missing(watcher, ready)}')
                     next_report += max(self.opts.ready_timeout, 10.0)
-                elif connected:
+                elif connected and not running:
+                    if self.opts.start == 'enter' and self.enter_pressed():
+                        if start_pub.get_subscription_count() < 2:  # the trajectory, and our own reader
+                            _say(f'the trajectory does not hear {graph.START_TOPIC} yet; press Enter again')
+                        else:
+                            start_pub.publish(String(data='Enter on run_vehicle'))
+                            go.append('Enter')
+                    if go:
+                        running = True
+                        _say(f'start ({go[0]}): the trajectory begins')
+                        self.watch = self.start_watch(watcher, graph, now)
+                elif running:
                     for line in self.watch.check(now):
                         _say(line)
         finally:
             executor.shutdown(timeout_sec=1.0)
             watcher.destroy_node()
             rclpy.try_shutdown()
+
+    def enter_pressed(self) -> bool:
+        """A line on stdin (--start enter), without waiting; a closed stdin is said once."""
+        if self.stdin_closed:
+            return False
+        readable, _w, _x = select.select([sys.stdin], [], [], 0)
+        if not readable:
+            return False
+        if sys.stdin.readline():
+            return True
+        self.stdin_closed = True
+        _say('stdin is closed: no Enter to wait for; anything publishing on /uwv/start starts the trajectory')
+        return False
 
     def start_watch(self, watcher, graph, now: float) -> LoopWatch:
         """Subscribe to the watched topics: raw (no deserialization) and best effort, so the
@@ -492,7 +540,7 @@ def main(argv: list[str] | None = None) -> int:
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
-        'recorder_nice': sup.recorder_nice,
+        'recorder_nice': sup.recorder_nice, 'start': opts.start,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)

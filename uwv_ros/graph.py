@@ -43,6 +43,11 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
                         (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
 }
 READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
+# std_msgs/String: an operator's go for a trajectory started with start:=trigger (not a graph
+# topic: no node waits for its publisher at start)
+START_TOPIC = '/uwv/start'
+START_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 
 # Reliable and KEEP_ALL: a sample stays in the writer until every reader has it, so a
 # recorder that falls behind (it runs at low CPU priority) slows the publishers instead of

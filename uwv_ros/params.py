@@ -199,16 +199,20 @@ def declare_writer_depth(node: Node) -> int:
     return int(value)
 
 
-def declare_start(node: Node, what: str) -> bool:
-    """The ``start`` parameter (now | connected) of the loop's sources: True for ``connected``,
-    where the node waits until every node of the loop has announced that its endpoints are
-    matched (UwvNode.loop_connected) before it publishes ``what``: on a vehicle, whose drivers
-    run already, the loop then begins connected, recorded and under control."""
-    value = declare(node, 'start', S, f'now | connected: publish {what} from the start, or once every node of '
-                    'the loop has announced that its endpoints are matched', 'now')
-    if value not in ('now', 'connected'):
-        raise ConfigError(f'start: expected now or connected, got {value!r}')
-    return value == 'connected'
+def declare_start(node: Node, what: str, trigger: bool = False) -> str:
+    """The ``start`` parameter of the loop's sources: ``now`` (the default); ``connected``, where
+    the node waits until every node of the loop has announced that its endpoints are matched
+    (UwvNode.loop_connected) before it publishes ``what``: on a vehicle, whose drivers run
+    already, the loop then begins connected, recorded and under control; with ``trigger`` (the
+    trajectory's), also ``trigger``: connected, and then a message on START_TOPIC (an operator's
+    go: run_vehicle.sh --start enter)."""
+    allowed = ('now', 'connected', 'trigger') if trigger else ('now', 'connected')
+    value = declare(node, 'start', S, f'{" | ".join(allowed)}: publish {what} from the start, once every node of '
+                    'the loop has announced that its endpoints are matched'
+                    + (', or then on a message on ' + graph.START_TOPIC if trigger else ''), 'now')
+    if value not in allowed:
+        raise ConfigError(f'start: expected {", ".join(allowed[:-1])} or {allowed[-1]}, got {value!r}')
+    return value
 
 
 def declare_controller(node: Node, description: str) -> str:

@@ -194,7 +194,9 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-recorder', ('-p', 'output:={bag}', '-p', 'sensor_qos:=fast'), 'sensor_qos: expected'),
     ('uwv-trajectory', ('-p', 'time_origin:=later'), 'time_origin: expected zero or first'),
     ('uwv-trajectory', ('-p', 'use_sim_time:=false'), 'time_origin: zero needs the simulator'),
-    ('uwv-trajectory', ('-p', 'time_origin:=first', '-p', 'start:=later'), 'start: expected now or connected'),
+    ('uwv-trajectory', ('-p', 'time_origin:=first', '-p', 'start:=later'), 'start: expected now, connected or trigger'),
+    ('uwv-trajectory', ('-p', 'start:=trigger'), 'start: trigger needs time_origin:=first'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=trigger'), "expected now or connected, got 'trigger'"),
     ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
     ('uwv-estimator', ('-p', 'start:=connected'), 'start: connected needs mode:=realtime'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=soon'), 'start: expected now or connected'),
@@ -230,11 +232,12 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
     raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
 
 
-def _start_vehicle(ros_env, tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path, Path]:
+def _start_vehicle(ros_env, tmp_path: Path, *args: str,
+                   stdin=subprocess.DEVNULL) -> tuple[subprocess.Popen, Path, Path]:
     bag, err = tmp_path / 'bag', tmp_path / 'run_vehicle.err'
     with open(err, 'w') as fh:
         proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(bag), *args], env=ros_env,
-                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=fh)
+                                stdin=stdin, stdout=subprocess.DEVNULL, stderr=fh, text=True)
     return proc, bag, err
 
 
@@ -581,3 +584,54 @@ def test_the_loop_watch_names_the_first_silent_link_and_only_it():
     assert said == ['/uwv/wrench_cmd again after 1.0 s'], said
     assert w.summary(5.0) == ('silences in the loop: /uwv/sensors/imu 1x, longest 1.0 s; '
                               '/uwv/wrench_cmd 1x, longest 1.0 s')
+
+
+def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_path):
+    """--start enter, the drivers running: once connected the loop runs (state, estimate) with
+    nothing to track, so no command goes out; Enter starts the trajectory at its t = 0, and the
+    commands follow; the bag check holds (exit 0)."""
+    out = tmp_path / 'driver.json'
+    driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                               '--wall', '--start-now', '--steps', '500', '--wait-for', ','.join(LOOP)],
+                              env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--start', 'enter', stdin=subprocess.PIPE)
+    try:
+        _wait_for_text(err, 'press Enter to start the trajectory', proc, 60)
+        time.sleep(1.0)  # the loop runs, with nothing to track
+        enter_ns = time.time_ns()
+        proc.stdin.write('\n')
+        proc.stdin.flush()
+        _wait_for_text(err, 'start (Enter): the trajectory begins', proc, 10)
+        assert driver.wait(timeout=120) == 0, driver.stderr.read()
+        cmds = json.loads(out.read_text())['commands']
+        assert len(cmds) >= 200, f'{len(cmds)} commands'
+        # every command is for a step after Enter (its stamp is the step's time; 2 steps of the
+        # trajectory's lead, 20 ms, are allowed)
+        first = min(c['stamp_ns'] for c in cmds)
+        assert first >= enter_ns - 20_000_000, (first - enter_ns) * 1e-6
+        assert first <= enter_ns + 500_000_000, (first - enter_ns) * 1e-6
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=60)
+        text = err.read_text()
+        assert code == 0, text
+        from rosbags.highlevel import AnyReader
+
+        from uwv_bringup.launch import bag_counts
+
+        counts = bag_counts(bag)
+        assert counts['/uwv/odom'] > counts['/uwv/thrusters/cmd'] + 50  # the state ran before the go
+        with AnyReader([bag]) as reader:
+            first_ref = next(cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference')
+        np.testing.assert_allclose(first_ref[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0],
+                                   atol=1e-12)
+        # the watch starts with the trajectory: no silence of the references or the commands
+        # before the go (the drivers' end, before the Ctrl-C, is a silence of the sensors)
+        assert 'no /uwv/reference' not in text and 'no /uwv/wrench_cmd' not in text, text
+        log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        assert "/uwv/start: 'Enter on run_vehicle'" in log, log
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait(timeout=10)
+        _stop(proc, bag)

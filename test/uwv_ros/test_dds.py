@@ -68,3 +68,20 @@ def test_run_vehicle_checks_its_writer_depth_and_passes_it_to_every_node(tmp_pat
     for bad in ('-1', 'many', str(dds.WRITER_SAMPLES + 1)):
         with pytest.raises(UsageError, match='--writer-depth: expected an integer'):
             vehicle.parse_args(['--writer-depth', bad, '--bag', str(tmp_path / 'd')])
+
+
+def test_run_vehicle_start_option_sets_the_trajectorys_start(tmp_path):
+    import pytest
+
+    from uwv_bringup import vehicle
+    from uwv_bringup.launch import UsageError
+
+    env = {'ROS_DOMAIN_ID': '7'}
+    for given, start in (('connected', 'start:=connected'), ('enter', 'start:=trigger'), ('topic', 'start:=trigger')):
+        opts = vehicle.parse_args(['--start', given, '--bag', str(tmp_path / given)])
+        argv = vehicle.VehicleSupervisor(opts, env).argv('uwv_trajectory')
+        assert start in argv and 'time_origin:=first' in argv
+        assert 'start:=connected' in vehicle.VehicleSupervisor(opts, env).argv('uwv_estimator')
+    assert vehicle.parse_args(['--bag', str(tmp_path / 'd')]).start == 'connected'
+    with pytest.raises(UsageError, match="--start: expected connected, enter or topic, got 'later'"):
+        vehicle.parse_args(['--start', 'later', '--bag', str(tmp_path / 'e')])

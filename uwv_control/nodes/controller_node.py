@@ -7,8 +7,9 @@ on ``/uwv/wrench_cmd`` and the earth-fixed output tau_eta on ``/uwv/controller/t
 turned back into d_hat with the nominal M_eta at the same measured state. If a later step's
 odometry is already waiting, a step missing an input goes ahead with the latest one known
 (realtime mode only ever needs this). Before the first reference (realtime, the trajectory not
-yet there) only the odometry of the last 0.1 s is kept: no backlog of stale steps, no burst of
-commands for them when the reference comes.
+yet there) only the odometry of the last 0.1 s is kept, and at the first reference the steps
+before its stamp are dropped (the trajectory starts there): no backlog of stale steps, no burst
+of commands for them when the reference comes.
 """
 
 from __future__ import annotations
@@ -69,6 +70,11 @@ class ControllerNode(UwvNode):
         if parsed is None:
             return
         ns, p, v, a = parsed
+        if self.latest_ref is None:  # the trajectory starts here: no reference will come for an older step
+            for old in [s for s in self.odom if s < ns]:
+                del self.odom[old]
+                self.dist.pop(old, None)
+                self.skipped += 1
         self.ref[ns] = (p, v, a)
         self.latest_ref = (p, v, a)
         self.process()

@@ -64,7 +64,7 @@ class EstimatorNode(UwvNode):
         if not (timeout > 0.0 and timeout < float('inf')):
             raise ConfigError(f'sensor_timeout: expected a number of seconds > 0, got {timeout!r}')
         self.timeout_ns = int(round(timeout * 1e9))
-        self.wait_for_loop = declare_start(self, 'the odometry')
+        self.wait_for_loop = declare_start(self, 'the odometry') == 'connected'
         if self.wait_for_loop and self.mode != 'realtime':
             raise ConfigError('start: connected needs mode:=realtime (in lockstep the simulator starts the loop)')
         self.newest = {'imu': None, 'depth': None}  # realtime: the newest sample time of each sensor

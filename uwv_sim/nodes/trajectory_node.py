@@ -17,7 +17,10 @@ start the node to start the run), which it logs.
 ``start`` (``now``, the default, or ``connected``, with ``time_origin:=first``): ``connected``
 publishes nothing until every node of the loop has announced that its endpoints are matched,
 so that on a vehicle the trajectory (the paper's opens with a 2 s hold) starts under control,
-not while the other nodes are still starting. ``scripts/run_vehicle.sh`` sets it.
+not while the other nodes are still starting. ``scripts/run_vehicle.sh`` sets it. ``trigger``:
+connected, and then the first message on ``/uwv/start`` (std_msgs/String, its text logged): an
+operator's go once the vehicle is in place (``run_vehicle.sh --start enter`` sends it when
+Enter is pressed). Until then the loop runs with nothing to track: no command goes out.
 """
 
 from __future__ import annotations
@@ -50,9 +53,15 @@ class TrajectoryNode(UwvNode):
         if origin not in ('zero', 'first'):
             raise ConfigError(f'time_origin: expected zero or first, got {origin!r}')
         self.origin_ns: int | None = 0 if origin == 'zero' else None
-        self.wait_for_loop = declare_start(self, 'the references')
+        start = declare_start(self, 'the references', trigger=True)
+        self.wait_for_loop = start != 'now'
+        self.triggered = start != 'trigger'
         if self.wait_for_loop and origin == 'zero':
-            raise ConfigError('start: connected needs time_origin:=first (the trajectory starts when the loop does)')
+            raise ConfigError(f'start: {start} needs time_origin:=first (the trajectory starts when the loop does)')
+        if not self.triggered:
+            from std_msgs.msg import String
+
+            self.create_subscription(String, graph.START_TOPIC, self.on_start, graph.START_QOS)
         self.last_ns = -1
         if self.get_parameter('use_sim_time').value:
             self.graph_subscription('/clock', self.on_clock, raw=True)
@@ -77,9 +86,15 @@ class TrajectoryNode(UwvNode):
         for ns in range(max(first, now - step), now + LEAD * step + 1, step):  # never a long-past step
             self.publish(ns)
 
+    def on_start(self, msg) -> None:
+        if not self.triggered:
+            self.triggered = True
+            self.get_logger().info(f'{graph.START_TOPIC}: {msg.data!r}; the trajectory starts at the next step'
+                                   + ('' if self.loop_connected() else ', once the loop is connected'))
+
     def publish(self, ns: int) -> None:
         if self.wait_for_loop:
-            if not self.loop_connected():
+            if not (self.triggered and self.loop_connected()):
                 return
             self.wait_for_loop = False
         self.last_ns = ns
