@@ -435,6 +435,8 @@ class VehicleSupervisor:
                             'topic': f'; the trajectory starts at a message on {graph.START_TOPIC}'}[self.opts.start]
                     _say(f'connected after {now - started:.1f} s: the loop runs{wait}; Ctrl-C ends the run')
                     running = self.opts.start == 'connected'
+                    while self.opts.start == 'enter' and self.enter_pressed():
+                        pass  # what was typed before the loop was connected is not a go
                     if running:
                         self.watch = self.start_watch(watcher, graph, now)
                 elif not connected and now > next_report:

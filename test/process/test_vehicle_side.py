@@ -597,8 +597,11 @@ def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_pa
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--start', 'enter', stdin=subprocess.PIPE)
     try:
+        proc.stdin.write('\n')  # typed before the loop is connected: not a go
+        proc.stdin.flush()
         _wait_for_text(err, 'press Enter to start the trajectory', proc, 60)
         time.sleep(1.0)  # the loop runs, with nothing to track
+        assert 'the trajectory begins' not in err.read_text()
         enter_ns = time.time_ns()
         proc.stdin.write('\n')
         proc.stdin.flush()
