@@ -97,10 +97,11 @@ WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behi
 RECORDER_TRANSPORT = 'UDPv4'  # FASTDDS_BUILTIN_TRANSPORTS of the recorder's process
 CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
 # The recorder's nice level on a vehicle: behind the loop, but not starved by whatever else the
-# vehicle's computer runs. The simulator's 19 (launch.NODES) gives it 1.5 % of a core beside
-# one busy process: with one CPU hog on this 2-core machine the loop connected only after
-# 35.6 s (the recorder importing; the nodes wait for its readers), against 4.4 s at 10, 2.5 s
-# at 5 and 1.7 s with no hog; at 10 every vehicle-side test passes beside one hog.
+# vehicle's computer runs. At the simulator's 19 (launch.NODES) a recorder beside busy
+# processes gets about 1.5 % of a core: with two CPU hogs on this 2-core machine the loop
+# connected only after 22-34 s (the recorder importing; the nodes wait for its readers),
+# against 4.3-5.4 s at 10 (one hog: 1.8-2.3 s either way; none: 1.4-1.6 s). At 10 every
+# vehicle-side test passes beside two hogs.
 RECORDER_NICE = 10
 STALL_TIMEOUT = 0.5  # [s] a topic of the loop silent this long (50 control periods) is reported
 # What the loop watch listens to: topic, who publishes it, the inputs (among these) it needs.

@@ -484,8 +484,8 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
         text = err.read_text()
         if history == 'bounded':
             assert len(cmds) >= 0.9 * 800, f'{len(cmds)} commands'
-            # (15-23 ms on a quiet machine, 242 ms once beside two CPU hogs; a publish that waits
-            # for the recorder, the keep_all case, is > 1 s late)
+            # (15-23 ms on a quiet machine, 242 ms once beside three busy processes; a publish
+            # that waits for the recorder, the keep_all case, is > 1 s late)
             assert delays.max() < 500.0, f'a command {delays.max():.0f} ms late while the recorder hung'
             assert code == 1, text
             assert 'FAILED: the bag' in text and '/uwv/odom:' in text, text
