@@ -638,3 +638,55 @@ def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_pa
             driver.kill()
             driver.wait(timeout=10)
         _stop(proc, bag)
+
+
+GO_SCRIPT = """
+import sys, time
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('operator_go')
+pub = node.create_publisher(String, '/uwv/start', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                                              durability=DurabilityPolicy.VOLATILE))
+end = time.monotonic() + 30
+while pub.get_subscription_count() < 2 and time.monotonic() < end:  # the trajectory and the supervisor
+    rclpy.spin_once(node, timeout_sec=0.05)
+pub.publish(String(data=sys.argv[1]))
+end = time.monotonic() + 0.5
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+sys.exit(0 if pub.get_subscription_count() >= 2 else 1)
+"""
+
+
+def test_run_vehicle_starts_the_trajectory_on_a_message_from_any_publisher(ros_env, tmp_path):
+    """--start topic: an operator's own tool (here a plain rclpy script) publishes the go on
+    /uwv/start; the trajectory starts then, and the supervisor says who gave it."""
+    out = tmp_path / 'driver.json'
+    env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
+    driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                               '--wall', '--start-now', '--steps', '400', '--wait-for', ','.join(LOOP)],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--start', 'topic')
+    try:
+        _wait_for_text(err, 'the trajectory starts at a message on /uwv/start', proc, 60)
+        time.sleep(0.5)
+        assert 'the trajectory begins' not in err.read_text()
+        go_ns = time.time_ns()
+        go = subprocess.run([sys.executable, '-c', GO_SCRIPT, 'joystick'], env=env, capture_output=True, text=True,
+                            timeout=60)
+        assert go.returncode == 0, go.stderr
+        _wait_for_text(err, 'start (joystick): the trajectory begins', proc, 10)
+        assert driver.wait(timeout=120) == 0, driver.stderr.read()
+        cmds = json.loads(out.read_text())['commands']
+        assert len(cmds) >= 100 and min(c['stamp_ns'] for c in cmds) >= go_ns - 20_000_000
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        assert "/uwv/start: 'joystick'" in log, log
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait(timeout=10)
+        _stop(proc, bag)
