@@ -241,10 +241,13 @@ def _start_vehicle(ros_env, tmp_path: Path, *args: str,
     return proc, bag, err
 
 
-def _stop(proc: subprocess.Popen, bag: Path) -> None:
-    if proc.poll() is None:
-        proc.kill()
-        proc.wait(timeout=10)
+def _stop(proc: subprocess.Popen, bag: Path, *others: subprocess.Popen | None) -> None:
+    """Kill the script, the nodes it started (by the PIDs it wrote) and ``others`` (the test's
+    own drivers), whatever is still running."""
+    for p in (proc, *others):
+        if p is not None and p.poll() is None:
+            p.kill()
+            p.wait(timeout=10)
     for pid in _pids(bag).values():
         if alive(pid):
             os.kill(pid, signal.SIGKILL)
@@ -303,10 +306,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         np.testing.assert_allclose(first[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0], atol=1e-12)
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
-        if early is not None and early.poll() is None:
-            early.kill()
-            early.wait(timeout=10)
-        _stop(proc, bag)
+        _stop(proc, bag, early)
 
 
 def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tmp_path):
@@ -493,10 +493,7 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
             assert delays.max() > 1000.0, f'the loop did not wait for the recorder (max delay {delays.max():.0f} ms)'
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
-        if driver is not None and driver.poll() is None:
-            driver.kill()
-            driver.wait(timeout=10)
-        _stop(proc, bag)
+        _stop(proc, bag, driver)
 
 
 def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
@@ -542,10 +539,7 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert 'silences in the loop: ' in text, text
         assert code == 0, text
     finally:
-        if driver is not None and driver.poll() is None:
-            driver.kill()
-            driver.wait(timeout=10)
-        _stop(proc, bag)
+        _stop(proc, bag, driver)
 
 
 def test_the_loop_watch_names_the_first_silent_link_and_only_it():
@@ -634,10 +628,7 @@ def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_pa
         log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
         assert "/uwv/start: 'Enter on run_vehicle'" in log, log
     finally:
-        if driver.poll() is None:
-            driver.kill()
-            driver.wait(timeout=10)
-        _stop(proc, bag)
+        _stop(proc, bag, driver)
 
 
 GO_SCRIPT = """
@@ -686,7 +677,4 @@ def test_run_vehicle_starts_the_trajectory_on_a_message_from_any_publisher(ros_e
         log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
         assert "/uwv/start: 'joystick'" in log, log
     finally:
-        if driver.poll() is None:
-            driver.kill()
-            driver.wait(timeout=10)
-        _stop(proc, bag)
+        _stop(proc, bag, driver)
