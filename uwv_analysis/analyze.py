@@ -72,11 +72,14 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
                  'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
     out.update(run.metrics(t1, t2))
     out['problems'] = list(run.problems)
-    if run.has('x_true', 'ref'):
-        ok = ~np.isnan(run.eta_d[:, 0])
+    # the holds, settling and largest error: of the true state, or on a vehicle of the estimate
+    out['state'] = run.state_source
+    eta = run.eta_state if run.has('ref') and (run.has_truth or run.has('y_meas')) else None
+    ok = ~np.isnan(run.eta_d[:, 0]) & ~np.isnan(eta[:, 0]) if eta is not None else None
+    if ok is not None and ok.any():
         t = run.t[ok]
         for name, i, scale, unit in DOFS:
-            e = run.eta_true[ok, i] - run.eta_d[ok, i]
+            e = eta[ok, i] - run.eta_d[ok, i]
             if i >= 3:
                 e = wrap_error(e)
             band = band_z if name == 'z' else math.radians(band_psi_deg)
@@ -101,7 +104,7 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
                     settle.append({'move_end_s': a, 'settling_s': ts})
             out[f'holds_{name}'] = holds
             out[f'settling_{name}'] = settle
-        out.update(hold_offsets(run))
+        out.update(hold_offsets(run, eta))
     if run.has('gains'):
         g = run.series['gains']
         last = g[~np.isnan(g[:, 0])]

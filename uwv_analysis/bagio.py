@@ -9,6 +9,13 @@ reported. The CDR bytes are parsed with :mod:`uwv_wire.cdr` (no ROS, no generic
 deserialisation), and each topic becomes an array with one row per step, aligned on the
 stamps of ``/uwv/ground_truth/odom``; rows with no message are NaN.
 
+A bag of a run without the simulator (``scripts/run_vehicle.sh`` on a vehicle's drivers) has
+no ground truth and no end-of-run record. Its steps are then the stamps of ``/uwv/odom`` (the
+estimated state, the control steps), and its time is counted from the first
+``/uwv/reference``: the trajectory's t = 0 (the vehicle's clock does not start at 0). The
+paper's metrics come from the estimated state in either case; the true-state and estimation
+error figures need the ground truth and are NaN.
+
 :func:`read_bag` never raises for a partial bag: :attr:`BagRun.problems` says what was
 missing or damaged (including an incomplete bag: per-step topics short of the run's steps,
 from the simulator's end-of-run record), and :meth:`BagRun.metrics` computes what the data
@@ -40,6 +47,10 @@ STATUS = '/uwv/sim/status'
 # per-step topic has one message per step too.
 SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrusters/state',
                    '/uwv/ground_truth/disturbance')
+# What only a simulator publishes (the true state and disturbance, the thrust produced): not
+# missing from the bag of a run on a vehicle's drivers.
+SIM_ONLY_TOPICS = ('/uwv/ground_truth/odom', '/uwv/ground_truth/disturbance', '/uwv/thrusters/state')
+VEHICLE_RUN = 'a run without uwv-sim'
 
 
 class BagError(UWVError, RuntimeError):
@@ -146,7 +157,8 @@ def _euler_columns(arr: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class BagRun:
-    """A recorded run aligned on the ground-truth stamps. Missing topics are absent."""
+    """A recorded run aligned on the ground-truth stamps (a simulator's bag) or on the
+    estimated state's (a vehicle's). Missing topics are absent."""
 
     path: Path
     t: np.ndarray
@@ -157,6 +169,23 @@ class BagRun:
     rejected: int = 0
     summary: dict | None = None  # the simulator's end-of-run record (/uwv/sim/status 'done')
     incomplete: dict[str, tuple[int, int]] = field(default_factory=dict)  # topic -> (in bag, expected)
+    origin_ns: int = 0  # the stamp of t = 0: the simulator's clock zero, or a vehicle run's first reference
+
+    @property
+    def has_truth(self) -> bool:
+        """A simulator's bag: the true state is recorded."""
+        return 'x_true' in self.series
+
+    @property
+    def state_source(self) -> str:
+        """Which state the holds, settling times and figures use: ``true`` where the bag has
+        it, else ``estimated`` (a run on a vehicle, where the estimate is all there is)."""
+        return 'true' if self.has_truth else 'estimated'
+
+    @property
+    def eta_state(self) -> np.ndarray:
+        """The true pose where recorded, else the estimated one (see :attr:`state_source`)."""
+        return self.eta_true if self.has_truth else self.eta_meas
 
     @property
     def name(self) -> str:
@@ -317,8 +346,11 @@ def read_bag(path: str | Path) -> BagRun:
         from .mcapio import summary_counts
 
         indexed = summary_counts(file)  # the file's own statistics, through the mcap library
-        if indexed is not None and indexed != counts:
-            diff = sorted(t for t in set(indexed) | set(counts) if indexed.get(t, 0) != counts.get(t, 0))
+        # (a channel with no message, such as the ground truth of a vehicle's run, is in the
+        # summary with 0 and not in what was read: that agrees)
+        diff = [] if indexed is None else sorted(
+            t for t in set(indexed) | set(counts) if indexed.get(t, 0) != counts.get(t, 0))
+        if diff:
             problems.append('the MCAP summary disagrees with the messages read: ' + ', '.join(
                 f'{t} {counts.get(t, 0)} read, {indexed.get(t, 0)} in the summary' for t in diff))
     if not counts and complete:
@@ -326,19 +358,31 @@ def read_bag(path: str | Path) -> BagRun:
     if rejected:
         problems.append(f'{rejected} message(s) rejected (non-finite or malformed)')
     incomplete = expected_shortfall(counts, summary)
-    if summary is None:
+    # a run without the simulator: nothing of the simulator's in the bag at all
+    vehicle = summary is None and not any(counts.get(t) for t in (*SIM_ONLY_TOPICS, STATUS))
+    if vehicle:
+        problems.append(VEHICLE_RUN + ' (no ground truth, no end-of-run record): the steps are '
+                        'those of /uwv/odom and t = 0 is the first /uwv/reference; the true-state '
+                        'and estimation-error figures need a simulator; message counts not checked '
+                        '(run_vehicle.sh checks them when it stops)')
+    elif summary is None:
         problems.append(f'no end-of-run record ({STATUS} "done"): the run did not finish, '
                         'or this bag is not from uwv-sim; '
                         'message counts not checked')
     elif incomplete:
         problems.append('incomplete bag: ' + ', '.join(f'{t} {n} of {m}' for t, (n, m) in incomplete.items()))
-    missing = [t for t in TOPICS if t not in raw]
+    missing = [t for t in TOPICS if t not in raw and not (vehicle and t in SIM_ONLY_TOPICS)]
     if missing:
         problems.append('missing topics: ' + ', '.join(missing))
-    if '/uwv/ground_truth/odom' not in raw:
-        raise BagError(f'{path}: no /uwv/ground_truth/odom messages, so no time base; '
-                       + ('; '.join(problems) if problems else 'nothing to analyse'))
-    grid = np.asarray(raw['/uwv/ground_truth/odom'][0], dtype=np.int64)
+    origin = 0
+    if '/uwv/ground_truth/odom' in raw:
+        grid = np.asarray(raw['/uwv/ground_truth/odom'][0], dtype=np.int64)
+    elif vehicle and '/uwv/odom' in raw:
+        grid = np.asarray(raw['/uwv/odom'][0], dtype=np.int64)
+        origin = int(raw['/uwv/reference'][0].min()) if '/uwv/reference' in raw else int(grid.min())
+    else:
+        raise BagError(f'{path}: no /uwv/ground_truth/odom (a simulator\'s run) or /uwv/odom (a vehicle\'s) '
+                       'messages, so no time base; ' + ('; '.join(problems) if problems else 'nothing to analyse'))
     grid = np.unique(grid)
     series: dict[str, np.ndarray] = {}
     for topic, (st_arr, arr) in raw.items():
@@ -354,8 +398,10 @@ def read_bag(path: str | Path) -> BagRun:
         ok = grid[idx] == st_arr
         out[idx[ok]] = arr[ok]
         series[TOPICS[topic][0]] = out
-    return BagRun(path=path, t=grid * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
-                  problems=problems, rejected=rejected, summary=summary, incomplete=incomplete)
+    t = grid * 1e-9 if origin == 0 else (grid - origin) * 1e-9  # (the simulator's bags: as they were)
+    return BagRun(path=path, t=t, series=series, counts=counts, info=_info_from(path, folder),
+                  problems=problems, rejected=rejected, summary=summary, incomplete=incomplete,
+                  origin_ns=origin)
 
 
 def _done_summary(raw: bytes) -> dict | None:
@@ -409,8 +455,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f'  INT_z    {m["int_z"]:.1f} N s      (t in [3, 50] s)')
     print(f'  INT_psi  {m["int_psi"]:.1f} N m s')
     print(f'  bag      {run.path}  ({sum(run.counts.values())} messages, {run.t.size} steps)')
+    if not run.has_truth:
+        print('  state    estimated (/uwv/odom; no ground truth in the bag); t = 0 at the first /uwv/reference')
     for p in run.problems:
-        print(f'  note: {p}')
+        if not p.startswith(VEHICLE_RUN):  # said by the line above
+            print(f'  note: {p}')
     return 0
 
 

@@ -45,13 +45,14 @@ def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
     fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     ref_drawn = False
     for run in sorted(runs, key=lambda r: ORDER.index(r.controller) if r.controller in ORDER else 9):
-        if not run.has('x_true', 'ref'):
+        if not (run.has('ref') and (run.has_truth or run.has('y_meas'))):
             continue
         t = run.t[::STRIDE]
         sl = slice(None, None, STRIDE)
         c = COLORS.get(run.controller, 'k')
-        lab = run.controller.upper()
-        eta, ref = run.eta_true[sl], run.eta_d[sl]
+        # the true state, or a vehicle run's estimate (all it knows)
+        lab = run.controller.upper() + ('' if run.has_truth else ' (estimated state)')
+        eta, ref = run.eta_state[sl], run.eta_d[sl]
         if not ref_drawn:
             ax[0, 0].plot(t, ref[:, 2], 'k--', lw=1.2, label='reference')
             ax[0, 1].plot(t, np.degrees(ref[:, 5]), 'k--', lw=1.2, label='reference')

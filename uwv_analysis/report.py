@@ -17,15 +17,17 @@ KEYS = ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi')
 SCENARIOS = tuple(PAPER)  # the paper's three experiments, in its order
 
 
-def hold_offsets(r) -> dict[str, float]:
+def hold_offsets(r, eta=None) -> dict[str, float]:
     """Mean depth error [m] in the first hold (t in [17, 32) s, 5 s after the step ends) and in
-    the final hold (t in [45, 60) s)."""
+    the final hold (t in [45, 60) s), of the true pose or of ``eta`` (a vehicle run's estimate)."""
     import numpy as np
 
+    eta = r.eta_true if eta is None else eta
     out = {}
     for key, (a, b) in (('hold_offset_z_m', (17.0, 32.0)), ('final_offset_z_m', (45.0, 60.0))):
         s = (r.t >= a) & (r.t < b)
-        e = r.eta_true[s, 2] - r.eta_d[s, 2]
+        e = eta[s, 2] - r.eta_d[s, 2]
+        e = e[np.isfinite(e)]
         out[key] = float(np.mean(e)) if e.size else float('nan')
     return out
 

@@ -324,7 +324,8 @@ class VehicleSupervisor:
             args += ['--params-file', str(f)]
         args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
                  f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
-        own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected'],
+        own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected',
+                                  '-p', 'prior:=none'],  # no state until the sensors are heard
                'uwv_trajectory': ['-p', 'time_origin:=first', '-p',
                                   f'start:={"connected" if o.start == "connected" else "trigger"}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
@@ -507,6 +508,11 @@ class VehicleSupervisor:
         problems = vehicle_bag_problems(self.bag, {n: _log_lines(self.logs / f'{n}.log') for n in LOOP})
         written = bag_counts(self.bag) or {}
         print('bag: ' + json.dumps(written), file=sys.stderr, flush=True)
+        if written.get('/uwv/odom'):  # the paper's metrics, from the estimated state (uwv-analyze for more)
+            from uwv_analysis.bagio import main as print_metrics
+
+            print_metrics([str(self.bag)])
+            sys.stdout.flush()
         if problems:
             _say(f'FAILED: the bag {self.bag} does not hold what was published: ' + '; '.join(problems))
             return 1

@@ -53,7 +53,7 @@ def _cmd(exe: str, *extra: str) -> list[str]:
 def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[int, int] = (0, 0),
          wall: bool = False) -> tuple[dict, Path, dict[str, int]]:
     bag = tmp_path / 'bag'
-    own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}'),
+    own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}', '-p', 'prior:=none'),
            'uwv-trajectory': ('-p', 'time_origin:=first'),
            'uwv-recorder': ('-p', f'output:={bag}', '-p', f'sensor_qos:={sensor_qos}')}
     procs: dict[str, subprocess.Popen] = {}
@@ -177,11 +177,10 @@ def test_the_vehicle_side_on_the_wall_clock_with_no_clock(ros_env, tmp_path):
 def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_path):
     """Why ``sensor_qos`` exists: DDS matches no reliable reader with a best-effort writer, so
     with the default the estimator hears nothing of such drivers. The /clock alone does not make
-    it publish a dead-reckoned state past the start-up grace, so the commands stop there, and its
-    log says why."""
+    it publish a state: with ``prior:=none`` (as on a vehicle) not one, so no command goes out,
+    and its log says why once the start-up grace has passed."""
     result, _bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='reliable')
-    ticks = [(c['stamp_ns'] - T0 * 10**9) // PERIOD for c in result['commands']]
-    assert all(k <= TIMEOUT_STEPS + 1 for k in ticks), ticks  # the start-up grace only, on the prior
+    assert result['commands'] == []  # (with prior:=scenario: the grace's 10 steps, on the prior)
     assert 'odometry stopped: no IMU reading in the' in (tmp_path / 'uwv-estimator.log').read_text()
     assert set(codes.values()) <= {0, 130}, codes
 
@@ -200,6 +199,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
     ('uwv-estimator', ('-p', 'start:=connected'), 'start: connected needs mode:=realtime'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=soon'), 'start: expected now or connected'),
+    ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'prior:=zero'), 'prior: expected scenario or none'),
+    ('uwv-estimator', ('-p', 'prior:=none'), 'prior: none needs mode:=realtime'),
     ('uwv-allocator', ('-p', 'writer_depth:=-1'), 'writer_depth: expected 0 (keep every sample) or a depth'),
     ('uwv-controller', ('-p', 'writer_depth:=50000'), 'writer_depth: expected 0'),
 ])
@@ -235,9 +236,9 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
 def _start_vehicle(ros_env, tmp_path: Path, *args: str,
                    stdin=subprocess.DEVNULL) -> tuple[subprocess.Popen, Path, Path]:
     bag, err = tmp_path / 'bag', tmp_path / 'run_vehicle.err'
-    with open(err, 'w') as fh:
+    with open(err, 'w') as fh, open(tmp_path / 'run_vehicle.out', 'w') as out:
         proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(bag), *args], env=ros_env,
-                                stdin=stdin, stdout=subprocess.DEVNULL, stderr=fh, text=True)
+                                stdin=stdin, stdout=out, stderr=fh, text=True)
     return proc, bag, err
 
 
@@ -303,7 +304,32 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
 
         with AnyReader([bag]) as reader:
             first = next(cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference')
+            # the state and the reference as rosbags deserialises them (not our parser)
+            z, z_ref = {}, {}
+            wanted = [c for c in reader.connections if c.topic in ('/uwv/odom', '/uwv/reference')]
+            for c, _t, raw in reader.messages(wanted):
+                msg = reader.deserialize(raw, c.msgtype)
+                ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                if c.topic == '/uwv/odom':
+                    z[ns] = msg.pose.pose.position.z
+                else:
+                    z_ref[ns] = msg.points[0].transforms[0].translation.z
         np.testing.assert_allclose(first[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0], atol=1e-12)
+        # prior:=none: no state before both sensors are heard, so every state is the drivers'
+        # 0.10 m (with the prior, the first two said 0 m, and the controller commanded on that)
+        assert all(abs(v - 0.10) < 0.005 for v in z.values()), sorted(z.items())[:3]
+        # uwv-analyze on the pool run's bag: the paper's metrics from the estimated state, t = 0
+        # at the first reference
+        out = subprocess.run([str(Path(sys.executable).parent / 'uwv-analyze'), str(bag), '--json'],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        row = json.loads(out.stdout)[0]
+        both = sorted(set(z) & set(z_ref))
+        assert row['state'] == 'estimated' and row['steps'] == len(z) and len(both) >= 0.9 * STEPS
+        direct = float(np.sqrt(np.mean([(z[k] - z_ref[k]) ** 2 for k in both])))
+        assert row['rmse_z_m'] == pytest.approx(direct, rel=1e-12)
+        said = (tmp_path / 'run_vehicle.out').read_text()  # the script's own summary at Ctrl-C
+        assert f'RMSE_z   {direct:.5f} m' in said and 'state    estimated' in said, said
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
         _stop(proc, bag, early)

@@ -200,3 +200,71 @@ def test_bag_without_end_of_run_record_says_counts_unchecked(tmp_path):
     run = read_bag(bag)
     assert run.summary is None and not run.incomplete
     assert any('no end-of-run record' in p for p in run.problems)
+
+
+def write_vehicle_bag(path, z, z_ref, tau_z, t0_ns: int, lead: int = 3):
+    """A bag as ``run_vehicle.sh`` records it on a vehicle's drivers: no simulator topics (the
+    channels exist, as the recorder opens them, but hold nothing), wall-clock stamps, the
+    trajectory's first reference at ``t0_ns`` and the first state ``lead`` steps later (the
+    estimator's first step with both sensors heard)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    w.set_custom_data('uwv.scenario', 'nominal')
+    w.set_custom_data('uwv.controller', 'abs')
+    w.open()
+    types = {'/uwv/odom': 'nav_msgs/msg/Odometry', '/uwv/reference': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+             '/uwv/controller/tau_eta': 'geometry_msgs/msg/WrenchStamped',
+             '/uwv/ground_truth/odom': 'nav_msgs/msg/Odometry', '/uwv/sim/status': 'std_msgs/msg/String',
+             '/uwv/ground_truth/disturbance': 'geometry_msgs/msg/WrenchStamped',
+             '/uwv/thrusters/state': 'sensor_msgs/msg/JointState'}
+    conns = {t: w.add_connection(t, ty, typestore=store) for t, ty in types.items()}
+    for k in range(z_ref.size):
+        ns = t0_ns + k * 10_000_000
+        w.write(conns['/uwv/reference'], ns, cdr.write_reference(ns, np.array([0, 0, z_ref[k], 0, 0, 0.0]),
+                                                                 np.zeros(6), np.zeros(6)))
+        if k >= lead:
+            w.write(conns['/uwv/odom'], ns, cdr.write_odometry(ns, np.array([0, 0, z[k], 0, 0, 0.0]), np.zeros(6)))
+            w.write(conns['/uwv/controller/tau_eta'], ns, cdr.write_wrench(ns, [0, 0, tau_z[k], 0, 0, 0.25],
+                                                                           'world_ned'))
+    w.close()
+    return path
+
+
+def test_a_vehicle_bag_is_analysed_on_its_estimated_state_from_the_first_reference(tmp_path, capsys):
+    """A pool run has no ground truth and a clock that does not start at 0: the steps are the
+    odometry's, t = 0 is the trajectory's first reference, and the paper's metrics come from
+    the estimated state (as the paper computed them), with the INT window [3, 50] s counted
+    from that t = 0. The numbers are checked against a direct computation on the arrays."""
+    rng = np.random.default_rng(7)
+    n, lead, t0 = 4000, 3, 1_765_800_123_450_000_000  # 40 s; a wall clock in ns
+    z_ref = 0.3 + 0.1 * np.sin(np.arange(n) * 0.01)
+    z = z_ref + rng.normal(0.0, 0.004, n)
+    tau = rng.normal(-10.0, 2.0, n)
+    run = read_bag(write_vehicle_bag(tmp_path / 'pool_run1', z, z_ref, tau, t0, lead))
+    assert run.origin_ns == t0 and not run.has_truth and run.state_source == 'estimated'
+    np.testing.assert_allclose(run.t, np.arange(lead, n) * 0.01, atol=1e-9)
+    m = run.metrics()
+    assert m['rmse_z_m'] == pytest.approx(np.sqrt(np.mean((z[lead:] - z_ref[lead:]) ** 2)), rel=1e-12)
+    k3 = 300  # t = 3 s, from the first reference; the window ends with the 40 s run
+    assert m['int_z'] == pytest.approx(np.sum(np.abs(tau[k3:])) * 0.01, rel=1e-9)
+    assert m['int_psi'] == pytest.approx(0.25 * 37.0, rel=1e-9)
+    assert math.isnan(m['rmse_z_true_m']) and math.isnan(m['est_rmse_z_n'])
+    # what it says: a run without the simulator, and nothing missing or disagreeing that a
+    # vehicle cannot have (the empty simulator channels agree with the file's summary)
+    text = '; '.join(run.problems)
+    assert 'a run without uwv-sim' in text and 'disagrees' not in text
+    missing = next(p for p in run.problems if p.startswith('missing topics'))  # this bag has three topics
+    assert '/uwv/wrench_cmd' in missing
+    assert not any(t in missing for t in ('/uwv/ground_truth/odom', '/uwv/ground_truth/disturbance',
+                                          '/uwv/thrusters/state'))
+    assert analyze_main([str(tmp_path / 'pool_run1'), '--json']) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row['state'] == 'estimated' and row['scenario'] == 'nominal' and row['controller'] == 'abs'
+    assert row['max_error_z_m'] == pytest.approx(np.max(np.abs(z[lead:] - z_ref[lead:])), rel=1e-12)
+
+
+def test_a_simulator_bag_keeps_its_own_clock_and_the_true_state(tmp_path):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.31), np.full(STEPS, 0.3), np.zeros(STEPS))
+    run = read_bag(bag)
+    assert run.has_truth and run.state_source == 'true' and run.origin_ns == 0
+    assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(59.99)

@@ -21,11 +21,20 @@ On a vehicle, the drivers publish the two sensor topics and the IMU stream is th
 
 Realtime only, ``sensor_timeout`` (s of sensor time, default 0.1): the estimator publishes the
 state of step t_k only while both sensors are alive: not while the newest IMU or depth reading
-is older than the timeout at t_k. From the first step, the sensors have the timeout's grace
-(their first readings come a step or two after the first /clock, and until then the state is
-the prior, as at lockstep's step 0). So a sensor that dies, or drivers the node cannot hear, stop the odometry and with
-it the controller's commands (the drivers' failsafe then stops the thrusters), instead of the
-loop going on with a dead-reckoned state. It logs each silence once, and the resumption.
+is older than the timeout at t_k. From the first step, the sensors have the timeout's grace:
+their first readings come a step or two after the first step. A sensor that dies, or drivers
+the node cannot hear, stop the odometry and with it the controller's commands (the drivers'
+failsafe then stops the thrusters), instead of the loop going on with a dead-reckoned state.
+It logs each silence once (at the start: once the grace has passed with a sensor unheard), and
+the resumption.
+
+``prior`` (``scenario``, the default, or ``none``, realtime only): the state of the steps
+before both sensors have been heard. ``scenario``: the scenario's initial state, the filter's
+prior, as at lockstep's step 0; in simulation that is where the vehicle starts. ``none``: no
+odometry until both sensors have been heard, so the first state is that of the first step
+with both readings. On a vehicle the prior is not where the vehicle is: a vehicle at 0.10 m
+was at 0 m for the first two steps, and the controller commanded on that; with no sensor
+heard at all, for the whole 0.1 s grace (``scripts/run_vehicle.sh`` sets ``none``).
 
 ``start`` (``now``, the default, or ``connected``, realtime only): with ``connected`` no step
 goes until every node of the loop has announced that its endpoints are matched, so on a
@@ -67,6 +76,14 @@ class EstimatorNode(UwvNode):
         self.wait_for_loop = declare_start(self, 'the odometry') == 'connected'
         if self.wait_for_loop and self.mode != 'realtime':
             raise ConfigError('start: connected needs mode:=realtime (in lockstep the simulator starts the loop)')
+        self.prior = declare(self, 'prior', Parameter.Type.STRING,
+                             'realtime: the state before both sensors are heard: scenario (the initial '
+                             'state) or none (no odometry until then: a vehicle)', 'scenario')
+        if self.prior not in ('scenario', 'none'):
+            raise ConfigError(f'prior: expected scenario or none, got {self.prior!r}')
+        if self.prior == 'none' and self.mode != 'realtime':
+            raise ConfigError('prior: none needs mode:=realtime (lockstep publishes step 0 on the prior, '
+                              'as the in-process runner does)')
         self.newest = {'imu': None, 'depth': None}  # realtime: the newest sample time of each sensor
         self.first_ns: int | None = None
         self.silent: str | None = None  # the sensor the odometry is stopped for, while it is
@@ -127,21 +144,25 @@ class EstimatorNode(UwvNode):
         if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:
             self.newest[sensor] = stamp_ns
 
-    def _stale(self, ns: int) -> tuple[str, str] | None:
-        """Realtime: (which sensor, why) step ``ns`` must not be published, or None."""
+    def _stale(self, ns: int) -> tuple[str, str | None] | None:
+        """Realtime: (which sensor, why) step ``ns`` must not be published, or None. ``why`` is
+        None while a sensor not yet heard is within the start-up grace (its first reading comes
+        a step or two after the first step): no state yet, and nothing wrong to say."""
         if self.first_ns is None:
             self.first_ns = ns
         imu, depth = self.newest['imu'], self.newest['depth']
+        if (imu is None or depth is None) and ns - self.first_ns <= self.timeout_ns:
+            # the start-up grace: on the prior (prior:=scenario), or no state yet (none)
+            return None if self.prior == 'scenario' else ('imu' if imu is None else 'depth', None)
         if imu is None:
-            if ns - self.first_ns <= self.timeout_ns:
-                return None  # the start-up grace: the first reading comes a step after the first /clock
-            return 'imu', (f'no IMU reading in the {(ns - self.first_ns) * 1e-9:.3f} s since the first /clock '
+            return 'imu', (f'no IMU reading in the {(ns - self.first_ns) * 1e-9:.3f} s since the first step '
                            '(are the drivers publishing, on a QoS this node matches? see sensor_qos)')
         if ns - imu > self.timeout_ns:
             return 'imu', f'no IMU reading for {(ns - imu) * 1e-9:.3f} s'
-        if ns - (depth if depth is not None else self.first_ns) > self.timeout_ns:
-            return 'depth', ('no depth reading yet' if depth is None else
-                             f'no depth reading for {(ns - depth) * 1e-9:.3f} s')
+        if depth is None:
+            return 'depth', 'no depth reading yet'
+        if ns - depth > self.timeout_ns:
+            return 'depth', f'no depth reading for {(ns - depth) * 1e-9:.3f} s'
         return None
 
     def _drop_readings_before(self, ns: int) -> None:
@@ -193,6 +214,8 @@ class EstimatorNode(UwvNode):
             self.last_ns = ns
             if self.mode == 'realtime':
                 stale = self._stale(ns)
+                if stale and stale[1] is None:  # prior:=none, a sensor not heard yet, within the grace
+                    continue
                 # one line when the odometry stops (with the first reason) and one when it resumes
                 if stale and self.silent is None:
                     self.get_logger().error(f'odometry stopped: {stale[1]} '
