@@ -12,7 +12,9 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
   one is one line on stderr and exit code 2. ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is LOCALHOST
   unless set (drivers on another computer: SUBNET).
 * Each node is a process of its own (a process group of its own: a terminal's Ctrl-C reaches
-  only this supervisor), logging to ``<bag>.logs/<node>.log``.
+  only this supervisor), logging to ``<bag>.logs/<node>.log``; with ``--composed`` the five
+  nodes of the loop share one process, ``uwv_composed`` (ROS 2 composition: one context, one
+  executor, the same node code), and the recorder keeps a process of its own.
 * It says when the loop is connected (the five nodes of the loop have announced on
   ``/uwv/ready`` that their endpoints are matched), and, if that has not happened after
   ``--ready-timeout``, what is missing: which nodes wait, which driver topics have no
@@ -60,6 +62,7 @@ from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module 
 from .launch import (
     BASE_FILES,
     CODE_CONFIG,
+    COMPOSED,
     NODES,
     PARAMS,
     RECORDER,
@@ -143,6 +146,9 @@ options:
   --start S            when the trajectory starts: connected (default: once the loop is
                        connected), enter (then, when Enter is pressed on this terminal), topic
                        (then, at a message on /uwv/start from any publisher)
+  --composed           run the five nodes of the loop in one process (ROS 2 composition:
+                       less latency and CPU on a small vehicle computer); the recorder stays
+                       a process of its own. The default is one process per node
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -160,6 +166,7 @@ class VehicleOptions:
     writer_depth: int = WRITER_DEPTH
     stall_timeout: float = STALL_TIMEOUT
     start: str = 'connected'
+    composed: bool = False
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -171,6 +178,10 @@ def parse_args(argv: list[str]) -> VehicleOptions:
         if arg in ('-h', '--help'):
             print(USAGE)
             raise SystemExit(0)
+        if arg == '--composed':
+            opts.composed = True
+            i += 1
+            continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
                                                '--ready-timeout', '--writer-depth', '--stall-timeout', '--start'):
             raise UsageError(f'unknown option {arg} (see --help)')
@@ -309,6 +320,9 @@ class VehicleSupervisor:
         self.bag = opts.bag
         self.logs = Path(str(opts.bag) + '.logs')
         self.procs: dict[str, subprocess.Popen] = {}
+        # process name -> the nodes it runs: each node its own, or with --composed the loop's five in one
+        self.members: dict[str, tuple[str, ...]] = (
+            {COMPOSED: LOOP, RECORDER: (RECORDER,)} if opts.composed else {n: (n,) for n in VEHICLE_NODES})
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.watch: LoopWatch | None = None
@@ -316,27 +330,51 @@ class VehicleSupervisor:
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
 
-    def argv(self, name: str) -> list[str]:
+    def ros_args(self) -> list[str]:
+        """Every node's arguments: the params files, the clock, the controller, the writer depth."""
         o = self.opts
-        exe = {n: e for n, e, _m, _nice in NODES}[name]
-        args = [str(Path(sys.executable).parent / exe), '--ros-args']
+        args = ['--ros-args']
         for f in (*(PARAMS / n for n in BASE_FILES), o.scenario_file, *o.params):
             args += ['--params-file', str(f)]
-        args += ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
-                 f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
+        return args + ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
+                       f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
+
+    def node_args(self, name: str) -> list[str]:
+        """A node's own arguments, after the common ones."""
+        o = self.opts
         own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected',
                                   '-p', 'prior:=none'],  # no state until the sensors are heard
                'uwv_trajectory': ['-p', 'time_origin:=first', '-p',
                                   f'start:={"connected" if o.start == "connected" else "trigger"}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
-        return args + own.get(name, [])
+        return own.get(name, [])
+
+    def argv(self, proc: str) -> list[str]:
+        """The command of a process: a node's console script, or the composed loop."""
+        members = self.members[proc]
+        if proc != COMPOSED:
+            exe = {n: e for n, e, _m, _nice in NODES}[proc]
+            return [str(Path(sys.executable).parent / exe), *self.ros_args(), *self.node_args(proc)]
+        modules = {n: m for n, _e, m, _nice in NODES}
+        own = {n: ['--ros-args', *self.node_args(n)] for n in members if self.node_args(n)}
+        return [sys.executable, '-m', 'uwv_bringup.composed', ','.join(modules[n] for n in members),
+                json.dumps(own), *self.ros_args()]
+
+    def proc_of(self, node: str) -> str:
+        return next(p for p, members in self.members.items() if node in members)
+
+    def node_logs(self) -> dict[str, list[str]]:
+        """Each node of the loop -> the lines of its process's log (a composed log holds all five;
+        each node's lines start with its name)."""
+        lines = {p: _log_lines(self.logs / f'{p}.log') for p in self.members}
+        return {n: lines[self.proc_of(n)] for n in LOOP}
 
     def start(self) -> None:
         self.logs.mkdir(parents=True, exist_ok=True)
         nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
-        for name in VEHICLE_NODES:
+        for name in self.members:
             cmd = self.argv(name)
-            if nice[name]:
+            if nice.get(name):
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
             with open(self.logs / f'{name}.log', 'wb') as log:
                 env = self.env if name != RECORDER else dict(self.env, FASTDDS_BUILTIN_TRANSPORTS=RECORDER_TRANSPORT)
@@ -367,8 +405,10 @@ class VehicleSupervisor:
         self.poll()
 
     def stop_in_order(self) -> None:
-        self.stop(SOURCES)
-        self.stop(MIDDLE)
+        """The sources of the loop, then the rest of it (composed: the loop's process, whose
+        nodes stop together), then after DRAIN the recorder."""
+        self.stop(tuple(dict.fromkeys(self.proc_of(n) for n in SOURCES)))
+        self.stop(tuple(dict.fromkeys(self.proc_of(n) for n in MIDDLE)))
         time.sleep(DRAIN)
         self.stop((RECORDER,))
 
@@ -496,7 +536,7 @@ class VehicleSupervisor:
         self.stop_in_order()
         self.write_codes()
         _say(f'FAILED: {what}; bag up to that point in {self.bag}')
-        last = _error_line(name, _log_lines(self.logs / f'{name}.log'))
+        last = _error_line(self.members.get(name, name), _log_lines(self.logs / f'{name}.log'))
         if last:
             print(last, file=sys.stderr, flush=True)
         return CODE_CONFIG if rc == CODE_CONFIG else 1
@@ -505,7 +545,7 @@ class VehicleSupervisor:
         self.write_codes()
         if self.watch is not None and (line := self.watch.summary(time.monotonic())):
             _say(line)
-        problems = vehicle_bag_problems(self.bag, {n: _log_lines(self.logs / f'{n}.log') for n in LOOP})
+        problems = vehicle_bag_problems(self.bag, self.node_logs())
         written = bag_counts(self.bag) or {}
         print('bag: ' + json.dumps(written), file=sys.stderr, flush=True)
         if written.get('/uwv/odom'):  # the paper's metrics, from the estimated state (uwv-analyze for more)
@@ -549,12 +589,13 @@ def main(argv: list[str] | None = None) -> int:
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
-        'recorder_nice': sup.recorder_nice, 'start': opts.start,
+        'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)
     _say(f'{opts.controller}, clock {opts.clock}, sensors {opts.sensor_qos}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]} '
-         f'({env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), bag {opts.bag}')
+         f'({env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), {"composed" if opts.composed else "one process per node"}, '
+         f'bag {opts.bag}')
     try:
         sup.start()
         code = sup.supervise()

@@ -254,14 +254,15 @@ def _stop(proc: subprocess.Popen, bag: Path, *others: subprocess.Popen | None) -
             os.kill(pid, signal.SIGKILL)
 
 
-@pytest.mark.parametrize('drivers', ['after', 'before'])
-def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path, drivers):
+@pytest.mark.parametrize('drivers, composed', [('after', False), ('before', False), ('after', True)])
+def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path, drivers, composed):
     """The script starts the six nodes, says when the loop is connected, and on Ctrl-C stops
     the loop before the recorder: exit 0, a closed bag holding every message the nodes
     published once the recorder was matched, every node gone. The drivers start once the loop
     is connected (``after``), or run already when the script starts (``before``, as on a
     vehicle: the loop then runs from the first moment it can, and what went out before the
-    recorder was matched is allowed for)."""
+    recorder was matched is allowed for). ``composed``: the five nodes of the loop in one
+    process (``--composed``), the recorder in its own; the same guarantees."""
     out = tmp_path / 'driver.json'
     cmd = [sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), '--wall']
     env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
@@ -270,7 +271,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         early = subprocess.Popen([*cmd, '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP)], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         time.sleep(0.5)
-    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, *(('--composed',) if composed else ()))
     try:
         if early is None:
             driver = subprocess.run([*cmd, '--steps', str(STEPS), '--wait-for', ','.join(LOOP)], env=env,
@@ -296,9 +297,11 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         # the estimator and the trajectory (start:=connected) began once the loop was connected:
         # no node published anything before its readers were matched, so the bag has the run
         # from its first step, whenever the drivers started; the first reference is the trajectory's t = 0
+        assert set(_pids(bag)) == ({'uwv_composed', 'uwv_recorder'} if composed else {*LOOP, 'uwv_recorder'})
         for name in ('uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator'):
-            log = (Path(f'{bag}.logs') / f'{name}.log').read_text()
+            log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else name}.log').read_text()
             assert 'published before every reader' not in log, log
+            assert f'{name}: published {{' in log, log  # its own count, which the bag check read
         assert counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
         from rosbags.highlevel import AnyReader
 
@@ -335,18 +338,21 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         _stop(proc, bag, early)
 
 
-def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tmp_path):
+@pytest.mark.parametrize('composed', [False, True])
+def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tmp_path, composed):
     """No drivers: after --ready-timeout it names what the loop waits for, and keeps waiting; a
-    node killed then ends the run: exit 1 naming it, the other nodes stopped."""
-    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--ready-timeout', '1.5')
+    node killed (composed: the loop's process) then ends the run: exit 1 naming it, the other
+    nodes stopped."""
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--ready-timeout', '1.5', *(('--composed',) if composed else ()))
+    victim = 'uwv_composed' if composed else 'uwv_controller'
     try:
         text = _wait_for_text(err, 'not connected after', proc, 60)
         assert 'no publisher of /uwv/sensors/imu, /uwv/sensors/depth' in text, text
         assert 'uwv_estimator' in text and 'takes /uwv/thrusters/cmd' in text, text
         assert proc.poll() is None  # it waits on
-        os.kill(_pids(bag)['uwv_controller'], signal.SIGKILL)
+        os.kill(_pids(bag)[victim], signal.SIGKILL)
         assert proc.wait(timeout=30) == 1, err.read_text()
-        assert 'FAILED: uwv_controller died (killed by signal 9)' in err.read_text()
+        assert f'FAILED: {victim} died (killed by signal 9)' in err.read_text()
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
         _stop(proc, bag)
