@@ -107,19 +107,25 @@ def random_state(rng):
 # -- the plant step --------------------------------------------------------------------------
 
 
-def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load):
+def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load, ext=None, eff=None):
+    """The plant over n_sub RK4 steps; ``ext`` an earth-fixed [F, M] acting at the origin (body
+    wrench [R^T F, R^T M]), ``eff`` the thrusters' efficiencies (delivered thrust eff * f)."""
     w, z_touch, width = load
+    eff = np.ones(len(f)) if eff is None else eff
+    ext = np.zeros(6) if ext is None else ext
     s = np.where(np.abs(f_cmd) < c.dead_band, 0.0, np.clip(f_cmd, c.force_min, c.force_max))
 
     def rhs(x, tau):
         eta, nu = x[:6], x[6:]
         F = w * (1 - min(max((eta[2] - z_touch) / width + 0.5, 0.0), 1.0)) if w else 0.0
         tau = tau + rot_zyx(*eta[3:]).T @ np.array([0, 0, F]) @ np.eye(3, 6) if w else tau
+        R = rot_zyx(*eta[3:])
+        tau = tau + np.concatenate([R.T @ ext[:3], R.T @ ext[3:]])
         nu_dot = np.linalg.solve(v.mass_matrix(), tau - m2c(v.mass_matrix(), nu) @ nu - dmat(nu, v) @ nu - gvec(eta, v))
         return np.concatenate([jac(eta) @ nu, nu_dot])
 
     for _ in range(n_sub):
-        tau = Bm @ f
+        tau = Bm @ (eff * f)
         k1 = rhs(x, tau)
         k2 = rhs(x + 0.5 * h * k1, tau)
         k3 = rhs(x + 0.5 * h * k2, tau)
@@ -130,8 +136,8 @@ def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load):
     return x, f
 
 
-@pytest.mark.parametrize('with_load', [False, True])
-def test_plant_step_matches_reference(vehicle, thrusters, rng, with_load):
+@pytest.mark.parametrize('with_load, with_events', [(False, False), (True, False), (False, True)])
+def test_plant_step_matches_reference(vehicle, thrusters, rng, with_load, with_events):
     from dataclasses import replace
 
     c = replace(thrusters, time_constant=0.05) if thrusters.time_constant == 0 else thrusters
@@ -148,8 +154,11 @@ def test_plant_step_matches_reference(vehicle, thrusters, rng, with_load):
         identity = np.concatenate([np.ones(c.count), np.zeros(c.count), [0.0]])  # the ideal thrust curve
         thr = ThrusterArrays(np.ascontiguousarray(c.matrix), c.force_min, c.force_max, float(c.dead_band),
                              float(c.time_constant), identity)
-        plant_advance(x, f, cmd, 10, 0.001, vehicle.packed, thr, load, np.zeros(5))
-        xr, fr = plant_reference(x0, f0, cmd, 10, 0.001, vehicle, c.matrix, c, load)
+        # a scheduled external wrench and a thruster fault (a scenario's events), or none
+        ext = rng.normal(0.0, 10.0, 6) if with_events else np.zeros(6)
+        eff = rng.uniform(0.0, 1.0, c.count) if with_events else np.ones(c.count)
+        plant_advance(x, f, cmd, 10, 0.001, vehicle.packed, thr, load, np.zeros(5), ext, eff)
+        xr, fr = plant_reference(x0, f0, cmd, 10, 0.001, vehicle, c.matrix, c, load, ext, eff)
         np.testing.assert_allclose(x, xr, rtol=1e-9, atol=1e-11)
         np.testing.assert_allclose(f, fr, rtol=1e-12, atol=1e-12)
 

@@ -69,6 +69,14 @@ SCHEMA: dict[str, tuple[Parameter.Type, str]] = {
     'load.line_length': (D, 'line length from the vehicle to the block [m]'),
     'load.floor_depth': (D, 'depth of the pool floor [m]'),
     'load.contact_width': (D, 'depth band over which the block settles on the floor [m]'),
+    'events.wrench.start': (DA, 'scheduled external wrenches: start of each [s]'),
+    'events.wrench.end': (DA, 'scheduled external wrenches: end of each [s]'),
+    'events.wrench.value': (DA, 'scheduled external wrenches: Fx Fy Fz [N] Mx My Mz [N m], earth-fixed, '
+                                'six per event'),
+    'events.thruster.name': (SA, 'scheduled thruster faults: the thruster of each'),
+    'events.thruster.start': (DA, 'scheduled thruster faults: start of each [s]'),
+    'events.thruster.end': (DA, 'scheduled thruster faults: end of each [s]'),
+    'events.thruster.efficiency': (DA, 'scheduled thruster faults: produced thrust x this, in [0, 1]'),
 }
 for _dof in ('x', 'y', 'z', 'phi', 'theta', 'psi'):
     SCHEMA[f'trajectory.{_dof}.times'] = (DA, f'way-point times of {_dof} [s], increasing')

@@ -3,9 +3,11 @@
 State x = [eta (6), nu (6)]. Over one control period the thruster command is held; the plant
 advances ``n_sub`` RK4 sub-steps of length h. The produced thrust follows the thruster model
 (dead band, limits, first-order lag) and is held within each sub-step; the wrench on the body
-is B f plus the hanging block's weight, R(Theta)^T [0, 0, w (1 - c(z))] with c(z) the fraction
-of the block resting on the floor (a linear ramp of width ``contact_width`` centred on the
-touch-down depth).
+is B (e f) plus the hanging block's weight, R(Theta)^T [0, 0, w (1 - c(z))] with c(z) the
+fraction of the block resting on the floor (a linear ramp of width ``contact_width`` centred on
+the touch-down depth), the tether, and the scheduled external wrench of the scenario's
+``events`` (earth-fixed, turned into the body by R^T); e is each thruster's efficiency under the
+scheduled faults (1 without).
 """
 
 # ruff: noqa: N802, N803, N806
@@ -33,7 +35,7 @@ from uwv_thrusters.thruster_model import thrust_curve, thrust_lag_step, thrust_s
 
 from .scenarios import LoadConfig, NoiseConfig
 
-__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'tether_force', 'plant_advance',
+__all__ = ['Plant', 'SensorNoise', 'ThrusterArrays', 'load_force', 'tether_force', 'external_force', 'plant_advance',
            'true_disturbance_force', 'true_disturbance_series']
 
 
@@ -74,10 +76,24 @@ def tether_force(x: np.ndarray, tether: np.ndarray) -> np.ndarray:
     return tau
 
 
+@jit
+def external_force(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Body wrench of an earth-fixed force and moment ``w`` = [F (3), M (3)] acting at the body
+    origin: [R^T F, R^T M] (Fossen Eq. 2.18; a scenario's ``events.wrench``)."""
+    tau = np.zeros(6)
+    if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0 and w[3] == 0.0 and w[4] == 0.0 and w[5] == 0.0:
+        return tau
+    R = rotation_zyx(x[3], x[4], x[5])
+    for i in range(3):
+        tau[i] = R[0, i] * w[0] + R[1, i] * w[1] + R[2, i] * w[2]
+        tau[3 + i] = R[0, i] * w[3] + R[1, i] * w[4] + R[2, i] * w[5]
+    return tau
+
+
 @jit_inline
 def _plant_rhs(t: float, x: np.ndarray, tau: np.ndarray, p) -> np.ndarray:
-    model, load, tether = p
-    return state_derivative(x, tau + load_force(x, load) + tether_force(x, tether), model)
+    model, load, tether, ext = p
+    return state_derivative(x, tau + load_force(x, load) + tether_force(x, tether) + external_force(x, ext), model)
 
 
 _plant_rk4 = make_rk4(_plant_rhs)
@@ -96,18 +112,21 @@ class ThrusterArrays(NamedTuple):
 
 @jit
 def plant_advance(x: np.ndarray, f: np.ndarray, f_cmd: np.ndarray, n_sub: int, h: float, P: np.ndarray,
-                  thr: ThrusterArrays, load: np.ndarray, tether: np.ndarray) -> None:
+                  thr: ThrusterArrays, load: np.ndarray, tether: np.ndarray, ext: np.ndarray,
+                  eff: np.ndarray) -> None:
     """Advance (x, thrust f) in place over n_sub RK4 sub-steps of h with the command f_cmd held.
 
     ``P`` is the packed true-plant model (``VehicleParams.packed``), ``load`` the hanging
-    block ([weight, touch depth, contact width]), ``tether`` the tether ([drag, F_ned, N]).
-    The set-point is the thruster curve of the command; the produced thrust is held within
-    each sub-step and then follows the lag.
+    block ([weight, touch depth, contact width]), ``tether`` the tether ([drag, F_ned, N]),
+    ``ext`` the external earth-fixed wrench and ``eff`` the thrusters' efficiencies over this
+    period (scheduled events; zeros and ones without). The set-point is the thruster curve of
+    the command; the motors' thrust f is held within each sub-step and then follows the lag;
+    the thrusters deliver eff * f.
     """
     s = thrust_curve(thrust_setpoint(f_cmd, thr.f_min, thr.f_max, thr.dead_band), thr.f_min, thr.f_max, thr.curve)
-    p = (unpack_model(P), load, tether)
+    p = (unpack_model(P), load, tether, ext)
     for _ in range(n_sub):
-        tau = mv(thr.B, f)
+        tau = mv(thr.B, f * eff)
         x[:] = _plant_rk4(0.0, x, tau, h, p)
         f[:] = thrust_lag_step(f, s, h, thr.time_constant)
 
@@ -140,14 +159,15 @@ def true_disturbance_force(x: np.ndarray, tau_true: np.ndarray, tau_model: np.nd
 
 @jit
 def true_disturbance_series(X: np.ndarray, F_thrust: np.ndarray, Tau_model: np.ndarray, B: np.ndarray,
-                            load: np.ndarray, tether: np.ndarray, P_true: np.ndarray,
+                            load: np.ndarray, tether: np.ndarray, W_ext: np.ndarray, P_true: np.ndarray,
                             P_nominal: np.ndarray) -> np.ndarray:
     """:func:`true_disturbance_force` for every row of a run at once (the in-process runner):
-    row k takes the state X[k], the produced thrust F_thrust[k] and the wrench Tau_model[k]
-    the observer was told for step k."""
+    row k takes the state X[k], the produced thrust F_thrust[k], the external earth-fixed
+    wrench W_ext[k] and the wrench Tau_model[k] the observer was told for step k."""
     out = np.empty((X.shape[0], 6))
     for k in range(X.shape[0]):
-        tau_true = mv(B, F_thrust[k]) + load_force(X[k], load) + tether_force(X[k], tether)
+        tau_true = (mv(B, F_thrust[k]) + load_force(X[k], load) + tether_force(X[k], tether)
+                    + external_force(X[k], W_ext[k]))
         out[k] = true_disturbance_force(X[k], tau_true, Tau_model[k], P_true, P_nominal)
     return out
 
@@ -158,6 +178,8 @@ class Plant:
     ``realism`` (``uwv_sim.realism.Realism``, default: ideal) gives the thruster curve, the
     tether and the command dead time (``dead_steps`` control periods: the command applied over
     [t_k, t_k+1) is the one sent d periods earlier, zero thrust before the first arrives).
+    ``events`` (``uwv_sim.scenarios.EventSchedule``) schedules external wrenches and thruster
+    faults over the control periods of ``period`` seconds, counted by ``advance``.
     """
 
     def __init__(
@@ -170,11 +192,22 @@ class Plant:
         nu0: np.ndarray,
         realism=None,
         dead_steps: int = 0,
+        events=None,
+        period: float | None = None,
     ) -> None:
         from .realism import Realism
 
         realism = realism if realism is not None else Realism(model='ideal')
         realism.check_thrusters(thrusters.count)
+        self.events = events if events is not None and not events.empty else None
+        if self.events is not None:
+            self.events.check_thrusters(tuple(thrusters.names))
+            if period is None:
+                raise ValueError('Plant: scheduled events need the control period')
+        self.period = period
+        self.k = 0  # the control period advance() integrates next
+        self._no_ext = np.zeros(6)
+        self._no_fault = np.ones(thrusters.count)
         self.vehicle = vehicle
         self.thrusters = thrusters
         self.load = load
@@ -197,6 +230,20 @@ class Plant:
     def nu(self) -> np.ndarray:
         return self.x[6:]
 
+    def external_wrench(self) -> np.ndarray:
+        """The scheduled earth-fixed wrench over the period advance() integrates next."""
+        return self._no_ext if self.events is None else self.events.wrench_at(self.k * self.period)
+
+    def efficiency(self) -> np.ndarray:
+        """The thrusters' efficiencies over the period advance() integrates next."""
+        return self._no_fault if self.events is None else self.events.efficiency_at(
+            self.k * self.period, tuple(self.thrusters.names))
+
+    @property
+    def produced(self) -> np.ndarray:
+        """The thrust the thrusters deliver now [N]: the motors' thrust times the efficiency."""
+        return self.thrust if self.events is None else self.thrust * self.efficiency()
+
     def advance(self, command: np.ndarray, period: float) -> None:
         n_sub = max(1, int(round(period / self.plant_step)))
         cmd = np.ascontiguousarray(command, dtype=float)
@@ -204,17 +251,19 @@ class Plant:
             self._pipe.append(cmd)
             cmd = self._pipe.pop(0)
         plant_advance(self.x, self.thrust, cmd, n_sub, period / n_sub, self.vehicle.packed, self._thr,
-                      self._load, self._tether)
+                      self._load, self._tether, self.external_wrench(), self.efficiency())
+        self.k += 1
 
     def environment_force(self) -> np.ndarray:
-        """Body wrench of the load and the tether at the current state."""
-        return load_force(self.x, self._load) + tether_force(self.x, self._tether)
+        """Body wrench of the load, the tether and the scheduled wrench at the current state."""
+        return (load_force(self.x, self._load) + tether_force(self.x, self._tether)
+                + external_force(self.x, self.external_wrench()))
 
     def disturbance_force(self, tau_model: np.ndarray, nominal: VehicleParams) -> np.ndarray:
         """M_eta_hat d at the current state (see :func:`true_disturbance_force`): the produced
-        thrust, the load and the tether act on the true plant; ``tau_model`` is what the observer
-        is told."""
-        tau_true = self._thr.B @ self.thrust + self.environment_force()
+        thrust, the load, the tether and the scheduled wrench act on the true plant;
+        ``tau_model`` is what the observer is told."""
+        tau_true = self._thr.B @ self.produced + self.environment_force()
         return true_disturbance_force(self.x, tau_true, np.ascontiguousarray(tau_model, dtype=float),
                                       self.vehicle.packed, nominal.packed)
 

@@ -2,8 +2,9 @@
 
 A *scenario* file (``params/nominal.yaml``, ``parametric.yaml``, ``load_drop.yaml``) holds the
 groups ``scenario`` (name, duration, periods, seed, initial state), ``noise``, ``plant``
-(perturbations of the true plant only), ``load`` (the hanging block of scenario 3) and
-``trajectory``. A *case* adds the vehicle (``params/vehicle.yaml``), the gains
+(perturbations of the true plant only), ``load`` (the hanging block of scenario 3),
+``events`` (scheduled external wrenches and thruster faults, beyond the paper's three
+experiments) and ``trajectory``. A *case* adds the vehicle (``params/vehicle.yaml``), the gains
 (``params/gains.yaml``) and the controller name. The same files feed the ROS nodes.
 """
 
@@ -44,6 +45,7 @@ __all__ = [
     'NoiseConfig',
     'PlantPerturbation',
     'LoadConfig',
+    'EventSchedule',
     'Scenario',
     'Case',
     'scenario_path',
@@ -144,6 +146,94 @@ class LoadConfig:
 
 
 @dataclass(frozen=True)
+class EventSchedule:
+    """Scheduled events of the true plant (group ``events``), none by default.
+
+    ``events.wrench``: external wrenches (a diver's push, a snagged line, a current's drag
+    step), each a force [N] and a moment [N m] in the earth-fixed frame (NED) acting at the
+    body origin, from ``start`` to ``end`` [s]: ``start``, ``end`` (one entry per event) and
+    ``value`` (six per event: Fx Fy Fz Mx My Mz, event after event). ``events.thruster``: a
+    thruster's produced thrust scaled by ``efficiency`` in [0, 1] (fouled, damaged; 0: failed)
+    from ``start`` to ``end``: ``name``, ``start``, ``end``, ``efficiency``. An event acts over
+    the control periods [t_k, t_k+1) with start <= t_k < end; overlapping wrenches add,
+    overlapping faults of one thruster multiply. The controllers and the observer are not told:
+    to them it is disturbance, and ``/uwv/ground_truth/disturbance`` includes it.
+    """
+
+    wrench_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wrench_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wrench_value: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    thruster_name: tuple[str, ...] = ()
+    thruster_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    thruster_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    thruster_efficiency: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any], where: str = 'events') -> EventSchedule:
+        check_keys(d, (), ('wrench', 'thruster'), where)
+        out = {}
+        if 'wrench' in d:
+            w = f'{where}.wrench'
+            g = sub_mapping(d, 'wrench', where)
+            check_keys(g, ('start', 'end', 'value'), (), w)
+            start, end = cls._window(g, w)
+            value = as_vector(g['value'], 6 * start.size, f'{w}.value')
+            out.update(wrench_start=start, wrench_end=end, wrench_value=value.reshape(start.size, 6))
+        if 'thruster' in d:
+            w = f'{where}.thruster'
+            g = sub_mapping(d, 'thruster', where)
+            check_keys(g, ('name', 'start', 'end', 'efficiency'), (), w)
+            start, end = cls._window(g, w)
+            names = g['name']
+            if isinstance(names, str) or not isinstance(names, (list, tuple)) or not all(
+                    isinstance(n, str) for n in names) or len(names) != start.size:
+                raise ConfigError(f'{w}.name: expected {start.size} thruster name(s), one per event, got {names!r}')
+            eff = as_vector(g['efficiency'], start.size, f'{w}.efficiency', minimum=0.0)
+            if np.any(eff > 1.0):
+                raise ConfigError(f'{w}.efficiency: expected every entry in [0, 1], got {eff[eff > 1.0][0]:g}')
+            out.update(thruster_name=tuple(names), thruster_start=start, thruster_end=end, thruster_efficiency=eff)
+        return cls(**out)
+
+    @staticmethod
+    def _window(g: Mapping[str, Any], w: str) -> tuple[np.ndarray, np.ndarray]:
+        start = as_vector(g['start'], None, f'{w}.start', minimum=0.0)
+        end = as_vector(g['end'], start.size, f'{w}.end')
+        if start.size == 0:
+            raise ConfigError(f'{w}.start: expected at least one event')
+        if np.any(end <= start):
+            i = int(np.flatnonzero(end <= start)[0])
+            raise ConfigError(f'{w}.end: expected each end after its start, got {end[i]:g} <= {start[i]:g} '
+                              f'at index {i}')
+        return start, end
+
+    @property
+    def empty(self) -> bool:
+        return self.wrench_start.size == 0 and self.thruster_start.size == 0
+
+    @staticmethod
+    def _active(start: np.ndarray, end: np.ndarray, t: float) -> np.ndarray:
+        eps = 1e-9  # a time given on the control grid switches exactly there
+        return (start <= t + eps) & (t + eps < end)
+
+    def wrench_at(self, t: float) -> np.ndarray:
+        """The external earth-fixed wrench [N, N m] over the control period starting at t."""
+        on = self._active(self.wrench_start, self.wrench_end, t)
+        return self.wrench_value[on].sum(axis=0) if on.any() else np.zeros(6)
+
+    def efficiency_at(self, t: float, names: tuple[str, ...]) -> np.ndarray:
+        """Each thruster's thrust factor over the control period starting at t."""
+        eff = np.ones(len(names))
+        for i in np.flatnonzero(self._active(self.thruster_start, self.thruster_end, t)):
+            eff[names.index(self.thruster_name[i])] *= self.thruster_efficiency[i]
+        return eff
+
+    def check_thrusters(self, names: tuple[str, ...]) -> None:
+        for n in self.thruster_name:
+            if n not in names:
+                raise ConfigError(f'events.thruster.name: unknown thruster {n!r}; expected one of {", ".join(names)}')
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     duration: float
@@ -156,6 +246,7 @@ class Scenario:
     plant: PlantPerturbation
     load: LoadConfig
     trajectory: Trajectory
+    events: EventSchedule = field(default_factory=EventSchedule)
 
     @property
     def steps(self) -> int:
@@ -169,7 +260,7 @@ class Scenario:
 
     @classmethod
     def from_mapping(cls, d: Mapping[str, Any], where: str = '') -> Scenario:
-        check_keys(d, ('scenario', 'trajectory'), ('noise', 'plant', 'load'), where)
+        check_keys(d, ('scenario', 'trajectory'), ('noise', 'plant', 'load', 'events'), where)
         s = sub_mapping(d, 'scenario', where)
         w = 'scenario'
         keys = ('name', 'duration', 'control_period', 'plant_step', 'seed', 'initial_eta', 'initial_nu')
@@ -197,6 +288,7 @@ class Scenario:
             plant=PlantPerturbation.from_mapping(sub_mapping(d, 'plant', where)),
             load=LoadConfig.from_mapping(sub_mapping(d, 'load', where)),
             trajectory=Trajectory.from_mapping(sub_mapping(d, 'trajectory', where), eta0),
+            events=EventSchedule.from_mapping(sub_mapping(d, 'events', where)) if 'events' in d else EventSchedule(),
         )
 
 
@@ -237,7 +329,7 @@ class Case:
 
         sc = self.scenario
         return Plant(self.plant_vehicle, self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu,
-                     self.realism, self.realism.dead_time_steps(sc.control_period))
+                     self.realism, self.realism.dead_time_steps(sc.control_period), sc.events, sc.control_period)
 
     def make_estimator(self) -> StateEstimator:
         return StateEstimator(self.estimator, self.sensors, self.scenario.control_period)
@@ -269,7 +361,7 @@ def load_case(
     vehicle_keys = ('vehicle', 'thrusters', 'sensors', 'estimator', 'realism')
     gain_keys = ('controller', 'observer')
     check_keys(doc, ('vehicle', 'thrusters') + gain_keys + ('scenario', 'trajectory'),
-               ('sensors', 'estimator', 'realism', 'noise', 'plant', 'load'), '')
+               ('sensors', 'estimator', 'realism', 'noise', 'plant', 'load', 'events'), '')
     nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
     thrusters = ThrusterConfig.from_mapping(sub_mapping(doc, 'thrusters', ''))
     obs = sub_mapping(doc, 'observer', '')

@@ -113,7 +113,8 @@ def test_vehicle_observer_recovers_a_constant_force(vehicle):
     thr = ThrusterArrays(B, -np.full(6, 1e3), np.full(6, 1e3), 0.0, 0.0, np.concatenate([np.ones(6), np.zeros(7)]))
     for _ in range(300):
         out = obs.update(x[:6].copy(), x[6:].copy(), tau_hold, DT)
-        plant_advance(x, f, tau_hold, 10, 0.001, true.packed, thr, np.zeros(3), np.zeros(5))
+        plant_advance(x, f, tau_hold, 10, 0.001, true.packed, thr, np.zeros(3), np.zeros(5), np.zeros(6),
+                      np.ones(f.size))
     # x drifts up under the extra 11 N; the estimate of the extra force converges
     assert out.force[2] == pytest.approx(-11.0, abs=0.05 * 11.0)
 

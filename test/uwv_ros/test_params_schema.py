@@ -51,6 +51,12 @@ def test_every_declared_key_is_read_by_the_core(tmp_path):
         if group == 'trajectory':  # a way-point group needs both lists: give it valid ones first
             dof = key.split('.')[1]
             base = _set(_set(doc, f'trajectory.{dof}.times', [0.0, 1.0]), f'trajectory.{dof}.values', [0.0, 0.0])
+        if group == 'events':  # an event group needs all its lists: give it valid ones first
+            kind = key.split('.')[1]
+            valid = {'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 6},
+                     'thruster': {'name': ['V1'], 'start': [1.0], 'end': [2.0], 'efficiency': [0.5]}}[kind]
+            for k, v in valid.items():
+                base = _set(base, f'events.{kind}.{k}', v)
         bad = _set(base, key, {'not': 'a value'})
         with pytest.raises(ConfigError) as err:
             load_case('parametric', controller, overrides=bad)

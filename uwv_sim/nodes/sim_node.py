@@ -65,11 +65,11 @@ class SimNode(UwvNode):
             value = getattr(self, name)
             if not (value > 0.0 and value < float('inf')):
                 raise ConfigError(f'{name}: expected a number of seconds > 0, got {value!r}')
-        doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'trajectory',
-                                    'realism', 'sensors'), extra=realism_entries())
+        doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'events',
+                                    'trajectory', 'realism', 'sensors'), extra=realism_entries())
         nominal = VehicleParams.from_mapping(doc.get('vehicle', {}))
         self.thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
-        groups = ('scenario', 'trajectory', 'noise', 'plant', 'load')
+        groups = ('scenario', 'trajectory', 'noise', 'plant', 'load', 'events')
         sc = Scenario.from_mapping({k: doc[k] for k in groups if k in doc})
         realism = Realism.from_mapping(doc.get('realism', {}))
         if realism.ideal:
@@ -81,7 +81,7 @@ class SimNode(UwvNode):
         true_vehicle = realism.apply(sc.plant.apply(nominal))
         dead = realism.dead_time_steps(sc.control_period)
         self.plant = Plant(true_vehicle, self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu,
-                           realism, dead)
+                           realism, dead, sc.events, sc.control_period)
         specs = SensorSpecs.from_mapping(doc.get('sensors', {}))
         self.sensors = LeonardSensors(specs, sc.control_period, sc.seed)
         d = specs.depth
@@ -152,7 +152,7 @@ class SimNode(UwvNode):
         ns = self.stamp(self.k)
         x = self.plant.x
         self.pub_truth.publish(cdr.write_odometry(ns, x[:6], x[6:]))
-        self.pub_thrust.publish(cdr.write_joint_efforts(ns, self.thrusters.names, self.plant.thrust))
+        self.pub_thrust.publish(cdr.write_joint_efforts(ns, self.thrusters.names, self.plant.produced))
         # the true disturbance at t_k, against the wrench the observer is told for it (the
         # command applied over [t_k-1, t_k), as allocated)
         force = self.plant.disturbance_force(self._B @ self.applied, self.nominal)
