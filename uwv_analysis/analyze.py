@@ -69,6 +69,7 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
     from .report import hold_offsets
 
     out: dict = {'bag': str(run.path), 'scenario': run.scenario, 'controller': run.controller,
+                 'observer': run.info.get('observer', 'agsta_eso'),
                  'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
     out.update(run.metrics(t1, t2))
     out['problems'] = list(run.problems)

@@ -253,7 +253,7 @@ def _info_from(path: Path, folder: Path | None) -> dict[str, str]:
         try:
             doc = yaml.safe_load(meta.read_text()) or {}
             custom = (doc.get('rosbag2_bagfile_information') or {}).get('custom_data') or {}
-            for k in ('scenario', 'controller', 'seed'):
+            for k in ('scenario', 'controller', 'seed', 'observer'):
                 if f'uwv.{k}' in custom:
                     info[k] = str(custom[f'uwv.{k}'])
         except yaml.YAMLError:

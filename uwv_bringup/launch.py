@@ -91,6 +91,8 @@ options:
                        (default 0.25)
   --params FILE        one more ROS 2 params file, read after the others (repeatable), e.g.
                        a plugin controller's gains
+  --observer O         the disturbance observer: agsta_eso (default, the paper's) or a plugin
+                       (module:Class or an entry-point name of uwv.observers)
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -104,6 +106,7 @@ class UsageError(Exception):
 class Options:
     scenario: str = 'nominal'
     controller: str = 'anlpd'
+    observer: str = 'agsta_eso'
     duration: float | None = None
     seed: int | None = None
     realtime: bool = False
@@ -142,11 +145,23 @@ def check_controller(name: str) -> None:
         raise UsageError(str(exc)) from None
 
 
+def check_observer(name: str) -> None:
+    """The AGSTA-ESO or a plugin observer, imported here so that a bad one fails before
+    anything starts."""
+    from uwv_dynamics.errors import ConfigError
+    from uwv_observer.registry import observer_class
+
+    try:
+        observer_class(name)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def parse_args(argv: list[str]) -> Options:
     opts = Options()
     positional: list[str] = []
     i = 0
-    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout', '--params')
+    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout', '--params', '--observer')
     while i < len(argv):
         arg = argv[i]
         if arg in ('-h', '--help'):
@@ -171,6 +186,8 @@ def parse_args(argv: list[str]) -> Options:
                 if not Path(value).is_file():
                     raise UsageError(f'--params: no such params file {value!r}')
                 opts.params.append(Path(value).absolute())
+            elif arg == '--observer':
+                opts.observer = value
             else:
                 opts.command_timeout = _seconds(arg, value)
             continue
@@ -190,6 +207,7 @@ def parse_args(argv: list[str]) -> Options:
     if len(positional) > 1:
         opts.controller = positional[1]
     check_controller(opts.controller)
+    check_observer(opts.observer)
     p = Path(opts.scenario)
     if p.is_file():
         opts.scenario_file, opts.scenario_name = p.absolute(), p.stem
@@ -503,7 +521,7 @@ class Supervisor:
         args += ['--params-file', str(o.scenario_file)]
         for extra in o.params:
             args += ['--params-file', str(extra)]
-        args += ['-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}']
+        args += ['-p', 'use_sim_time:=true', '-p', f'controller:={o.controller}', '-p', f'observer:={o.observer}']
         if o.duration is not None:
             args += ['-p', f'scenario.duration:={o.duration!r}']
         if o.seed is not None:
@@ -879,7 +897,7 @@ def main(argv: list[str] | None = None) -> int:
     env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
     env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
     (sup.logs / 'run.json').write_text(json.dumps({
-        'scenario': opts.scenario_name, 'controller': opts.controller,
+        'scenario': opts.scenario_name, 'controller': opts.controller, 'observer': opts.observer,
         'mode': 'realtime' if opts.realtime else 'lockstep',
         'ros_domain_id': domain, 'dds_partition': partition, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)

@@ -51,6 +51,8 @@ from uwv_dynamics.schema import Spec
 from uwv_dynamics.small import mm, mv
 from uwv_dynamics.validation import as_vector, check_keys
 
+from .base import Observer, ObserverOutput
+
 __all__ = [
     'EsoGains',
     'ObserverGains',
@@ -225,11 +227,7 @@ class GstaEso:
         return self.chi_hat.copy()
 
 
-class ObserverOutput(NamedTuple):
-    d_hat: np.ndarray  # (6,) chi_hat, earth-fixed acceleration [m/s^2, rad/s^2]
-    force: np.ndarray  # (6,) M_eta d_hat, earth-fixed generalized force [N, N m]
-    k1: np.ndarray  # (6,)
-    k2: np.ndarray  # (6,)
+# (the interface every observer gives: uwv_observer.base; d_hat here is chi_hat)
 
 
 @jit
@@ -306,7 +304,7 @@ def agsta_eso_update(
     JMi_prev[:, :] = JMi
 
 
-class AgstaEso:
+class AgstaEso(Observer):
     """The AGSTA-ESO of paper Eq. (14) on the vehicle's regular form (9), six DOF.
 
     Each ``update`` takes the measurement at t_k and the body wrench applied over
@@ -315,6 +313,9 @@ class AgstaEso:
     older attitude is needed. Angles enter sigma unwrapped (continuous through +-pi). At the
     first update sigma_hat starts at the measured sigma and chi_hat at zero.
     """
+
+    NAME = 'agsta_eso'  # its gains: observer.abs (Table 2) or observer.anlpd (Table 4)
+    Gains = ObserverGains
 
     def __init__(self, gains: ObserverGains, model: np.ndarray) -> None:
         """``model`` is the packed nominal model, ``VehicleParams.packed``."""

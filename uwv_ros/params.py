@@ -100,13 +100,21 @@ def controller_entries(spec: str) -> dict[str, tuple[Parameter.Type, str]]:
     return spec_entries(f'controller.{cls.NAME}', [sp for _, sp in specs(cls.Gains)])
 
 
-def observer_entries() -> dict[str, tuple[Parameter.Type, str]]:
+def observer_entries(observer: str | None = None) -> dict[str, tuple[Parameter.Type, str]]:
+    """The AGSTA-ESO's two tables (``observer.abs``, ``observer.anlpd``) and, for a plugin
+    ``observer``, its gains (``observer.<NAME>``, from its Gains dataclass)."""
     from uwv_observer.agsta_eso import OBSERVER_PARAMS
+    from uwv_observer.registry import DEFAULT, observer_class
 
     out = {}
     for group, table in (('abs', 'Table 2'), ('anlpd', 'Table 4')):
         for name, (ptype, desc) in spec_entries(f'observer.{group}', OBSERVER_PARAMS).items():
             out[name] = (ptype, f'{table}: {desc}' + (SIX if ptype == DA else ''))
+    if observer and observer != DEFAULT:
+        from uwv_dynamics.schema import specs
+
+        cls = observer_class(observer)
+        out.update(spec_entries(f'observer.{cls.NAME}', [sp for _, sp in specs(cls.Gains)]))
     return out
 
 
@@ -232,17 +240,27 @@ def declare_controller(node: Node, description: str) -> str:
     return name
 
 
+def declare_observer(node: Node) -> str:
+    """The ``observer`` parameter (agsta_eso, the paper's, or a plugin), validated."""
+    from uwv_observer.registry import DEFAULT, observer_class
+
+    name = declare(node, 'observer', S, 'agsta_eso (the paper\'s AGSTA-ESO) | module:Class | an entry-point name '
+                   'of uwv.observers', DEFAULT)
+    observer_class(name)  # an unknown name is a ConfigError naming the parameter
+    return name
+
+
 def declare_groups(node: Node, groups: tuple[str, ...], controller: str | None = None,
-                   extra: dict | None = None) -> dict[str, Any]:
+                   extra: dict | None = None, observer: str | None = None) -> dict[str, Any]:
     """Declare every schema parameter under ``groups`` (for ``controller``, ``observer``,
-    ``sensors`` and ``estimator``, the generated entries; ``controller`` adds a plugin's gains;
-    ``extra`` a node's own entries); return the values as nested dicts."""
+    ``sensors`` and ``estimator``, the generated entries; ``controller`` and ``observer`` add a
+    plugin's gains; ``extra`` a node's own entries); return the values as nested dicts."""
     schema = dict(SCHEMA)
     schema.update(extra or {})
     if 'sensors' in groups or 'estimator' in groups:
         schema.update(sensor_entries())
     if 'observer' in groups:
-        schema.update(observer_entries())
+        schema.update(observer_entries(observer))
     if 'controller' in groups:
         from uwv_control.registry import CONTROLLERS
 

@@ -52,21 +52,22 @@ def parse_seeds(text: str) -> list[int]:
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
                seeds: list[int] | None = None, overrides: dict | None = None,
-               duration: float | None = None, workers: int = 1) -> list[dict]:
+               duration: float | None = None, workers: int = 1, observer: str = 'agsta_eso') -> list[dict]:
     """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
     the metrics and the paper's values, in the order seed, scenario, controller. ``overrides``
     (a nested mapping, as from ``--params`` files) is merged over the params files of every
     case. ``workers`` > 1 spreads the runs over that many Dask worker processes
-    (:mod:`uwv_sim.parallel`); the rows are the same bits either way."""
-    items = [(scen, ctrl, s, params_dir, overrides, duration)
+    (:mod:`uwv_sim.parallel`); the rows are the same bits either way. ``observer``: the
+    disturbance observer of every case (the paper's AGSTA-ESO, or a plugin)."""
+    items = [(scen, ctrl, s, params_dir, overrides, duration, observer)
              for s in (seeds if seeds else [seed]) for scen in SCENARIOS for ctrl in CONTROLLERS]
     return map_ordered(paper_row, items, workers, progress)
 
 
 def paper_row(scen: str, ctrl: str, seed: int | None, params_dir: Path, overrides: dict | None,
-              duration: float | None) -> dict:
+              duration: float | None, observer: str = 'agsta_eso') -> dict:
     """One case of the paper's tables: its metrics, hold offsets and the paper's values."""
-    case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides)
+    case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides, observer=observer)
     r = run_case(case)
     row = {'scenario': scen, 'controller': ctrl, 'seed': case.scenario.seed, **r.metrics(), **hold_offsets(r)}
     row['paper'] = dict(zip(KEYS, PAPER[scen][ctrl]))
@@ -87,6 +88,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml and gains.yaml')
     p.add_argument('--params', type=Path, action='append', default=[],
                    help='one more ROS 2 params file merged over the others (repeatable)')
+    p.add_argument('--observer', default='agsta_eso',
+                   help='the disturbance observer: agsta_eso (the paper\'s) or a plugin (module:Class or an '
+                        'entry-point name of uwv.observers)')
     p.add_argument('--workers', type=int, default=None,
                    help='with --paper: Dask worker processes (default: the cores for 24 runs or more, else 1, '
                         'this process); the numbers are the same bits')
@@ -112,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers = default_workers(runs) if args.workers is None else args.workers
             if workers < 1:
                 raise ConfigError(f'--workers: expected an integer >= 1, got {workers}')
-            rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration, workers)
+            rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration, workers,
+                              args.observer)
             keys = ('scenario', 'controller', 'seed') + KEYS + ('rmse_z_true_m', 'rmse_psi_true_deg',
                                                                  'est_rmse_z_n', 'est_rmse_psi_nm',
                                                                  'hold_offset_z_m', 'final_offset_z_m')
@@ -123,14 +128,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f'{len(rows)} runs in {time.perf_counter() - t0:.1f} s', file=sys.stderr)
             return 0
         case = load_case(args.scenario, args.controller, args.params_dir, duration=args.duration, seed=args.seed,
-                         overrides=overrides or None)
+                         overrides=overrides or None, observer=args.observer)
         r = run_case(case)
         m = r.metrics()
         if args.json:
-            print(json.dumps({'scenario': case.scenario.name, 'controller': args.controller, **m}, indent=2))
+            print(json.dumps({'scenario': case.scenario.name, 'controller': args.controller,
+                              'observer': args.observer, **m}, indent=2))
         else:
             sc = case.scenario
-            print(f'{sc.name} / {args.controller}: {sc.duration:g} s simulated in {r.wall_time:.2f} s '
+            who = args.controller + ('' if args.observer == 'agsta_eso' else f' / {args.observer}')
+            print(f'{sc.name} / {who}: {sc.duration:g} s simulated in {r.wall_time:.2f} s '
                   f'({r.realtime_factor:.0f}x real time), seed {sc.seed}')
             print(f'  RMSE_z   {m["rmse_z_m"]:.5f} m')
             print(f'  RMSE_psi {m["rmse_psi_deg"]:.4f} deg')

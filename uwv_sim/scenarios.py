@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uwv_control.controllers import Controller, make_controller
-from uwv_control.registry import info, observer_set_for
+from uwv_control.registry import info
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.paramfile import load_params_file
@@ -33,7 +33,9 @@ from uwv_dynamics.validation import (
 )
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import SensorSpecs
-from uwv_observer.agsta_eso import AgstaEso, ObserverGains
+from uwv_observer.base import Observer
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
+from uwv_observer.registry import make_observer
 from uwv_thrusters.allocation import ThrusterConfig
 
 from .realism import Realism
@@ -311,18 +313,18 @@ class Case:
     nominal: VehicleParams
     plant_vehicle: VehicleParams
     thrusters: ThrusterConfig
-    gains: Mapping[str, Any]
-    observer_gains: ObserverGains
+    gains: Mapping[str, Any]  # the params files' controller and observer groups
     scenario: Scenario
     realism: Realism = field(default_factory=lambda: Realism(model='ideal'))
     sensors: SensorSpecs = field(default_factory=lambda: SensorSpecs.from_mapping({}))
     estimator: EstimatorGains = field(default_factory=EstimatorGains)
+    observer_name: str = DEFAULT_OBSERVER  # uwv_observer.registry: agsta_eso or a plugin
 
     def make_controller(self) -> Controller:
         return make_controller(self.controller_name, self.gains['controller'], self.nominal.packed)
 
-    def make_observer(self) -> AgstaEso:
-        return AgstaEso(self.observer_gains, self.nominal.packed)
+    def make_observer(self) -> Observer:
+        return make_observer(self.observer_name, self.gains['observer'], self.controller_name, self.nominal.packed)
 
     def make_plant(self):
         from .plant import Plant
@@ -343,11 +345,13 @@ def load_case(
     duration: float | None = None,
     seed: int | None = None,
     overrides: Mapping[str, Any] | None = None,
+    observer: str = DEFAULT_OBSERVER,
 ) -> Case:
     """Load and validate a case: vehicle.yaml + sensors.yaml + realism.yaml + gains.yaml + the
     scenario file (later files win) + the controller name.
 
-    ``overrides`` is a nested mapping merged over the files (for sweeps and tests).
+    ``overrides`` is a nested mapping merged over the files (for sweeps and tests);
+    ``observer`` the disturbance observer (``agsta_eso``, the paper's, or a plugin).
     """
     from uwv_dynamics.paramfile import merge
 
@@ -365,9 +369,6 @@ def load_case(
     nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
     thrusters = ThrusterConfig.from_mapping(sub_mapping(doc, 'thrusters', ''))
     obs = sub_mapping(doc, 'observer', '')
-    check_keys(obs, ('abs', 'anlpd'), (), 'observer')
-    oset = observer_set_for(controller)
-    observer_gains = ObserverGains.from_mapping(sub_mapping(obs, oset, 'observer'), f'observer.{oset}')
     scen = Scenario.from_mapping({k: doc[k] for k in doc if k not in vehicle_keys + gain_keys})
     if duration is not None or seed is not None:
         from dataclasses import replace
@@ -388,12 +389,13 @@ def load_case(
         nominal=nominal,
         plant_vehicle=realism.apply(scen.plant.apply(nominal)),
         thrusters=thrusters,
-        gains={'controller': sub_mapping(doc, 'controller', '')},
-        observer_gains=observer_gains,
+        gains={'controller': sub_mapping(doc, 'controller', ''), 'observer': obs},
         scenario=scen,
         realism=realism,
         sensors=sensors,
         estimator=EstimatorGains.from_mapping(sub_mapping(doc, 'estimator', '') if 'estimator' in doc else {}),
+        observer_name=observer,
     )
     case.make_controller()  # validates the controller group now, with its key names
+    case.make_observer()  # and the observer's
     return case

@@ -41,3 +41,39 @@ def test_plugin_gain_typo_is_a_one_line_error_naming_it(start_run, plugin_env, t
                     env_extra={'PYTHONPATH': str(plugin_env)})
     assert run.wait() == 2, run.stderr
     assert 'controller.pid.kq: unknown parameter' in run.stderr.strip().splitlines()[-1]
+
+
+def test_an_observer_plugin_runs_through_the_nodes_as_in_process(start_run, tmp_path, monkeypatch):
+    """examples/linear_eso.py copied outside the repository as ``my_leso``: run_scenario.sh
+    --observer my_leso:LinearEso gives the in-process run's numbers (lockstep), its gains are
+    ROS parameters of the observer node (a params file sets them), and the bag says which
+    observer ran."""
+    import numpy as np
+
+    from uwv_sim import load_case, run_case
+
+    folder = tmp_path / 'observers'
+    folder.mkdir()
+    shutil.copy(ROOT / 'examples' / 'linear_eso.py', folder / 'my_leso.py')
+    gains = tmp_path / 'leso.yaml'
+    gains.write_text('/**:\n  ros__parameters:\n    observer:\n      leso:\n'
+                     '        omega: [4.0, 4.0, 6.0, 4.0, 4.0, 6.0]\n')
+    run = start_run('parametric', 'abs', '--duration', '3', '--observer', 'my_leso:LinearEso', '--params', str(gains),
+                    env_extra={'PYTHONPATH': str(folder)})
+    assert run.wait() == 0, run.stderr
+    b = read_bag(run.bag)
+    assert b.info['observer'] == 'my_leso:LinearEso' and not b.incomplete
+    monkeypatch.syspath_prepend(str(folder))
+    from uwv_dynamics.paramfile import load_params_file
+
+    r = run_case(load_case('parametric', 'abs', duration=3.0, observer='my_leso:LinearEso',
+                           overrides=load_params_file(gains)))
+    np.testing.assert_allclose(b.series['d_hat_force'], r.d_hat_force, rtol=0, atol=1e-9)
+    assert np.abs(b.eta_true - r.eta_true).max() <= 1e-6
+    np.testing.assert_array_equal(b.series['gains'][-1, :6], 2.0 * np.array([4.0, 4.0, 6.0, 4.0, 4.0, 6.0]))
+
+
+def test_an_unknown_observer_is_a_one_line_error_before_anything_starts(start_run):
+    run = start_run('nominal', 'abs', '--observer', 'kalman')
+    assert run.wait() == 2, run.stderr
+    assert "observer: unknown observer 'kalman'" in run.stderr.strip().splitlines()[-1]

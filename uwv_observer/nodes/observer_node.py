@@ -1,4 +1,4 @@
-"""``uwv-observer``: the AGSTA-ESO as a node.
+"""``uwv-observer``: the AGSTA-ESO (or the observer the ``observer`` parameter names) as a node.
 
 Inputs: ``/uwv/odom`` (measured eta, nu at t_k) and ``/uwv/wrench_allocated`` (the body wrench
 the thrusters were commanded at t_{k-1}, applied over [t_{k-1}, t_k)). One-step rule: the
@@ -7,22 +7,23 @@ estimate for t_k is computed when odom(t_k) and wrench_allocated(t_{k-1}) have b
 mode with a late or lost wrench), the older step goes ahead with the latest wrench known.
 
 Outputs for t_k: ``/uwv/disturbance_estimate`` (M_eta d_hat, earth-fixed, [N, N m]) and
-``/uwv/observer/gains`` (data = k1[6] + k2[6]). The gain set follows ``controller``: Table 2
-for bs/abs, Table 4 for nlpd/anlpd.
+``/uwv/observer/gains`` (data = k1[6] + k2[6]). The AGSTA-ESO's gain set follows
+``controller``: Table 2 for bs/abs, Table 4 for nlpd/anlpd; a plugin's gains are
+``observer.<NAME>`` (uwv_observer.registry).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from uwv_control.registry import info, observer_set_for
+from uwv_control.registry import info
 from uwv_dynamics.model import VehicleParams
-from uwv_dynamics.validation import check_keys, sub_mapping
-from uwv_observer.agsta_eso import AgstaEso, ObserverGains
+from uwv_dynamics.validation import sub_mapping
+from uwv_observer.registry import make_observer
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare_controller, declare_groups
+from uwv_ros.params import declare_controller, declare_groups, declare_observer
 from uwv_wire.codec import wire as cdr
 
 
@@ -32,12 +33,10 @@ class ObserverNode(UwvNode):
     def __init__(self) -> None:
         super().__init__(graph.OBSERVER)
         ctrl = declare_controller(self, 'bs | abs | nlpd | anlpd | module:Class (selects the gain set)')
-        doc = declare_groups(self, ('vehicle', 'observer'))
+        spec = declare_observer(self)
+        doc = declare_groups(self, ('vehicle', 'observer'), observer=spec)
         nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
-        obs = sub_mapping(doc, 'observer', '')
-        check_keys(obs, ('abs', 'anlpd'), (), 'observer')
-        gset = observer_set_for(ctrl)
-        self.observer = AgstaEso(ObserverGains.from_mapping(obs[gset], f'observer.{gset}'), nominal.packed)
+        self.observer = make_observer(spec, sub_mapping(doc, 'observer', ''), ctrl, nominal.packed)
         z = np.zeros(6)  # load the compiled kernels now, not in the first cycle
         self.observer.update(z, z, z, 0.01)
         self.observer.update(z, z, z, 0.01)

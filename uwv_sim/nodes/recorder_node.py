@@ -56,12 +56,14 @@ class RecorderNode(UwvNode):
         controller = declare(self, 'controller', Parameter.Type.STRING, 'controller of the run (bag label)', '?')
         scenario = declare(self, 'scenario.name', Parameter.Type.STRING, 'scenario name (bag label)', '?')
         seed = declare(self, 'scenario.seed', Parameter.Type.INTEGER, 'noise seed (bag label)', -1)
+        observer = declare(self, 'observer', Parameter.Type.STRING, 'observer of the run (bag label)', 'agsta_eso')
         sensor_qos = declare_sensor_qos(self)  # on a vehicle: the drivers' QoS, as the estimator's
         # composed: the bag is written by a process of its own, through a pipe (bag_pipe)
         self.writer = PipeBagWriter.from_env() or Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.set_custom_data('uwv.scenario', scenario)
         self.writer.set_custom_data('uwv.controller', controller)
         self.writer.set_custom_data('uwv.seed', str(seed))
+        self.writer.set_custom_data('uwv.observer', observer)
         self.writer.open()
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}

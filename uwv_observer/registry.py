@@ -1,0 +1,81 @@
+"""The observer registry: which disturbance observer a run uses (the ``observer`` parameter).
+
+``agsta_eso`` (the default) is the paper's AGSTA-ESO. Wherever an observer is named
+(``uwv-batch --observer``, ``run_scenario.sh --observer``, the ``observer`` parameter of the
+observer node), ``module:Class`` names a subclass of ``uwv_observer.base.Observer``
+importable from ``PYTHONPATH``, and an installed package can register a short name in the
+entry-point group ``uwv.observers``. No numba or numpy is imported here until a class is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ['DEFAULT', 'OBSERVERS', 'ENTRY_POINTS', 'observer_class', 'make_observer', 'gain_group']
+
+DEFAULT = 'agsta_eso'
+OBSERVERS: dict[str, str] = {DEFAULT: 'uwv_observer.agsta_eso:AgstaEso'}
+ENTRY_POINTS = 'uwv.observers'
+PAPER_SETS = ('abs', 'anlpd')  # the AGSTA-ESO's gain groups: Tables 2 and 4
+
+
+def _entry_point(spec: str) -> str | None:
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINTS):
+        if ep.name == spec:
+            return ep.value
+    return None
+
+
+def observer_class(spec: str):
+    """The class of ``agsta_eso``, an entry-point name or ``module:Class``; an unknown or wrong
+    one is a ConfigError naming the parameter."""
+    import importlib
+
+    from uwv_dynamics.errors import ConfigError
+
+    target = OBSERVERS.get(spec) or _entry_point(spec) or spec
+    module, sep, attr = target.partition(':')
+    if not sep or not module or not attr:
+        raise ConfigError(f'observer: unknown observer {spec!r}; expected {", ".join(OBSERVERS)}, a name '
+                          f'registered in the {ENTRY_POINTS!r} entry points, or module:Class')
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise ConfigError(f'observer: cannot import {module!r} for {spec!r} ({exc}); is it on PYTHONPATH?') from None
+    cls = getattr(mod, attr, None)
+    from .base import Observer
+
+    if not (isinstance(cls, type) and issubclass(cls, Observer)):
+        raise ConfigError(f'observer: {target!r} is not a subclass of uwv_observer.base.Observer')
+    if not cls.NAME or cls.NAME in PAPER_SETS:
+        raise ConfigError(f'observer: {target} needs a NAME (the key of its gains under observer:), '
+                          f'not one of {", ".join(PAPER_SETS)}')
+    return cls
+
+
+def gain_group(spec: str, controller: str) -> str:
+    """The group under ``observer:`` whose gains the run uses: for the AGSTA-ESO the
+    controller's Table (``abs`` or ``anlpd``), for a plugin its NAME."""
+    from uwv_control.registry import observer_set_for
+
+    return observer_set_for(controller) if spec == DEFAULT else observer_class(spec).NAME
+
+
+def make_observer(spec: str, group: Mapping[str, Any], controller: str, model):
+    """Build the observer ``spec`` from the ``observer`` group of the params files (the
+    AGSTA-ESO's two tables and any plugin's group; only the one the run uses is read)."""
+    from uwv_dynamics.schema import build
+    from uwv_dynamics.validation import check_keys, sub_mapping
+
+    cls = observer_class(spec)
+    name = gain_group(spec, controller)
+    check_keys(group, PAPER_SETS, (name,) if name not in PAPER_SETS else (), 'observer')
+    if spec == DEFAULT:
+        from .agsta_eso import ObserverGains
+
+        return cls(ObserverGains.from_mapping(sub_mapping(group, name, 'observer'), f'observer.{name}'), model)
+    return cls(build(cls.Gains, sub_mapping(group, name, 'observer') if name in group else {},
+                     f'observer.{name}'), model)
