@@ -76,6 +76,7 @@ from .launch import (
     _why,
     bag_counts,
     check_controller,
+    check_observer,
     check_params_files,
     new_bag,
     recorder_nice,
@@ -146,6 +147,8 @@ options:
   --start S            when the trajectory starts: connected (default: once the loop is
                        connected), enter (then, when Enter is pressed on this terminal), topic
                        (then, at a message on /uwv/start from any publisher)
+  --observer O         the disturbance observer: agsta_eso (default, the paper's) or a plugin
+                       (module:Class or an entry-point name of uwv.observers)
   --composed           run the five nodes of the loop in one process (ROS 2 composition:
                        less latency and CPU on a small vehicle computer); the recorder stays
                        a process of its own. The default is one process per node
@@ -167,6 +170,7 @@ class VehicleOptions:
     stall_timeout: float = STALL_TIMEOUT
     start: str = 'connected'
     composed: bool = False
+    observer: str = 'agsta_eso'
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -183,7 +187,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             i += 1
             continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
-                                               '--ready-timeout', '--writer-depth', '--stall-timeout', '--start'):
+                                               '--ready-timeout', '--writer-depth', '--stall-timeout', '--start',
+                                               '--observer'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -217,6 +222,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 opts.start = value
             elif arg == '--stall-timeout':
                 opts.stall_timeout = _seconds(arg, value)
+            elif arg == '--observer':
+                opts.observer = value
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -227,6 +234,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
     if positional:
         opts.controller = positional[0]
     check_controller(opts.controller)
+    check_observer(opts.observer)
     opts.bag = new_bag(opts.bag, f'vehicle_{label(opts.controller)}')
     return opts
 
@@ -337,7 +345,8 @@ class VehicleSupervisor:
         for f in (*(PARAMS / n for n in BASE_FILES), o.scenario_file, *o.params):
             args += ['--params-file', str(f)]
         return args + ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
-                       f'controller:={o.controller}', '-p', f'writer_depth:={o.writer_depth}']
+                       f'controller:={o.controller}', '-p', f'observer:={o.observer}', '-p',
+                       f'writer_depth:={o.writer_depth}']
 
     def node_args(self, name: str) -> list[str]:
         """A node's own arguments, after the common ones."""
@@ -589,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
-        'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed,
+        'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     signal.signal(signal.SIGINT, sup.on_signal)
     signal.signal(signal.SIGTERM, sup.on_signal)

@@ -271,7 +271,10 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         early = subprocess.Popen([*cmd, '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP)], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         time.sleep(0.5)
-    proc, bag, err = _start_vehicle(ros_env, tmp_path, *(('--composed',) if composed else ()))
+    # composed also swaps the observer: the example plugin, on PYTHONPATH, as on a vehicle
+    extra = ('--composed', '--observer', 'linear_eso:LinearEso') if composed else ()
+    vehicle_env = dict(ros_env, PYTHONPATH=str(ROOT / 'examples')) if composed else ros_env
+    proc, bag, err = _start_vehicle(vehicle_env, tmp_path, *extra)
     try:
         if early is None:
             driver = subprocess.run([*cmd, '--steps', str(STEPS), '--wait-for', ','.join(LOOP)], env=env,
@@ -298,6 +301,8 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         # no node published anything before its readers were matched, so the bag has the run
         # from its first step, whenever the drivers started; the first reference is the trajectory's t = 0
         assert set(_pids(bag)) == ({'uwv_composed', 'uwv_recorder'} if composed else {*LOOP, 'uwv_recorder'})
+        run_json = json.loads((Path(f'{bag}.logs') / 'run.json').read_text())
+        assert run_json['observer'] == ('linear_eso:LinearEso' if composed else 'agsta_eso')
         for name in ('uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator'):
             log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else name}.log').read_text()
             assert 'published before every reader' not in log, log
@@ -329,6 +334,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         row = json.loads(out.stdout)[0]
         both = sorted(set(z) & set(z_ref))
         assert row['state'] == 'estimated' and row['steps'] == len(z) and len(both) >= 0.9 * STEPS
+        assert row['observer'] == run_json['observer']  # the bag's own label
         direct = float(np.sqrt(np.mean([(z[k] - z_ref[k]) ** 2 for k in both])))
         assert row['rmse_z_m'] == pytest.approx(direct, rel=1e-12)
         said = (tmp_path / 'run_vehicle.out').read_text()  # the script's own summary at Ctrl-C
@@ -358,7 +364,7 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
         _stop(proc, bag)
 
 
-@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value'])
+@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer'])
 def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, case):
     """A bad start is one line and exit 2, within seconds (a bad value: the node's own error,
     last), and leaves no process behind."""
@@ -369,6 +375,8 @@ def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, 
         text = 'ROS_DOMAIN_ID: not set'
     elif case == 'bad_option':
         args, text = ('--clock', 'sun'), "--clock: expected wall or drivers, got 'sun'"
+    elif case == 'bad_observer':
+        args, text = ('--observer', 'kalman'), "observer: unknown observer 'kalman'"
     else:
         bad = tmp_path / 'bad.yaml'
         bad.write_text('/**:\n  ros__parameters:\n    vehicle:\n      mass: -3.0\n')
