@@ -11,6 +11,7 @@ The spec (YAML)::
 
     scenarios: [nominal, parametric, load_drop]   # names or params files
     controllers: [bs, abs, nlpd, anlpd]           # names or module:Class
+    observers: [agsta_eso, my_leso:LinearEso]     # optional (default [agsta_eso]): names or module:Class
     seeds: [1, 2, 3]                              # or {from: 1, to: 100}
     duration: 60.0                                # optional override [s]
     draws: 50                                     # parameter draws per seed (default 1)
@@ -19,9 +20,11 @@ The spec (YAML)::
       plant.damping_linear_scale[5]: {normal: [1.0, 0.2]}
       thrusters.time_constant: {values: [0.05, 0.1, 0.15]}
 
-Cases = scenarios x controllers x seeds x draws. The values of draw d of seed s come from
-``numpy.random.default_rng([s, d])``, one value per varied key in the spec's order, so every
-scenario and controller of the same (seed, draw) sees the same values (a paired comparison).
+Cases = scenarios x controllers x observers x seeds x draws (the case id names a plugin observer as
+``controller@observer``). The values of draw d of seed s come
+from ``numpy.random.default_rng([s, d])``, one value per varied key in the spec's order, so every
+scenario, controller and observer of the same (seed, draw) sees the same values (a paired
+comparison).
 
 Results, written as cases finish: ``DIR/results.jsonl`` (one line per finished case, flushed:
 nothing finished is lost on Ctrl-C or a killed worker) and ``DIR/results.parquet`` (the same
@@ -87,6 +90,7 @@ class SweepSpec:
     draws: int
     vary: tuple[Vary, ...]
     raw: Mapping[str, Any]
+    observers: tuple[str, ...] = ('agsta_eso',)
 
 
 def _names(d: Mapping, key: str) -> tuple[str, ...]:
@@ -105,7 +109,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
 
     if not isinstance(doc, Mapping):
         raise ConfigError(f'spec: expected a mapping, got {type(doc).__name__}')
-    known = {'scenarios', 'controllers', 'seeds', 'duration', 'draws', 'vary'}
+    known = {'scenarios', 'controllers', 'observers', 'seeds', 'duration', 'draws', 'vary'}
     for k in doc:
         if k not in known:
             raise ConfigError(f'{k}: unknown key; expected {", ".join(sorted(known))}')
@@ -115,6 +119,13 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
     controllers = _names(doc, 'controllers')
     for c in controllers:
         info(c)
+    from uwv_observer.registry import DEFAULT, observer_class
+
+    observers = _names(doc, 'observers') if 'observers' in doc else (DEFAULT,)
+    for o in observers:
+        observer_class(o)
+    if len(set(observers)) != len(observers):
+        raise ConfigError(f'observers: expected each observer once, got {list(observers)!r}')
     seeds_doc = doc.get('seeds')
     if isinstance(seeds_doc, Mapping) and set(seeds_doc) == {'from', 'to'}:
         a, b = seeds_doc['from'], seeds_doc['to']
@@ -157,7 +168,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
         vary.append(Vary(str(key), tuple(m.group(1).split('.')), None if m.group(2) is None else int(m.group(2)),
                          kind, args))
     spec = SweepSpec(scenarios, controllers, seeds, None if duration is None else float(duration), draws,
-                     tuple(vary), dict(doc))
+                     tuple(vary), dict(doc), observers)
     # every varied key must exist for every scenario (a typo is an error now, not 1000 failed
     # cases): the structure first, then a case loaded with each key at the middle of its range
     from uwv_sim.scenarios import load_case
@@ -246,16 +257,27 @@ def _has(d: Mapping, path: tuple[str, ...]) -> bool:
     return True
 
 
+def case_id(scenario: str, controller: str, observer: str, seed: int, draw: int) -> str:
+    """``scenario|controller|seed|draw``, the controller as ``controller@observer`` for another
+    observer than the paper's (so the results of a sweep from before observers resume)."""
+    from uwv_observer.registry import DEFAULT
+
+    who = controller if observer == DEFAULT else f'{controller}@{observer}'
+    return f'{scenario}|{who}|{seed}|{draw}'
+
+
 def cases(spec: SweepSpec) -> list[dict]:
-    """Every case of the spec: case_id, scenario, controller, seed, draw and the drawn values."""
+    """Every case of the spec: case_id, scenario, controller, observer, seed, draw and the drawn values."""
     out = []
     for seed in spec.seeds:
         for draw in range(spec.draws):
             values = draw_values(spec, seed, draw)
             for scen in spec.scenarios:
                 for ctrl in spec.controllers:
-                    out.append({'case_id': f'{scen}|{ctrl}|{seed}|{draw}', 'scenario': scen, 'controller': ctrl,
-                                'seed': seed, 'draw': draw, 'values': values})
+                    for obs in spec.observers:
+                        out.append({'case_id': case_id(scen, ctrl, obs, seed, draw), 'scenario': scen,
+                                    'controller': ctrl, 'observer': obs, 'seed': seed, 'draw': draw,
+                                    'values': values})
     return out
 
 
@@ -267,11 +289,12 @@ def run_one(case: Mapping[str, Any], spec_doc: Mapping[str, Any]) -> dict:
     spec = load_spec(spec_doc, check_cases=False)
     t0 = time.perf_counter()
     row = {'case_id': case['case_id'], 'scenario': case['scenario'], 'controller': case['controller'],
-           'seed': case['seed'], 'draw': case['draw'], **{k: v for k, v in case['values'].items()}}
+           'observer': case['observer'], 'seed': case['seed'], 'draw': case['draw'],
+           **{k: v for k, v in case['values'].items()}}
     try:
         ov = overrides_for(spec, case['scenario'], case['values'])
         c = load_case(case['scenario'], case['controller'], duration=spec.duration, seed=case['seed'],
-                      overrides=ov or None)
+                      overrides=ov or None, observer=case['observer'])
         m = run_case(c).metrics()
         row.update({k: float(m.get(k, math.nan)) for k in METRICS})
         bad = [k for k in ('rmse_z_m', 'rmse_psi_deg') if not math.isfinite(row[k])]
@@ -346,7 +369,8 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
                         # reported now, not journaled: a rerun of the command runs the case again
                         c = case_of[fut.key]
                         row = {'case_id': c['case_id'], 'scenario': c['scenario'], 'controller': c['controller'],
-                               'seed': c['seed'], 'draw': c['draw'], **c['values'], **{k: math.nan for k in METRICS},
+                               'observer': c['observer'], 'seed': c['seed'], 'draw': c['draw'], **c['values'],
+                               **{k: math.nan for k in METRICS},
                                'status': f'{type(exc).__name__}: {exc}', 'wall_s': math.nan}
                     rows.append(row)
                     failed += row['status'] != 'ok'
@@ -362,6 +386,16 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
     # from the first submission to the last result, and the cluster's start: for benchmarks
     (out / 'timing.json').write_text(json.dumps(timing, indent=1))
     return rows
+
+
+def _observer(r: Mapping) -> str:
+    return r.get('observer', 'agsta_eso')  # (rows of a sweep from before observers)
+
+
+def _whos(spec: SweepSpec) -> list[tuple[str, str, str]]:
+    """(controller, observer, label) of every law and observer of the spec, in its order."""
+    one = spec.observers == ('agsta_eso',)
+    return [(c, o, c.upper() if one else f'{c.upper()} + {o}') for c in spec.controllers for o in spec.observers]
 
 
 def figures(rows: list[dict], spec: SweepSpec, folder: Path) -> list[Path]:
@@ -380,8 +414,10 @@ def figures(rows: list[dict], spec: SweepSpec, folder: Path) -> list[Path]:
     for scen in spec.scenarios:
         fig, axes = plt.subplots(1, 4, figsize=(14, 3.2))
         for ax, k in zip(axes, METRICS[:4]):
-            data = [[r[k] for r in ok if r['scenario'] == scen and r['controller'] == c] for c in spec.controllers]
-            ax.boxplot(data, tick_labels=[c.upper() for c in spec.controllers])
+            data = [[r[k] for r in ok if r['scenario'] == scen and r['controller'] == c and _observer(r) == o]
+                    for c, o, _ in _whos(spec)]
+            ax.boxplot(data, tick_labels=[label for _, _, label in _whos(spec)])
+            ax.tick_params(axis='x', labelsize=7)
             ax.set_title(k)
         fig.suptitle(scen)
         fig.tight_layout()
@@ -394,10 +430,10 @@ def figures(rows: list[dict], spec: SweepSpec, folder: Path) -> list[Path]:
         for i, scen in enumerate(spec.scenarios):
             for j, k in enumerate(METRICS[:4]):
                 ax = axes[i][j]
-                for c in spec.controllers:
-                    rs = [r for r in ok if r['scenario'] == scen and r['controller'] == c]
+                for c, o, label in _whos(spec):
+                    rs = [r for r in ok if r['scenario'] == scen and r['controller'] == c and _observer(r) == o]
                     try:
-                        ax.plot([float(r[v.key]) for r in rs], [r[k] for r in rs], '.', label=c.upper())
+                        ax.plot([float(r[v.key]) for r in rs], [r[k] for r in rs], '.', label=label)
                     except (TypeError, ValueError):
                         pass  # a non-numeric 'values' key
                 ax.set_title(f'{scen}: {k}', fontsize=9)
@@ -418,8 +454,8 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
              '| scenario | controller | n | ' + ' | '.join(METRICS[:4]) + ' |',
              '|---|---|---|' + '---|' * 4]
     for scen in spec.scenarios:
-        for ctrl in spec.controllers:
-            rs = [r for r in ok if r['scenario'] == scen and r['controller'] == ctrl]
+        for ctrl, obs, label in _whos(spec):
+            rs = [r for r in ok if r['scenario'] == scen and r['controller'] == ctrl and _observer(r) == obs]
             if not rs:
                 continue
             cells = []
@@ -427,23 +463,37 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
                 v = np.array([r[k] for r in rs])
                 p5, q1, med, q3, p95 = np.percentile(v, [5, 25, 50, 75, 95])
                 cells.append(f'{med:.4g} [{q1:.4g}-{q3:.4g}] ({p5:.4g}-{p95:.4g})')
-            lines.append(f'| {scen} | {ctrl} | {len(rs)} | ' + ' | '.join(cells) + ' |')
+            lines.append(f'| {scen} | {ctrl if label == ctrl.upper() else label} | {len(rs)} | '
+                         + ' | '.join(cells) + ' |')
     lines += ['', 'Paired comparison (same scenario, seed and draw): how often the adaptive law has the smaller '
               'value, and the median ratio adaptive / partner.', '',
               '| scenario | pair | metric | win rate | median ratio | pairs |', '|---|---|---|---|---|---|']
-    by = {(r['scenario'], r['controller'], r['seed'], r['draw']): r for r in ok}
-    for scen in spec.scenarios:
-        for ada, base in PAIRS:
-            if ada not in spec.controllers or base not in spec.controllers:
+    by = {(r['scenario'], r['controller'], _observer(r), r['seed'], r['draw']): r for r in ok}
+
+    def pair_rows(scen: str, a_key: tuple[str, str], b_key: tuple[str, str], title: str) -> None:
+        keys = [(s, d) for (sc, c, o, s, d) in by if sc == scen and (c, o) == a_key and (scen, *b_key, s, d) in by]
+        for k in ('rmse_z_m', 'rmse_psi_deg'):
+            if not keys:
                 continue
-            keys = [(s, d) for (sc, c, s, d) in by if sc == scen and c == ada and (scen, base, s, d) in by]
-            for k in ('rmse_z_m', 'rmse_psi_deg'):
-                if not keys:
-                    continue
-                a = np.array([by[(scen, ada, s, d)][k] for s, d in keys])
-                b = np.array([by[(scen, base, s, d)][k] for s, d in keys])
-                lines.append(f'| {scen} | {ada.upper()} / {base.upper()} | {k} | {np.mean(a < b):.2f} | '
-                             f'{np.median(a / b):.3f} | {len(keys)} |')
+            a = np.array([by[(scen, *a_key, s, d)][k] for s, d in keys])
+            b = np.array([by[(scen, *b_key, s, d)][k] for s, d in keys])
+            lines.append(f'| {scen} | {title} | {k} | {np.mean(a < b):.2f} | {np.median(a / b):.3f} | {len(keys)} |')
+
+    for scen in spec.scenarios:
+        for obs in spec.observers:
+            for ada, base in PAIRS:
+                if ada in spec.controllers and base in spec.controllers:
+                    title = f'{ada.upper()} / {base.upper()}' + ('' if obs == 'agsta_eso' else f' ({obs})')
+                    pair_rows(scen, (ada, obs), (base, obs), title)
+    others = [o for o in spec.observers if o != 'agsta_eso']
+    if others and 'agsta_eso' in spec.observers:
+        lines += ['', 'Observers, paired (same scenario, law, seed and draw): how often the other observer gives the '
+                  'smaller value than the AGSTA-ESO, and the median ratio other / AGSTA-ESO.', '',
+                  '| scenario | pair | metric | win rate | median ratio | pairs |', '|---|---|---|---|---|---|']
+        for scen in spec.scenarios:
+            for ctrl in spec.controllers:
+                for obs in others:
+                    pair_rows(scen, (ctrl, obs), (ctrl, 'agsta_eso'), f'{ctrl.upper()}: {obs} / agsta_eso')
     return '\n'.join(lines) + '\n'
 
 

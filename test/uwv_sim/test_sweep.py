@@ -174,3 +174,39 @@ def test_the_paper_mc_spec_is_valid():
     ov = overrides_for(spec, 'parametric', {v.key: 0.9 for v in spec.vary})
     assert ov['realism']['thrust_gain'] == [0.9] * 6
     assert ov['realism']['damping_linear_scale'][2] == 0.9 and ov['realism']['damping_linear_scale'][0] == 1.5
+
+
+def test_a_sweep_compares_observers_paired(tmp_path, monkeypatch):
+    """``observers``: each case runs with each observer (the example plugin on PYTHONPATH,
+    which the Dask workers inherit); the rows say which, the plugin's row equals the in-process
+    run of its case, and the summary pairs each observer with the AGSTA-ESO."""
+    from uwv_sim import load_case, run_case
+
+    examples = str(Path(__file__).resolve().parents[2] / 'examples')
+    monkeypatch.setenv('PYTHONPATH', examples + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    monkeypatch.syspath_prepend(examples)
+    spec = {'scenarios': ['parametric'], 'controllers': ['abs'], 'observers': ['agsta_eso', 'linear_eso:LinearEso'],
+            'seeds': [1], 'duration': 3.0, 'draws': 2, 'vary': {'plant.net_buoyancy_scale': {'uniform': [1.0, 2.5]}}}
+    rows = run_sweep(spec, tmp_path / 's', workers=2, progress=False)
+    assert len(rows) == 4 and all(r['status'] == 'ok' for r in rows), [r['status'] for r in rows]
+    table = _table(tmp_path / 's')
+    assert set(table) == {'parametric|abs|1|0', 'parametric|abs|1|1', 'parametric|abs@linear_eso:LinearEso|1|0',
+                          'parametric|abs@linear_eso:LinearEso|1|1'}
+    r = table['parametric|abs@linear_eso:LinearEso|1|1']
+    assert r['observer'] == 'linear_eso:LinearEso'
+    assert r['plant.net_buoyancy_scale'] == table['parametric|abs|1|1']['plant.net_buoyancy_scale']  # paired
+    ref = run_case(load_case('parametric', 'abs', duration=3.0, seed=1, observer='linear_eso:LinearEso',
+                             overrides={'plant': {'net_buoyancy_scale': r['plant.net_buoyancy_scale']}})).metrics()
+    for k in ('rmse_z_m', 'rmse_psi_deg', 'rmse_z_true_m'):
+        assert r[k] == pytest.approx(ref[k], rel=1e-9, abs=1e-12)
+    summary = (tmp_path / 's' / 'summary.md').read_text()
+    assert '| parametric | ABS + linear_eso:LinearEso | 2 |' in summary
+    assert '| parametric | ABS: linear_eso:LinearEso / agsta_eso | rmse_z_m |' in summary
+
+
+@pytest.mark.parametrize('observers, text', [(['kalman'], 'observer: unknown observer'),
+                                             (['agsta_eso', 'agsta_eso'], 'observers: expected each observer once'),
+                                             ('agsta_eso', 'observers: expected a non-empty list')])
+def test_a_bad_observers_list_is_an_error_naming_it(observers, text):
+    with pytest.raises(ConfigError, match=text):
+        load_spec(dict(SPEC, observers=observers))
