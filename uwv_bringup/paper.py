@@ -1,6 +1,6 @@
 """The paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into bags.
 
-    scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--no-composed] [--jobs N]
+    scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--no-composed] [--jobs N] [--observer O]
 
 Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
 ``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
@@ -14,7 +14,9 @@ analysis that prints each case's metrics), then *forks* one supervisor per case:
 not pay the interpreter's start and the imports again (about 1.4 s of CPU each). One progress
 line per case, in the order they finish; a failed case's messages are in
 DIR/<scenario>_<controller>.stderr. Ctrl-C (SIGINT or SIGTERM) stops every running case: each
-supervisor stops its nodes and closes its bag, and the script exits 130.
+supervisor stops its nodes and closes its bag, and the script exits 130. ``--observer O`` runs
+every case with another disturbance observer than the paper's AGSTA-ESO (a plugin; checked
+before any case starts).
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
     args = list(argv)
     while args:
         arg = args.pop(0)
-        if arg in ('--out', '--seed', '--duration', '--jobs'):
+        if arg in ('--out', '--seed', '--duration', '--jobs', '--observer'):
             if not args:
                 raise UsageError(f'{arg}: expected a value')
             value = args.pop(0)
@@ -61,6 +63,14 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
                     raise UsageError(f"--jobs: expected an integer >= 1, got '{value}'")
                 jobs = int(value)
             else:  # checked by each case's supervisor, as run_scenario.sh checks them
+                if arg == '--observer':  # a plugin that does not import: one line now, not 12 failed cases
+                    from uwv_dynamics.errors import ConfigError
+                    from uwv_observer.registry import observer_class
+
+                    try:
+                        observer_class(value)
+                    except ConfigError as exc:
+                        raise UsageError(str(exc)) from None
                 extra += [arg, value]
         elif arg in ('--composed', '--no-composed'):
             composed = arg == '--composed'

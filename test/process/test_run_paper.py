@@ -56,6 +56,7 @@ def test_every_case_failing_is_counted_and_the_script_fails(ros_env, tmp_path):
     (['--jobs', '0'], "--jobs: expected an integer >= 1, got '0'"),
     (['--duration'], '--duration: expected a value'),
     (['--frobnicate'], 'unknown argument --frobnicate'),
+    (['--observer', 'kalman'], "observer: unknown observer 'kalman'"),
     (['--out', '/proc/uwv/paper'], '--out /proc/uwv/paper: cannot create the folder'),
 ])
 def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, text):
