@@ -57,33 +57,20 @@ def _unknown(spec: str):
 
 
 def _entry_point(spec: str) -> str | None:
-    from importlib.metadata import entry_points
+    from uwv_dynamics.plugins import entry_point
 
-    for ep in entry_points(group=ENTRY_POINTS):
-        if ep.name == spec:
-            return ep.value
-    return None
+    return entry_point(ENTRY_POINTS, spec)
 
 
 def controller_class(spec: str):
     """The class of a registered name, an entry-point name or ``module:Class``."""
     from uwv_dynamics.errors import ConfigError
+    from uwv_dynamics.plugins import load_class
 
-    target = REGISTRY[spec].implementation if spec in REGISTRY else _entry_point(spec) or spec
-    module, sep, attr = target.partition(':')
-    if not sep or not module or not attr:
-        raise _unknown(spec)
-    import importlib
-
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        raise ConfigError(f'controller: cannot import {module!r} for {spec!r} ({exc}); is it on PYTHONPATH?') from None
-    cls = getattr(mod, attr, None)
     from .controllers import Controller
 
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise ConfigError(f'controller: {target!r} is not a subclass of uwv_control.controllers.Controller')
+    target = REGISTRY[spec].implementation if spec in REGISTRY else _entry_point(spec) or spec
+    cls = load_class('controller', spec, target, Controller, str(_unknown(spec)))
     if not cls.NAME:
         raise ConfigError(f'controller: {target} has no NAME (the key of its gains under controller:)')
     return cls

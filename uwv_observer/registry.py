@@ -20,36 +20,18 @@ ENTRY_POINTS = 'uwv.observers'
 PAPER_SETS = ('abs', 'anlpd')  # the AGSTA-ESO's gain groups: Tables 2 and 4
 
 
-def _entry_point(spec: str) -> str | None:
-    from importlib.metadata import entry_points
-
-    for ep in entry_points(group=ENTRY_POINTS):
-        if ep.name == spec:
-            return ep.value
-    return None
-
-
 def observer_class(spec: str):
     """The class of ``agsta_eso``, an entry-point name or ``module:Class``; an unknown or wrong
     one is a ConfigError naming the parameter."""
-    import importlib
-
     from uwv_dynamics.errors import ConfigError
+    from uwv_dynamics.plugins import entry_point, load_class
 
-    target = OBSERVERS.get(spec) or _entry_point(spec) or spec
-    module, sep, attr = target.partition(':')
-    if not sep or not module or not attr:
-        raise ConfigError(f'observer: unknown observer {spec!r}; expected {", ".join(OBSERVERS)}, a name '
-                          f'registered in the {ENTRY_POINTS!r} entry points, or module:Class')
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        raise ConfigError(f'observer: cannot import {module!r} for {spec!r} ({exc}); is it on PYTHONPATH?') from None
-    cls = getattr(mod, attr, None)
     from .base import Observer
 
-    if not (isinstance(cls, type) and issubclass(cls, Observer)):
-        raise ConfigError(f'observer: {target!r} is not a subclass of uwv_observer.base.Observer')
+    target = OBSERVERS.get(spec) or entry_point(ENTRY_POINTS, spec) or spec
+    cls = load_class('observer', spec, target, Observer,
+                     f'observer: unknown observer {spec!r}; expected {", ".join(OBSERVERS)}, a name '
+                     f'registered in the {ENTRY_POINTS!r} entry points, or module:Class')
     if not cls.NAME or cls.NAME in PAPER_SETS:
         raise ConfigError(f'observer: {target} needs a NAME (the key of its gains under observer:), '
                           f'not one of {", ".join(PAPER_SETS)}')
