@@ -162,6 +162,12 @@ def _one_line_error(proc_out: subprocess.CompletedProcess, name: str) -> str:
     ('uwv-sim', ['-p', 'scenario.duration:=-1.0'], 'scenario.duration: expected a number > 0'),
     ('uwv-observer', ['-p', 'observer.anlpd.mu2:=[5.0, 5.0, 5.0, 5.0, 5.0, .nan]'],
      'observer.anlpd.mu2: expected finite'),
+    ('uwv-observer', ['-p', 'observer:=kalman'], "observer: unknown observer 'kalman'"),
+    ('uwv-sim', ['-p', "events.thruster.name:=['V9']", '-p', 'events.thruster.start:=[1.0]', '-p',
+                 'events.thruster.end:=[2.0]', '-p', 'events.thruster.efficiency:=[0.5]'],
+     "events.thruster.name: unknown thruster 'V9'"),
+    ('uwv-sim', ['-p', 'events.wrench.start:=[1.0]', '-p', 'events.wrench.end:=[2.0]'],
+     'events.wrench.value: missing required parameter'),
 ])
 def test_bad_parameter_stops_the_node_with_one_line(ros_env, node, args, text):
     out = subprocess.run(node_cmd(node, *args), env=ros_env, capture_output=True, text=True, timeout=120)
