@@ -162,7 +162,17 @@ def _report(rows: list[dict]) -> str:
     head = '# uwv: recorded runs against the paper (Tables 5-8)\n\n'
     head += f'{len(table)} of {len(rows)} bags matched a paper case. Bags: ' + ', '.join(
         f'`{Path(r["bag"]).name}`' for r in rows) + '\n\n'
-    return head + paper_markdown(table)
+    observers = list(dict.fromkeys(r.get('observer', 'agsta_eso') for r in table))
+    if observers in ([], ['agsta_eso']):
+        return head + paper_markdown(table)
+    # runs with other observers (run_paper.sh --observer): one set of tables per observer, so
+    # that no case of one observer stands in for the other's
+    parts = [head]
+    for obs in observers:
+        title = 'the AGSTA-ESO (the paper\'s)' if obs == 'agsta_eso' else f'the observer `{obs}`'
+        mine = [r for r in table if r.get('observer', 'agsta_eso') == obs]
+        parts.append(f'## With {title}\n\n' + paper_markdown(mine))
+    return '\n'.join(parts)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

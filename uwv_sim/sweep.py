@@ -479,6 +479,9 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
             b = np.array([by[(scen, *b_key, s, d)][k] for s, d in keys])
             lines.append(f'| {scen} | {title} | {k} | {np.mean(a < b):.2f} | {np.median(a / b):.3f} | {len(keys)} |')
 
+    if not any(a in spec.controllers and b in spec.controllers for a, b in PAIRS):
+        lines.append('| (none: the spec has no adaptive law with its partner, ABS with BS or ANLPD with NLPD) '
+                     '| | | | | |')
     for scen in spec.scenarios:
         for obs in spec.observers:
             for ada, base in PAIRS:

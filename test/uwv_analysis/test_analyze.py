@@ -21,11 +21,13 @@ T = np.arange(STEPS) * 0.01
 
 
 def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=None, scenario='nominal',
-              controller='bs'):
+              controller='bs', observer=None):
     store = get_typestore(Stores.ROS2_JAZZY)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     w.set_custom_data('uwv.scenario', scenario)
     w.set_custom_data('uwv.controller', controller)
+    if observer is not None:
+        w.set_custom_data('uwv.observer', observer)
     w.open()
     types = {
         '/uwv/odom': 'nav_msgs/msg/Odometry',  # the estimate: here equal to the truth
@@ -268,3 +270,19 @@ def test_a_simulator_bag_keeps_its_own_clock_and_the_true_state(tmp_path):
     run = read_bag(bag)
     assert run.has_truth and run.state_source == 'true' and run.origin_ns == 0
     assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(59.99)
+
+
+def test_the_report_keeps_each_observers_runs_apart(tmp_path):
+    """Bags of the same paper case with two observers (run_paper.sh --observer): one set of
+    tables per observer, each with its own run's numbers, never one standing in for the other."""
+    a = write_bag(tmp_path / 'a', np.full(STEPS, 0.31), np.full(STEPS, 0.3), np.full(STEPS, 2.0),
+                  scenario='parametric', controller='abs', observer='agsta_eso')
+    b = write_bag(tmp_path / 'b', np.full(STEPS, 0.32), np.full(STEPS, 0.3), np.full(STEPS, 2.0),
+                  scenario='parametric', controller='abs', observer='my_leso:LinearEso')
+    assert analyze_main([str(a), str(b), '--report', str(tmp_path / 'r.md')]) == 0
+    report = (tmp_path / 'r.md').read_text()
+    agsta, leso = report.split('## With the observer `my_leso:LinearEso`')
+    assert "## With the AGSTA-ESO (the paper's)" in agsta
+    assert '0.0100 / 0.0031' in agsta and '0.0200 / 0.0031' in leso  # RMSE_z of each run / the paper's ABS
+    assert analyze_main([str(a), '--report', str(tmp_path / 'one.md')]) == 0
+    assert '## With' not in (tmp_path / 'one.md').read_text()  # the paper's observer alone: as before

@@ -202,6 +202,7 @@ def test_a_sweep_compares_observers_paired(tmp_path, monkeypatch):
     summary = (tmp_path / 's' / 'summary.md').read_text()
     assert '| parametric | ABS + linear_eso:LinearEso | 2 |' in summary
     assert '| parametric | ABS: linear_eso:LinearEso / agsta_eso | rmse_z_m |' in summary
+    assert '(none: the spec has no adaptive law with its partner' in summary  # ABS without BS
 
 
 @pytest.mark.parametrize('observers, text', [(['kalman'], 'observer: unknown observer'),
