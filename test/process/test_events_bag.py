@@ -52,3 +52,18 @@ def test_ros_run_with_events_equals_in_process_run(tmp_path):
     assert d[k] - d[k - 1] == pytest.approx(10.0 * inertia, abs=drift + 0.05), (d[k - 2:k + 1], inertia)
     assert np.all(b.series['f_thrust'][t >= 2.5 - 1e-9, 4] == 0.0)
     assert np.abs(b.series['f_cmd'][t >= 2.5 - 1e-9, 4]).max() > 0.1
+
+
+def test_a_bad_event_ends_the_script_with_one_line_naming_it(tmp_path):
+    """What a user runs: run_scenario.sh with a scenario whose event is out of range stops
+    every node, exits 2, and its last line is the simulator's own error naming the key."""
+    text = (ROOT / 'examples' / 'scenarios' / 'push_and_thruster_fault.yaml').read_text()
+    bad = tmp_path / 'bad_events.yaml'
+    bad.write_text(text.replace('efficiency: [0.0]', 'efficiency: [1.5]'))
+    with reserve_domain(73) as dom:
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(dom))
+        out = subprocess.run(['bash', str(ROOT / 'scripts/run_scenario.sh'), str(bad), 'abs', '--bag',
+                              str(tmp_path / 'bag')], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    last = out.stderr.strip().splitlines()[-1]
+    assert last == 'uwv_sim: events.thruster.efficiency: expected every entry in [0, 1], got 1.5', last
