@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from uwv_dynamics.errors import UWVError
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .bagio import BagRun, read_bag
 from .metrics import T1, T2, wrap_error
@@ -69,15 +70,15 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
     from .report import hold_offsets
 
     out: dict = {'bag': str(run.path), 'scenario': run.scenario, 'controller': run.controller,
-                 'observer': run.info.get('observer', 'agsta_eso'),
+                 'observer': run.info.get('observer', DEFAULT_OBSERVER),
                  'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
     out.update(run.metrics(t1, t2))
     out['problems'] = list(run.problems)
     # the holds, settling and largest error: of the true state, or on a vehicle of the estimate
     out['state'] = run.state_source
-    eta = run.eta_state if run.has('ref') and (run.has_truth or run.has('y_meas')) else None
-    ok = ~np.isnan(run.eta_d[:, 0]) & ~np.isnan(eta[:, 0]) if eta is not None else None
-    if ok is not None and ok.any():
+    eta = run.eta_state if run.has_tracking else None
+    ok = ~np.isnan(run.eta_d[:, 0]) & ~np.isnan(eta[:, 0]) if eta is not None else np.zeros(0, bool)
+    if ok.any():
         t = run.t[ok]
         for name, i, scale, unit in DOFS:
             e = eta[ok, i] - run.eta_d[ok, i]
@@ -162,15 +163,15 @@ def _report(rows: list[dict]) -> str:
     head = '# uwv: recorded runs against the paper (Tables 5-8)\n\n'
     head += f'{len(table)} of {len(rows)} bags matched a paper case. Bags: ' + ', '.join(
         f'`{Path(r["bag"]).name}`' for r in rows) + '\n\n'
-    observers = list(dict.fromkeys(r.get('observer', 'agsta_eso') for r in table))
-    if observers in ([], ['agsta_eso']):
+    observers = list(dict.fromkeys(r.get('observer', DEFAULT_OBSERVER) for r in table))
+    if observers in ([], [DEFAULT_OBSERVER]):
         return head + paper_markdown(table)
     # runs with other observers (run_paper.sh --observer): one set of tables per observer, so
     # that no case of one observer stands in for the other's
     parts = [head]
     for obs in observers:
-        title = 'the AGSTA-ESO (the paper\'s)' if obs == 'agsta_eso' else f'the observer `{obs}`'
-        mine = [r for r in table if r.get('observer', 'agsta_eso') == obs]
+        title = 'the AGSTA-ESO (the paper\'s)' if obs == DEFAULT_OBSERVER else f'the observer `{obs}`'
+        mine = [r for r in table if r.get('observer', DEFAULT_OBSERVER) == obs]
         parts.append(f'## With {title}\n\n' + paper_markdown(mine))
     return '\n'.join(parts)
 

@@ -183,6 +183,11 @@ class BagRun:
         return 'true' if self.has_truth else 'estimated'
 
     @property
+    def has_tracking(self) -> bool:
+        """The reference and a state to hold it against (the true one, or a vehicle's estimate)."""
+        return self.has('ref') and (self.has_truth or self.has('y_meas'))
+
+    @property
     def eta_state(self) -> np.ndarray:
         """The true pose where recorded, else the estimated one (see :attr:`state_source`)."""
         return self.eta_true if self.has_truth else self.eta_meas
@@ -398,8 +403,7 @@ def read_bag(path: str | Path) -> BagRun:
         ok = grid[idx] == st_arr
         out[idx[ok]] = arr[ok]
         series[TOPICS[topic][0]] = out
-    t = grid * 1e-9 if origin == 0 else (grid - origin) * 1e-9  # (the simulator's bags: as they were)
-    return BagRun(path=path, t=t, series=series, counts=counts, info=_info_from(path, folder),
+    return BagRun(path=path, t=(grid - origin) * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
                   problems=problems, rejected=rejected, summary=summary, incomplete=incomplete,
                   origin_ns=origin)
 

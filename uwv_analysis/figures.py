@@ -45,7 +45,7 @@ def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
     fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     ref_drawn = False
     for run in sorted(runs, key=lambda r: ORDER.index(r.controller) if r.controller in ORDER else 9):
-        if not (run.has('ref') and (run.has_truth or run.has('y_meas'))):
+        if not run.has_tracking:
             continue
         t = run.t[::STRIDE]
         sl = slice(None, None, STRIDE)

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER  # light: no numba, no numpy
 from uwv_ros.dds import write_profile  # light: no rclpy
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -106,7 +107,7 @@ class UsageError(Exception):
 class Options:
     scenario: str = 'nominal'
     controller: str = 'anlpd'
-    observer: str = 'agsta_eso'
+    observer: str = DEFAULT_OBSERVER
     duration: float | None = None
     seed: int | None = None
     realtime: bool = False

@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uwv_control.registry import label  # light: no numba, no numpy
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
 
 from .launch import (
@@ -170,7 +171,7 @@ class VehicleOptions:
     stall_timeout: float = STALL_TIMEOUT
     start: str = 'connected'
     composed: bool = False
-    observer: str = 'agsta_eso'
+    observer: str = DEFAULT_OBSERVER
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -365,7 +366,7 @@ class VehicleSupervisor:
             exe = {n: e for n, e, _m, _nice in NODES}[proc]
             return [str(Path(sys.executable).parent / exe), *self.ros_args(), *self.node_args(proc)]
         modules = {n: m for n, _e, m, _nice in NODES}
-        own = {n: ['--ros-args', *self.node_args(n)] for n in members if self.node_args(n)}
+        own = {n: ['--ros-args', *args] for n in members if (args := self.node_args(n))}
         return [sys.executable, '-m', 'uwv_bringup.composed', ','.join(modules[n] for n in members),
                 json.dumps(own), *self.ros_args()]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ['DEFAULT', 'OBSERVERS', 'ENTRY_POINTS', 'observer_class', 'make_observer', 'gain_group']
+__all__ = ['DEFAULT', 'OBSERVERS', 'ENTRY_POINTS', 'PAPER_SETS', 'observer_class', 'make_observer']
 
 DEFAULT = 'agsta_eso'
 OBSERVERS: dict[str, str] = {DEFAULT: 'uwv_observer.agsta_eso:AgstaEso'}
@@ -38,26 +38,20 @@ def observer_class(spec: str):
     return cls
 
 
-def gain_group(spec: str, controller: str) -> str:
-    """The group under ``observer:`` whose gains the run uses: for the AGSTA-ESO the
-    controller's Table (``abs`` or ``anlpd``), for a plugin its NAME."""
-    from uwv_control.registry import observer_set_for
-
-    return observer_set_for(controller) if spec == DEFAULT else observer_class(spec).NAME
-
-
 def make_observer(spec: str, group: Mapping[str, Any], controller: str, model):
     """Build the observer ``spec`` from the ``observer`` group of the params files (the
-    AGSTA-ESO's two tables and any plugin's group; only the one the run uses is read)."""
+    AGSTA-ESO's two tables and any plugin's group; only the one the run uses is read): the
+    AGSTA-ESO, however it is named, takes the controller's Table (``abs`` or ``anlpd``), a
+    plugin its ``observer.<NAME>``."""
     from uwv_dynamics.schema import build
     from uwv_dynamics.validation import check_keys, sub_mapping
 
     cls = observer_class(spec)
-    name = gain_group(spec, controller)
-    check_keys(group, PAPER_SETS, (name,) if name not in PAPER_SETS else (), 'observer')
-    if spec == DEFAULT:
-        from .agsta_eso import ObserverGains
+    if cls.NAME == DEFAULT:
+        from uwv_control.registry import observer_set_for
 
-        return cls(ObserverGains.from_mapping(sub_mapping(group, name, 'observer'), f'observer.{name}'), model)
-    return cls(build(cls.Gains, sub_mapping(group, name, 'observer') if name in group else {},
-                     f'observer.{name}'), model)
+        name = observer_set_for(controller)
+        check_keys(group, PAPER_SETS, (), 'observer')
+        return cls(cls.Gains.from_mapping(sub_mapping(group, name, 'observer'), f'observer.{name}'), model)
+    check_keys(group, PAPER_SETS, (cls.NAME,), 'observer')
+    return cls(build(cls.Gains, sub_mapping(group, cls.NAME, 'observer'), f'observer.{cls.NAME}'), model)

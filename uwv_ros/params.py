@@ -110,10 +110,10 @@ def observer_entries(observer: str | None = None) -> dict[str, tuple[Parameter.T
     for group, table in (('abs', 'Table 2'), ('anlpd', 'Table 4')):
         for name, (ptype, desc) in spec_entries(f'observer.{group}', OBSERVER_PARAMS).items():
             out[name] = (ptype, f'{table}: {desc}' + (SIX if ptype == DA else ''))
-    if observer and observer != DEFAULT:
+    cls = observer_class(observer) if observer else None
+    if cls is not None and cls.NAME != DEFAULT:  # a plugin: its own gains
         from uwv_dynamics.schema import specs
 
-        cls = observer_class(observer)
         out.update(spec_entries(f'observer.{cls.NAME}', [sp for _, sp in specs(cls.Gains)]))
     return out
 

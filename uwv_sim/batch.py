@@ -30,6 +30,7 @@ from uwv_analysis.report import KEYS, aggregate_seeds, hold_offsets, paper_markd
 from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.errors import ConfigError, UWVError
 from uwv_dynamics.paramfile import load_params_file, merge
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .parallel import default_workers, map_ordered
 from .runner import run_case
@@ -52,7 +53,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
                seeds: list[int] | None = None, overrides: dict | None = None,
-               duration: float | None = None, workers: int = 1, observer: str = 'agsta_eso') -> list[dict]:
+               duration: float | None = None, workers: int = 1, observer: str = DEFAULT_OBSERVER) -> list[dict]:
     """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
     the metrics and the paper's values, in the order seed, scenario, controller. ``overrides``
     (a nested mapping, as from ``--params`` files) is merged over the params files of every
@@ -65,7 +66,7 @@ def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=
 
 
 def paper_row(scen: str, ctrl: str, seed: int | None, params_dir: Path, overrides: dict | None,
-              duration: float | None, observer: str = 'agsta_eso') -> dict:
+              duration: float | None, observer: str = DEFAULT_OBSERVER) -> dict:
     """One case of the paper's tables: its metrics, hold offsets and the paper's values."""
     case = load_case(scen, ctrl, params_dir, duration=duration, seed=seed, overrides=overrides, observer=observer)
     r = run_case(case)
@@ -88,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml and gains.yaml')
     p.add_argument('--params', type=Path, action='append', default=[],
                    help='one more ROS 2 params file merged over the others (repeatable)')
-    p.add_argument('--observer', default='agsta_eso',
+    p.add_argument('--observer', default=DEFAULT_OBSERVER,
                    help='the disturbance observer: agsta_eso (the paper\'s) or a plugin (module:Class or an '
                         'entry-point name of uwv.observers)')
     p.add_argument('--workers', type=int, default=None,
@@ -136,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                               'observer': args.observer, **m}, indent=2))
         else:
             sc = case.scenario
-            who = args.controller + ('' if args.observer == 'agsta_eso' else f' / {args.observer}')
+            who = args.controller + ('' if args.observer == DEFAULT_OBSERVER else f' / {args.observer}')
             print(f'{sc.name} / {who}: {sc.duration:g} s simulated in {r.wall_time:.2f} s '
                   f'({r.realtime_factor:.0f}x real time), seed {sc.seed}')
             print(f'  RMSE_z   {m["rmse_z_m"]:.5f} m')

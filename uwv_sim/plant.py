@@ -206,8 +206,9 @@ class Plant:
                 raise ValueError('Plant: scheduled events need the control period')
         self.period = period
         self.k = 0  # the control period advance() integrates next
-        self._no_ext = np.zeros(6)
-        self._no_fault = np.ones(thrusters.count)
+        # the events of that period, looked up once per period (constant without events)
+        self._ext = np.zeros(6)
+        self._eff = np.ones(thrusters.count)
         self.vehicle = vehicle
         self.thrusters = thrusters
         self.load = load
@@ -221,6 +222,7 @@ class Plant:
         self.x = np.concatenate([eta0, nu0]).astype(float)
         self.thrust = np.zeros(thrusters.count)
         self._pipe = [np.zeros(thrusters.count) for _ in range(int(dead_steps))]
+        self._schedule()
 
     @property
     def eta(self) -> np.ndarray:
@@ -230,19 +232,25 @@ class Plant:
     def nu(self) -> np.ndarray:
         return self.x[6:]
 
+    def _schedule(self) -> None:
+        """The scheduled wrench and efficiencies of period k (once per period)."""
+        if self.events is not None:
+            t = self.k * self.period
+            self._ext = self.events.wrench_at(t)
+            self._eff = self.events.efficiency_at(t, tuple(self.thrusters.names))
+
     def external_wrench(self) -> np.ndarray:
         """The scheduled earth-fixed wrench over the period advance() integrates next."""
-        return self._no_ext if self.events is None else self.events.wrench_at(self.k * self.period)
+        return self._ext
 
     def efficiency(self) -> np.ndarray:
         """The thrusters' efficiencies over the period advance() integrates next."""
-        return self._no_fault if self.events is None else self.events.efficiency_at(
-            self.k * self.period, tuple(self.thrusters.names))
+        return self._eff
 
     @property
     def produced(self) -> np.ndarray:
         """The thrust the thrusters deliver now [N]: the motors' thrust times the efficiency."""
-        return self.thrust if self.events is None else self.thrust * self.efficiency()
+        return self.thrust if self.events is None else self.thrust * self._eff
 
     def advance(self, command: np.ndarray, period: float) -> None:
         n_sub = max(1, int(round(period / self.plant_step)))
@@ -251,13 +259,14 @@ class Plant:
             self._pipe.append(cmd)
             cmd = self._pipe.pop(0)
         plant_advance(self.x, self.thrust, cmd, n_sub, period / n_sub, self.vehicle.packed, self._thr,
-                      self._load, self._tether, self.external_wrench(), self.efficiency())
+                      self._load, self._tether, self._ext, self._eff)
         self.k += 1
+        self._schedule()
 
     def environment_force(self) -> np.ndarray:
         """Body wrench of the load, the tether and the scheduled wrench at the current state."""
         return (load_force(self.x, self._load) + tether_force(self.x, self._tether)
-                + external_force(self.x, self.external_wrench()))
+                + external_force(self.x, self._ext))
 
     def disturbance_force(self, tau_model: np.ndarray, nominal: VehicleParams) -> np.ndarray:
         """M_eta_hat d at the current state (see :func:`true_disturbance_force`): the produced

@@ -116,11 +116,13 @@ def run_case(case: Case) -> SimResult:
         )
     }
     tau_applied = np.zeros(6)
+    w_ext = np.zeros((N, 6))  # the scheduled external wrench of each step, as the plant applied it
     start = time.perf_counter()
     for k in range(N):
         x = plant.x.copy()
         rec['x_true'][k] = x
         rec['f_thrust'][k] = plant.produced
+        w_ext[k] = plant.external_wrench()  # the scheduled wrench of this step (zeros without events)
         if estimator is None:
             eta_m, nu_m = noise.measure(x)
         else:
@@ -147,8 +149,6 @@ def run_case(case: Case) -> SimResult:
     # the true disturbance of step k, against the wrench the observer was told for it (the one
     # allocated at k-1), in one compiled call: the simulator node computes the same per step
     told = np.vstack([np.zeros((1, 6)), rec['tau_alloc'][:-1]])
-    w_ext = (np.zeros((N, 6)) if sc.events.empty else
-             np.array([sc.events.wrench_at(k * T) for k in range(N)]))  # the scheduled wrench of each step
     rec['d_true_force'] = true_disturbance_series(rec['x_true'], rec['f_thrust'], told,
                                                   np.ascontiguousarray(case.thrusters.matrix), sc.load.as_array(),
                                                   case.realism.tether(), w_ext, case.plant_vehicle.packed,

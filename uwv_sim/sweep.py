@@ -54,6 +54,7 @@ import numpy as np
 import yaml
 
 from uwv_dynamics.errors import ConfigError, UWVError
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .parallel import client as dask_client
 
@@ -90,7 +91,7 @@ class SweepSpec:
     draws: int
     vary: tuple[Vary, ...]
     raw: Mapping[str, Any]
-    observers: tuple[str, ...] = ('agsta_eso',)
+    observers: tuple[str, ...] = (DEFAULT_OBSERVER,)
 
 
 def _names(d: Mapping, key: str) -> tuple[str, ...]:
@@ -119,9 +120,9 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
     controllers = _names(doc, 'controllers')
     for c in controllers:
         info(c)
-    from uwv_observer.registry import DEFAULT, observer_class
+    from uwv_observer.registry import observer_class
 
-    observers = _names(doc, 'observers') if 'observers' in doc else (DEFAULT,)
+    observers = _names(doc, 'observers') if 'observers' in doc else (DEFAULT_OBSERVER,)
     for o in observers:
         observer_class(o)
     if len(set(observers)) != len(observers):
@@ -260,9 +261,7 @@ def _has(d: Mapping, path: tuple[str, ...]) -> bool:
 def case_id(scenario: str, controller: str, observer: str, seed: int, draw: int) -> str:
     """``scenario|controller|seed|draw``, the controller as ``controller@observer`` for another
     observer than the paper's (so the results of a sweep from before observers resume)."""
-    from uwv_observer.registry import DEFAULT
-
-    who = controller if observer == DEFAULT else f'{controller}@{observer}'
+    who = controller if observer == DEFAULT_OBSERVER else f'{controller}@{observer}'
     return f'{scenario}|{who}|{seed}|{draw}'
 
 
@@ -389,12 +388,12 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
 
 
 def _observer(r: Mapping) -> str:
-    return r.get('observer', 'agsta_eso')  # (rows of a sweep from before observers)
+    return r.get('observer', DEFAULT_OBSERVER)  # (rows of a sweep from before observers)
 
 
 def _whos(spec: SweepSpec) -> list[tuple[str, str, str]]:
     """(controller, observer, label) of every law and observer of the spec, in its order."""
-    one = spec.observers == ('agsta_eso',)
+    one = spec.observers == (DEFAULT_OBSERVER,)
     return [(c, o, c.upper() if one else f'{c.upper()} + {o}') for c in spec.controllers for o in spec.observers]
 
 
@@ -486,17 +485,18 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
         for obs in spec.observers:
             for ada, base in PAIRS:
                 if ada in spec.controllers and base in spec.controllers:
-                    title = f'{ada.upper()} / {base.upper()}' + ('' if obs == 'agsta_eso' else f' ({obs})')
+                    title = f'{ada.upper()} / {base.upper()}' + ('' if obs == DEFAULT_OBSERVER else f' ({obs})')
                     pair_rows(scen, (ada, obs), (base, obs), title)
-    others = [o for o in spec.observers if o != 'agsta_eso']
-    if others and 'agsta_eso' in spec.observers:
+    others = [o for o in spec.observers if o != DEFAULT_OBSERVER]
+    if others and DEFAULT_OBSERVER in spec.observers:
         lines += ['', 'Observers, paired (same scenario, law, seed and draw): how often the other observer gives the '
                   'smaller value than the AGSTA-ESO, and the median ratio other / AGSTA-ESO.', '',
                   '| scenario | pair | metric | win rate | median ratio | pairs |', '|---|---|---|---|---|---|']
         for scen in spec.scenarios:
             for ctrl in spec.controllers:
                 for obs in others:
-                    pair_rows(scen, (ctrl, obs), (ctrl, 'agsta_eso'), f'{ctrl.upper()}: {obs} / agsta_eso')
+                    pair_rows(scen, (ctrl, obs), (ctrl, DEFAULT_OBSERVER),
+                              f'{ctrl.upper()}: {obs} / {DEFAULT_OBSERVER}')
     return '\n'.join(lines) + '\n'
 
 

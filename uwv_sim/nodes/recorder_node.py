@@ -23,6 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from uwv_dynamics.errors import ConfigError
+from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_sensor_qos
@@ -56,7 +57,7 @@ class RecorderNode(UwvNode):
         controller = declare(self, 'controller', Parameter.Type.STRING, 'controller of the run (bag label)', '?')
         scenario = declare(self, 'scenario.name', Parameter.Type.STRING, 'scenario name (bag label)', '?')
         seed = declare(self, 'scenario.seed', Parameter.Type.INTEGER, 'noise seed (bag label)', -1)
-        observer = declare(self, 'observer', Parameter.Type.STRING, 'observer of the run (bag label)', 'agsta_eso')
+        observer = declare(self, 'observer', Parameter.Type.STRING, 'observer of the run (bag label)', DEFAULT_OBSERVER)
         sensor_qos = declare_sensor_qos(self)  # on a vehicle: the drivers' QoS, as the estimator's
         # composed: the bag is written by a process of its own, through a pipe (bag_pipe)
         self.writer = PipeBagWriter.from_env() or Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
