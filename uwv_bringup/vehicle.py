@@ -119,7 +119,8 @@ WATCHED: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ('/uwv/odom', 'uwv_estimator', ('/uwv/sensors/imu', '/uwv/sensors/depth')),
     ('/uwv/reference', 'uwv_trajectory', ()),
     ('/uwv/disturbance_estimate', 'uwv_observer', ('/uwv/odom',)),
-    ('/uwv/wrench_cmd', 'uwv_controller', ('/uwv/odom',)),
+    # the adaptive laws stop commanding when the estimate is stale (disturbance_timeout)
+    ('/uwv/wrench_cmd', 'uwv_controller', ('/uwv/odom', '/uwv/disturbance_estimate')),
     ('/uwv/thrusters/cmd', 'uwv_allocator', ('/uwv/wrench_cmd',)),
 )
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
 
 from test.process.conftest import ROOT, alive
 from uwv_ros.dds import DEFAULT_PROFILE
@@ -203,6 +204,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-estimator', ('-p', 'prior:=none'), 'prior: none needs mode:=realtime'),
     ('uwv-allocator', ('-p', 'writer_depth:=-1'), 'writer_depth: expected 0 (keep every sample) or a depth'),
     ('uwv-controller', ('-p', 'writer_depth:=50000'), 'writer_depth: expected 0'),
+    ('uwv-controller', ('-p', 'disturbance_timeout:=0.0'), 'disturbance_timeout: expected a number of seconds > 0'),
+    ('uwv-controller', ('-p', 'disturbance_timeout:=.inf'), 'disturbance_timeout: expected a number of seconds > 0'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
     """One line naming the parameter, exit 2, and nothing written (the recorder creates no bag)."""
@@ -576,8 +579,19 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert 1.2 <= gap <= 2.5, text
         # the sensors' silence silenced the estimator too, but that is not the estimator's
         assert 'uwv_estimator stopped' not in text, text
+        # nor is the controller's silence while the estimate was stale (disturbance_timeout):
+        # it stopped commanding instead of going on with a frozen d_hat, and resumed
+        assert 'uwv_controller stopped' not in text, text
+        log = (Path(str(bag) + '.logs') / 'uwv_controller.log').read_text()
+        assert 'commands stopped: the newest /uwv/disturbance_estimate is' in log, log
+        assert 'commands resumed at t = ' in log, log
         assert 'silences in the loop: ' in text, text
         assert code == 0, text
+        with AnyReader([bag]) as reader:
+            cmd = np.array(sorted(t for c, t, _raw in reader.messages() if c.topic == '/uwv/wrench_cmd')) * 1e-9
+        gaps = np.diff(cmd)[np.diff(cmd) > 0.3]
+        assert gaps.size == 2, gaps  # the sensors' silence (1 s), then the observer's stop (1.5 s)
+        assert 1.2 <= gaps[1] <= 2.5, gaps  # 1.5 s, less the 0.1 s the latest estimate still served
     finally:
         _stop(proc, bag, driver)
 
@@ -613,7 +627,7 @@ def test_the_loop_watch_names_the_first_silent_link_and_only_it():
     # the controller stops (its input, the odometry, live): it and the allocator after it
     said = run(3.0, 4.0, {'/uwv/wrench_cmd', '/uwv/thrusters/cmd'})
     assert said == ['no /uwv/wrench_cmd for 0.3 s: uwv_controller stopped publishing it, with its inputs '
-                    '(/uwv/odom) live'], said
+                    '(/uwv/odom, /uwv/disturbance_estimate) live'], said
     said = run(4.0, 4.5, set())
     assert said == ['/uwv/wrench_cmd again after 1.0 s'], said
     assert w.summary(5.0) == ('silences in the loop: /uwv/sensors/imu 1x, longest 1.0 s; '

@@ -10,22 +10,45 @@ odometry is already waiting, a step missing an input goes ahead with the latest 
 yet there) only the odometry of the last 0.1 s is kept, and at the first reference the steps
 before its stamp are dropped (the trajectory starts there): no backlog of stale steps, no burst
 of commands for them when the reference comes.
+
+``disturbance_timeout`` (s of stamp time, default 0.1; adaptive laws): a step that has to go
+without its own estimate goes with the latest one only while that is at most this old. An
+observer that stalls (hung, starved of CPU, its link lost) therefore stops the commands, and
+the drivers' failsafe the thrusters, instead of the loop going on with a frozen d_hat: after a
+load drop that is a push the vehicle no longer needs. It logs the stop once and the resumption
+once. In lockstep every step waits for its own estimate, so this never applies there.
+
+The adaptation (K_hat, Eqs. 50 and 67) integrates over the time since the previous command,
+but never over more than one control period (``scenario.control_period``): after a gap (the
+sensors silent, the observer stalled) it learns from the step it saw, not from the time the
+vehicle was not commanded (a 1.5 s gap would have added 150 periods' worth at once, and
+K_hat never comes down).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from rclpy.parameter import Parameter
 
 from uwv_control.controllers import make_controller
+from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams, disturbance_from_force
 from uwv_dynamics.validation import sub_mapping
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare_controller, declare_groups
+from uwv_ros.params import control_period, declare, declare_controller, declare_groups
 from uwv_wire.codec import wire as cdr
 
 NO_REF_WINDOW_NS = 100_000_000  # [ns] before the first reference: the odometry kept waiting for one
+
+
+def adaptation_dt(prev_ns: int | None, ns: int, period_ns: int) -> float:
+    """The time step of the adaptation at step ``ns`` [s]: the time since the previous
+    command, at most one control period (the first step: one period)."""
+    if prev_ns is None:
+        return period_ns * 1e-9
+    return min(ns - prev_ns, period_ns) * 1e-9
 
 
 class ControllerNode(UwvNode):
@@ -34,7 +57,14 @@ class ControllerNode(UwvNode):
     def __init__(self) -> None:
         super().__init__(graph.CONTROLLER)
         name = declare_controller(self, 'bs | abs | nlpd | anlpd | a plugin, module:Class')
-        doc = declare_groups(self, ('vehicle', 'controller'), controller=name)
+        doc = declare_groups(self, ('vehicle', 'controller', 'scenario'), controller=name)
+        self.period_ns = int(round(control_period(doc) * 1e9))
+        timeout = declare(self, 'disturbance_timeout', Parameter.Type.DOUBLE,
+                          'adaptive laws: seconds the latest disturbance estimate may stand in for a '
+                          'missing one before the commands stop', 0.1)
+        if not (timeout > 0.0 and timeout < float('inf')):
+            raise ConfigError(f'disturbance_timeout: expected a number of seconds > 0, got {timeout!r}')
+        self.dist_timeout_ns = int(round(timeout * 1e9))
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle
@@ -53,6 +83,9 @@ class ControllerNode(UwvNode):
         self.dist: dict[int, np.ndarray] = {}
         self.latest_ref = None
         self.latest_dist = np.zeros(6)
+        self.latest_dist_ns: int | None = None  # the stamp of the newest estimate
+        self.first_ns: int | None = None  # the first step taken or skipped (the estimate's grace)
+        self.dist_stale = False  # the commands are stopped for a stale estimate
         self.prev_ns: int | None = None
         self.skipped = 0  # steps dropped while there was no reference yet
 
@@ -85,8 +118,20 @@ class ControllerNode(UwvNode):
             return
         ns, f = parsed
         self.dist[ns] = f
-        self.latest_dist = f
+        if self.latest_dist_ns is None or ns >= self.latest_dist_ns:
+            self.latest_dist, self.latest_dist_ns = f, ns
         self.process()
+
+    def _stale_estimate(self, ns: int) -> str | None:
+        """Why step ``ns``, which has no estimate of its own, must not go with the latest one
+        (None: it may). From the first step the observer has the timeout's grace."""
+        if self.latest_dist_ns is None:
+            if ns - self.first_ns <= self.dist_timeout_ns:
+                return None
+            return f'no /uwv/disturbance_estimate in the {(ns - self.first_ns) * 1e-9:.3f} s since the first step'
+        if ns - self.latest_dist_ns > self.dist_timeout_ns:
+            return f'the newest /uwv/disturbance_estimate is {(ns - self.latest_dist_ns) * 1e-9:.3f} s old'
+        return None
 
     def process(self) -> None:
         if self.latest_ref is None and len(self.odom) > 1:
@@ -110,11 +155,25 @@ class ControllerNode(UwvNode):
                 return
             eta, nu = self.odom.pop(ns)
             p, v, a = self.ref.pop(ns, self.latest_ref)
+            if self.first_ns is None:
+                self.first_ns = ns
             d_hat = np.zeros(6)
             if need_d:
-                force = self.dist.pop(ns, self.latest_dist)
+                force = self.dist.pop(ns, None)
+                if force is None:  # a later step waits: go with the latest estimate, if fresh
+                    why = self._stale_estimate(ns)
+                    if why is not None:
+                        if not self.dist_stale:
+                            self.get_logger().error(f'commands stopped: {why} '
+                                                    f'(disturbance_timeout {self.dist_timeout_ns * 1e-9:g} s)')
+                        self.dist_stale = True
+                        continue
+                    force = self.latest_dist
+                if self.dist_stale:
+                    self.dist_stale = False
+                    self.get_logger().info(f'commands resumed at t = {ns * 1e-9:.2f} s')
                 d_hat = disturbance_from_force(eta, nu, force, self.nominal.packed)
-            out = self.law.step(eta, nu, p, v, a, d_hat, 0.01 if self.prev_ns is None else (ns - self.prev_ns) * 1e-9)
+            out = self.law.step(eta, nu, p, v, a, d_hat, adaptation_dt(self.prev_ns, ns, self.period_ns))
             self.pub_cmd.publish(cdr.write_wrench(ns, out.tau, cv.BODY))
             self.pub_tau_eta.publish(cdr.write_wrench(ns, out.tau_eta, cv.WORLD))
             self.prev_ns = ns
