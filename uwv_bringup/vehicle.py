@@ -149,6 +149,9 @@ options:
   --start S            when the trajectory starts: connected (default: once the loop is
                        connected), enter (then, when Enter is pressed on this terminal), topic
                        (then, at a message on /uwv/start from any publisher)
+  --origin-pose P      where the trajectory begins: scenario (default: its way-points as
+                       written, the paper's runs from the surface, heading 0) | odometry (the
+                       same moves from the vehicle's pose when it starts: way-points shifted)
   --observer O         the disturbance observer: agsta_eso (default, the paper's) or a plugin
                        (module:Class or an entry-point name of uwv.observers)
   --composed           run the five nodes of the loop in one process (ROS 2 composition:
@@ -173,6 +176,7 @@ class VehicleOptions:
     start: str = 'connected'
     composed: bool = False
     observer: str = DEFAULT_OBSERVER
+    origin_pose: str = 'scenario'
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -190,7 +194,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
                                                '--ready-timeout', '--writer-depth', '--stall-timeout', '--start',
-                                               '--observer'):
+                                               '--observer', '--origin-pose'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -226,6 +230,10 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 opts.stall_timeout = _seconds(arg, value)
             elif arg == '--observer':
                 opts.observer = value
+            elif arg == '--origin-pose':
+                if value not in ('scenario', 'odometry'):
+                    raise UsageError(f'--origin-pose: expected scenario or odometry, got {value!r}')
+                opts.origin_pose = value
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -356,7 +364,8 @@ class VehicleSupervisor:
         own = {'uwv_estimator': ['-p', 'mode:=realtime', '-p', f'sensor_qos:={o.sensor_qos}', '-p', 'start:=connected',
                                   '-p', 'prior:=none'],  # no state until the sensors are heard
                'uwv_trajectory': ['-p', 'time_origin:=first', '-p',
-                                  f'start:={"connected" if o.start == "connected" else "trigger"}'],
+                                  f'start:={"connected" if o.start == "connected" else "trigger"}',
+                                  '-p', f'origin_pose:={o.origin_pose}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
         return own.get(name, [])
 

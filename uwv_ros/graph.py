@@ -26,6 +26,8 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     '/clock': ('rosgraph_msgs/msg/Clock', SIM, CLOCK_READERS),
     '/uwv/sensors/depth': ('sensor_msgs/msg/FluidPressure', SIM, (ESTIMATOR, RECORDER)),
     '/uwv/sensors/imu': ('sensor_msgs/msg/Imu', SIM, (ESTIMATOR, RECORDER)),
+    # (on the wall clock the trajectory reads it too, only once the loop is connected: see
+    # uwv_sim.nodes.trajectory_node; the start barrier and the early counts use these three)
     '/uwv/odom': ('nav_msgs/msg/Odometry', ESTIMATOR, (OBSERVER, CONTROLLER, RECORDER)),
     '/uwv/ground_truth/odom': ('nav_msgs/msg/Odometry', SIM, (RECORDER,)),
     '/uwv/thrusters/state': ('sensor_msgs/msg/JointState', SIM, (RECORDER,)),

@@ -98,6 +98,13 @@ class Trajectory:
         check_keys(d, (), DOF_NAMES, where)
         return cls({k: Waypoints.from_mapping(v, f'{where}.{k}') for k, v in d.items()}, initial)
 
+    def shifted(self, offset: np.ndarray) -> Trajectory:
+        """The same moves from another start: every DOF's way-points (and the held initial
+        pose) plus ``offset`` (6,), so eta_d(t) + offset, with the same derivatives."""
+        offset = np.asarray(offset, dtype=float)
+        moved = {k: Waypoints(wp.times, wp.values + offset[DOF_NAMES.index(k)]) for k, wp in self.waypoints.items()}
+        return Trajectory(moved, self.initial + offset)
+
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(eta_d, eta_d_dot, eta_d_ddot), each of shape t.shape + (6,)."""
         t = np.asarray(t, dtype=float)

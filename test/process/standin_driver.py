@@ -7,9 +7,10 @@ What a vehicle's driver bridge publishes, on a wall-clock timer of the control p
 written with plain rclpy and the standard message types, not with uwv code: ``/clock`` t_k, the
 IMU reading ``/uwv/sensors/imu`` sampled at t_k - 10 ms (every step) and the pressure
 ``/uwv/sensors/depth`` sampled at t_k - 20 ms (every second step), for a vehicle at rest, level,
-heading 0, at 0.10 m. The sensors go out with the sensor-data QoS (best effort) as many drivers
-do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to OUT.json the ticks it published
-and, for each command, its stamp, efforts and the wall delay from the tick that has that stamp.
+heading 0 (``--yaw DEG``: that heading), at 0.10 m. The sensors go out with the sensor-data QoS
+(best effort) as many drivers do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to
+OUT.json the ticks it published and, for each command, its stamp, efforts and the wall delay
+from the tick that has that stamp.
 ``--t0 S``: the time of tick 0 [s] (a vehicle's clock does not start at 0).
 ``--wall``: no /clock; every reading is stamped with the ROS (system) time it was taken at,
 by the device's own clock: a regular 100 Hz grid half a period off the nodes' grid (the nodes
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -57,6 +59,7 @@ def main() -> None:
     ap.add_argument('--t0', type=int, default=0)
     ap.add_argument('--wall', action='store_true')
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
+    ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
@@ -127,7 +130,8 @@ def main() -> None:
             return
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp(sample), 'base_link_frd'
-        imu.orientation.w = 1.0
+        imu.orientation.w = math.cos(math.radians(a.yaw) / 2)  # a rotation about z (down): the heading
+        imu.orientation.z = math.sin(math.radians(a.yaw) / 2)
         imu.linear_acceleration_covariance[0] = -1.0
         pub_imu.publish(imu)
         if (k + before) % 2 == 0:

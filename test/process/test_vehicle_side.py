@@ -198,6 +198,8 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-trajectory', ('-p', 'start:=trigger'), 'start: trigger needs time_origin:=first'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=trigger'), "expected now or connected, got 'trigger'"),
     ('uwv-trajectory', ('-p', 'start:=connected'), 'start: connected needs time_origin:=first'),
+    ('uwv-trajectory', ('-p', 'time_origin:=first', '-p', 'origin_pose:=here'), 'origin_pose: expected scenario or'),
+    ('uwv-trajectory', ('-p', 'origin_pose:=odometry'), 'origin_pose: odometry needs time_origin:=first'),
     ('uwv-estimator', ('-p', 'start:=connected'), 'start: connected needs mode:=realtime'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'start:=soon'), 'start: expected now or connected'),
     ('uwv-estimator', ('-p', 'mode:=realtime', '-p', 'prior:=zero'), 'prior: expected scenario or none'),
@@ -326,6 +328,9 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
                 else:
                     z_ref[ns] = msg.points[0].transforms[0].translation.z
         np.testing.assert_allclose(first[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0], atol=1e-12)
+        # origin_pose:=scenario (the default): the vehicle 0.10 m below its first reference is said
+        log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_trajectory"}.log').read_text()
+        assert 'the vehicle is at z = 0.100 m' in log and 'the first commands drive it there' in log, log
         # prior:=none: no state before both sensors are heard, so every state is the drivers'
         # 0.10 m (with the prior, the first two said 0 m, and the controller commanded on that)
         assert all(abs(v - 0.10) < 0.005 for v in z.values()), sorted(z.items())[:3]
@@ -345,6 +350,41 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert all(not alive(pid) for pid in _pids(bag).values())
     finally:
         _stop(proc, bag, early)
+
+
+def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_path):
+    """--origin-pose odometry: the drivers' vehicle at 0.10 m, heading 30 deg; every reference of
+    the run is the scenario's, shifted by the vehicle's pose when the trajectory started (its
+    first reference is that pose), and the ramp that begins at t = 2 s still begins then."""
+    out = tmp_path / 'driver.json'
+    steps = 400
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry')
+    try:
+        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                 '--wall', '--yaw', '30', '--steps', str(steps), '--wait-for', ','.join(LOOP)],
+                                env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                capture_output=True, text=True, timeout=150)
+        assert driver.returncode == 0, driver.stderr
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        with AnyReader([bag]) as reader:
+            refs = [cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference']
+        assert len(refs) >= 0.9 * steps
+        traj = load_case('nominal', 'abs').scenario.trajectory
+        ns0, p0 = refs[0][0], refs[0][1]
+        assert p0[2] == pytest.approx(0.10, abs=0.002) and np.degrees(p0[5]) == pytest.approx(30.0, abs=0.2), p0
+        moved = traj.shifted(p0 - traj.at(0.0)[0])
+        for ns, p, v, a in refs:
+            q, w, b = moved.at((ns - ns0) * 1e-9)
+            np.testing.assert_allclose(p, q, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(v, w, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        assert max(p[2] for _ns, p, _v, _a in refs) > p0[2] + 0.01  # the ramp (from 2 s) is in the run
+        log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        assert "from the vehicle's pose: z = 0.10" in log and 'psi = 30.0 deg' in log, log
+        assert 'the first commands drive it there' not in log, log
+    finally:
+        _stop(proc, bag)
 
 
 @pytest.mark.parametrize('composed', [False, True])
@@ -367,7 +407,7 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
         _stop(proc, bag)
 
 
-@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer'])
+@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer', 'bad_origin'])
 def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, case):
     """A bad start is one line and exit 2, within seconds (a bad value: the node's own error,
     last), and leaves no process behind."""
@@ -380,6 +420,8 @@ def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, 
         args, text = ('--clock', 'sun'), "--clock: expected wall or drivers, got 'sun'"
     elif case == 'bad_observer':
         args, text = ('--observer', 'kalman'), "observer: unknown observer 'kalman'"
+    elif case == 'bad_origin':
+        args, text = ('--origin-pose', 'here'), "--origin-pose: expected scenario or odometry, got 'here'"
     else:
         bad = tmp_path / 'bad.yaml'
         bad.write_text('/**:\n  ros__parameters:\n    vehicle:\n      mass: -3.0\n')

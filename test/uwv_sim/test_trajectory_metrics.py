@@ -88,3 +88,25 @@ def test_scalar_path_equals_vectorised():
         np.testing.assert_allclose(p, P[k], rtol=0, atol=1e-12)  # same formula, other rounding
         np.testing.assert_allclose(v, V[k], rtol=0, atol=1e-12)
         np.testing.assert_allclose(a, A[k], rtol=0, atol=1e-12)
+
+
+def test_shifted_trajectory_is_the_same_moves_from_another_start():
+    """origin_pose:=odometry: eta_d(t) + offset, the same velocity and acceleration (to the
+    rounding of the shifted way-points), every DOF, the held ones too, at random times and
+    offsets (seeded)."""
+    rng = np.random.default_rng(4)
+    traj = nominal_traj()
+    offset = rng.normal(size=6)
+    moved = traj.shifted(offset)
+    t = rng.uniform(-1.0, 45.0, 200)
+    p0, v0, a0 = traj.sample(t)
+    p1, v1, a1 = moved.sample(t)
+    np.testing.assert_allclose(p1 - p0, np.broadcast_to(offset, p0.shape), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v1, v0, rtol=0, atol=1e-12)  # (v1 + o) - (v0 + o): the last bits
+    np.testing.assert_allclose(a1, a0, rtol=0, atol=1e-12)
+    for ti in t[:20]:
+        p, v, a = moved.at(float(ti))
+        q, w, b = traj.at(float(ti))
+        np.testing.assert_allclose(p - q, offset, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(v, w, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
