@@ -16,6 +16,10 @@
   leaves while a writer still waits for it, and no writer's history is lost at exit). The
   recorder leaves once it has written what every publisher announced. At exit each node
   prints one line ``<node>: published {topic: count, ...}`` for the run's supervisor.
+* Matched readers: a publisher counts its matched readers *and* checks that each node the
+  graph names as a reader (but the simulator, whose place the drivers take on a vehicle) is
+  among the topic's readers: a reader that is not ours, an operator's plot, must not stand in
+  for the recorder.
 * Isolation: matching counts only the endpoints that actually match (same domain and the
   same DDS partition, which the supervisor chooses per run), never the domain's whole graph.
 """
@@ -68,9 +72,9 @@ class GraphPublisher:
     to the time it publishes (filled by :func:`_share_clock`: the simulator's own clock, with
     no /clock reader)."""
 
-    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting')
+    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph')
 
-    def __init__(self, topic: str, pub, expected: int = 0) -> None:
+    def __init__(self, topic: str, pub, expected: int = 0, readers: tuple[str, ...] = (), graph=None) -> None:
         self.topic = topic
         self.pub = pub
         self.count = 0
@@ -78,9 +82,23 @@ class GraphPublisher:
         self.expected = expected
         self.early = 0
         self.waiting = expected > 0  # until every expected reader has been matched once
+        self.readers = readers  # the node names of the expected readers (graph.TOPICS)
+        self.graph = graph  # the node whose view of the graph names them
+
+    def all_matched(self) -> bool:
+        """Every expected reader is matched: as many matched readers as expected, and each
+        expected node among the topic's readers. The count alone can be made by a reader that
+        is not ours: on a vehicle, an operator's plot of /uwv/odom counted as the recorder
+        before it had matched, and the bag check then found the states it had not had."""
+        if self.pub.get_subscription_count() < self.expected:
+            return False
+        if not self.readers or self.graph is None:
+            return True
+        names = {info.node_name for info in self.graph.get_subscriptions_info_by_topic(self.topic)}
+        return set(self.readers) <= names
 
     def _note_early(self) -> None:
-        if self.pub.get_subscription_count() >= self.expected:
+        if self.all_matched():
             self.waiting = False
         else:
             self.early += 1
@@ -105,8 +123,9 @@ class TracedPublisher(GraphPublisher):
 
     __slots__ = ('trace',)
 
-    def __init__(self, topic: str, pub, expected: int, trace: list) -> None:
-        super().__init__(topic, pub, expected)
+    def __init__(self, topic: str, pub, expected: int, trace: list, readers: tuple[str, ...] = (),
+                 graph=None) -> None:
+        super().__init__(topic, pub, expected, readers, graph)
         self.trace = trace
 
     def publish(self, msg) -> None:
@@ -154,14 +173,23 @@ class UwvNode(Node):
         type_name = graph.TOPICS[topic][0]
         raw = self.create_publisher(graph.msg_class(type_name), topic, graph.qos_for(topic, self.writer_depth))
         self._skip[topic] = skip
-        n = self._expected(topic)
-        pub = GraphPublisher(topic, raw, n) if self.trace is None else TracedPublisher(topic, raw, n, self.trace)
+        readers = self._readers(topic)
+        n = len(readers)
+        # by name: the nodes of the loop and the recorder, not the simulator (on a vehicle the
+        # drivers, whatever their name, read the thruster commands in its place)
+        names = tuple(r for r in readers if r != graph.SIM)
+        pub = (GraphPublisher(topic, raw, n, names, self) if self.trace is None
+               else TracedPublisher(topic, raw, n, self.trace, names, self))
         self._graph_pubs[topic] = pub
         return pub
 
-    def _expected(self, topic: str) -> int:
+    def _readers(self, topic: str) -> tuple[str, ...]:
+        """The nodes expected to read ``topic`` (graph.TOPICS, less ``skip``)."""
         skip = self._skip.get(topic, ())
-        return len([s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip])
+        return tuple(s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip)
+
+    def _expected(self, topic: str) -> int:
+        return len(self._readers(topic))
 
     def graph_subscription(self, topic: str, callback, raw: bool = False, qos=None):
         """A subscription to a topic of the graph, with the graph's QoS unless ``qos`` is given."""
@@ -230,7 +258,7 @@ class UwvNode(Node):
 
     def unmatched(self) -> list[str]:
         """Graph topics whose expected matched peers are not all there yet."""
-        out = [t for t, p in self._graph_pubs.items() if p.get_subscription_count() < self._expected(t)]
+        out = [t for t, p in self._graph_pubs.items() if not p.all_matched()]
         return out + [t for t, sub in self._graph_subs.items() if sub.get_publisher_count() < 1]
 
     def published(self) -> dict[str, int]:
