@@ -165,6 +165,32 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
 
 
+def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thrusters(start_run):
+    """The observer stopped for 1.5 s in realtime with ABS: the controller goes on with the
+    latest estimate for disturbance_timeout (0.1 s), then stops commanding (it does not hold a
+    frozen d_hat); the simulator's failsafe stops the thrusters 0.25 s later, and the run fails
+    naming it. The controller logs the stop and the resumption once each."""
+    run = start_run('nominal', 'abs', '--duration', '12', '--realtime')
+    run.wait_running()
+    time.sleep(3.0)
+    observer = run.pids()['uwv_observer']
+    os.kill(observer, signal.SIGSTOP)
+    time.sleep(1.5)
+    os.kill(observer, signal.SIGCONT)
+    rc = run.wait(timeout=60)
+    assert rc == 1, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert 'failsafe: the thrusters were stopped for' in last, last
+    stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
+    assert 0.8 < stopped_for < 8.0  # the 1.5 s, less 0.1 + 0.25 s, plus the catching up
+    log = (run.logs / 'uwv_controller.log').read_text()
+    assert log.count('commands stopped: the newest /uwv/disturbance_estimate is') == 1, log
+    assert log.count('commands resumed at t = ') == 1, log
+    b = read_bag(run.bag)
+    cmd_steps = b.counts['/uwv/wrench_cmd']
+    assert cmd_steps <= b.t.size - 100, (cmd_steps, b.t.size)  # at least 1 s of steps without a command
+
+
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
     of blocking) every publisher failed with 'cannot publish data'. With the run profile's
