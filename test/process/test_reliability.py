@@ -129,19 +129,26 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
         (b.logs / 'run.json').read_text())['ros_domain_id']
 
 
+def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, seconds: float = 1.5):
+    """A 12 s realtime nominal run whose ``node`` is stopped (SIGSTOP) for ``seconds`` from 3 s
+    after it started running."""
+    run = start_run('nominal', controller, '--duration', '12', '--realtime')
+    run.wait_running()
+    time.sleep(3.0)
+    pid = run.pids()[node]
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(pid, signal.SIGCONT)
+    return run
+
+
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     """The controller stopped for 1.5 s in realtime: the simulator's failsafe stops every
     thruster and the run fails naming it. (1.5 s, not longer: the controller's inputs queue up
     in its Fast DDS shared-memory port, 512 descriptors, about 240 a second here; a stop of 3 s
     overflowed it once, after which Fast DDS never delivered to the controller again, the
     limitation the README gives for a recorder stopped for seconds.)"""
-    run = start_run('nominal', 'bs', '--duration', '12', '--realtime')
-    run.wait_running()
-    time.sleep(3.0)
-    controller = run.pids()['uwv_controller']
-    os.kill(controller, signal.SIGSTOP)
-    time.sleep(1.5)
-    os.kill(controller, signal.SIGCONT)
+    run = _realtime_run_with_a_node_stopped(start_run, 'bs', 'uwv_controller')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
@@ -170,13 +177,7 @@ def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thr
     latest estimate for disturbance_timeout (0.1 s), then stops commanding (it does not hold a
     frozen d_hat); the simulator's failsafe stops the thrusters 0.25 s later, and the run fails
     naming it. The controller logs the stop and the resumption once each."""
-    run = start_run('nominal', 'abs', '--duration', '12', '--realtime')
-    run.wait_running()
-    time.sleep(3.0)
-    observer = run.pids()['uwv_observer']
-    os.kill(observer, signal.SIGSTOP)
-    time.sleep(1.5)
-    os.kill(observer, signal.SIGCONT)
+    run = _realtime_run_with_a_node_stopped(start_run, 'abs', 'uwv_observer')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
