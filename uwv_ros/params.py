@@ -73,6 +73,8 @@ SCHEMA: dict[str, tuple[Parameter.Type, str]] = {
     'events.wrench.end': (DA, 'scheduled external wrenches: end of each [s]'),
     'events.wrench.value': (DA, 'scheduled external wrenches: Fx Fy Fz [N] Mx My Mz [N m], earth-fixed, '
                                 'six per event'),
+    'events.wrench.point': (DA, 'scheduled external wrenches: the body-fixed x y z [m] where each force acts '
+                                '(its lever arm adds r x F), three per event; default the origin'),
     'events.thruster.name': (SA, 'scheduled thruster faults: the thruster of each'),
     'events.thruster.start': (DA, 'scheduled thruster faults: start of each [s]'),
     'events.thruster.end': (DA, 'scheduled thruster faults: end of each [s]'),

@@ -79,14 +79,29 @@ def tether_force(x: np.ndarray, tether: np.ndarray) -> np.ndarray:
 @jit
 def external_force(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Body wrench of an earth-fixed force and moment ``w`` = [F (3), M (3)] acting at the body
-    origin: [R^T F, R^T M] (Fossen Eq. 2.18; a scenario's ``events.wrench``)."""
+    origin: [R^T F, R^T M] (Fossen Eq. 2.18; a scenario's ``events.wrench``). With 15 entries,
+    w[6:] is G = sum_i r_i F_i^T (row-major) of forces F_i applied at body-fixed points r_i,
+    whose moments about the origin add r_i x (R^T F_i), component a: eps_abc (G R)_bc."""
     tau = np.zeros(6)
-    if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0 and w[3] == 0.0 and w[4] == 0.0 and w[5] == 0.0:
+    nonzero = False
+    for i in range(w.shape[0]):
+        if w[i] != 0.0:
+            nonzero = True
+            break
+    if not nonzero:
         return tau
     R = rotation_zyx(x[3], x[4], x[5])
     for i in range(3):
         tau[i] = R[0, i] * w[0] + R[1, i] * w[1] + R[2, i] * w[2]
         tau[3 + i] = R[0, i] * w[3] + R[1, i] * w[4] + R[2, i] * w[5]
+    if w.shape[0] > 6:  # the lever arms: (G R)_bc, then its antisymmetric part
+        GR = np.zeros((3, 3))
+        for b in range(3):
+            for c in range(3):
+                GR[b, c] = w[6 + 3 * b] * R[0, c] + w[7 + 3 * b] * R[1, c] + w[8 + 3 * b] * R[2, c]
+        tau[3] += GR[1, 2] - GR[2, 1]
+        tau[4] += GR[2, 0] - GR[0, 2]
+        tau[5] += GR[0, 1] - GR[1, 0]
     return tau
 
 
@@ -236,11 +251,13 @@ class Plant:
         """The scheduled wrench and efficiencies of period k (once per period)."""
         if self.events is not None:
             t = self.k * self.period
-            self._ext = self.events.wrench_at(t)
+            self._ext = self.events.action_at(t)
             self._eff = self.events.efficiency_at(t, tuple(self.thrusters.names))
 
     def external_wrench(self) -> np.ndarray:
-        """The scheduled earth-fixed wrench over the period advance() integrates next."""
+        """The scheduled external action over the period advance() integrates next, as
+        :func:`external_force` takes it (6 zeros without events, else
+        :meth:`~uwv_sim.scenarios.EventSchedule.action_at`'s 15)."""
         return self._ext
 
     def efficiency(self) -> np.ndarray:

@@ -116,7 +116,7 @@ def run_case(case: Case) -> SimResult:
         )
     }
     tau_applied = np.zeros(6)
-    w_ext = np.zeros((N, 6))  # the scheduled external wrench of each step, as the plant applied it
+    w_ext = np.zeros((N, plant.external_wrench().size))  # the scheduled external action of each step
     start = time.perf_counter()
     for k in range(N):
         x = plant.x.copy()

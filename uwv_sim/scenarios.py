@@ -154,7 +154,9 @@ class EventSchedule:
     ``events.wrench``: external wrenches (a diver's push, a snagged line, a current's drag
     step), each a force [N] and a moment [N m] in the earth-fixed frame (NED) acting at the
     body origin, from ``start`` to ``end`` [s]: ``start``, ``end`` (one entry per event) and
-    ``value`` (six per event: Fx Fy Fz Mx My Mz, event after event). ``events.thruster``: a
+    ``value`` (six per event: Fx Fy Fz Mx My Mz, event after event); optionally ``point``
+    (three per event: the body-fixed x y z [m] where the force acts, default the origin; a
+    line tied to a corner), whose lever arm adds the moment r x F in the body frame. ``events.thruster``: a
     thruster's produced thrust scaled by ``efficiency`` in [0, 1] (fouled, damaged; 0: failed)
     from ``start`` to ``end``: ``name``, ``start``, ``end``, ``efficiency``. An event acts over
     the control periods [t_k, t_k+1) with start <= t_k < end; overlapping wrenches add,
@@ -165,6 +167,7 @@ class EventSchedule:
     wrench_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wrench_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wrench_value: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    wrench_point: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     thruster_name: tuple[str, ...] = ()
     thruster_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     thruster_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -177,10 +180,13 @@ class EventSchedule:
         if 'wrench' in d:
             w = f'{where}.wrench'
             g = sub_mapping(d, 'wrench', where)
-            check_keys(g, ('start', 'end', 'value'), (), w)
+            check_keys(g, ('start', 'end', 'value'), ('point',), w)
             start, end = cls._window(g, w)
             value = as_vector(g['value'], 6 * start.size, f'{w}.value')
-            out.update(wrench_start=start, wrench_end=end, wrench_value=value.reshape(start.size, 6))
+            point = (as_vector(g['point'], 3 * start.size, f'{w}.point') if 'point' in g
+                     else np.zeros(3 * start.size))
+            out.update(wrench_start=start, wrench_end=end, wrench_value=value.reshape(start.size, 6),
+                       wrench_point=point.reshape(start.size, 3))
         if 'thruster' in d:
             w = f'{where}.thruster'
             g = sub_mapping(d, 'thruster', where)
@@ -221,6 +227,16 @@ class EventSchedule:
         """The external earth-fixed wrench [N, N m] over the control period starting at t."""
         on = self._active(self.wrench_start, self.wrench_end, t)
         return self.wrench_value[on].sum(axis=0) if on.any() else np.zeros(6)
+
+    def action_at(self, t: float) -> np.ndarray:
+        """What :func:`uwv_sim.plant.external_force` takes for the period starting at t: the
+        earth-fixed [F, M] at the origin (:meth:`wrench_at`), then G = sum_i r_i F_i^T (9,
+        row-major) of the active forces' body-fixed points."""
+        on = self._active(self.wrench_start, self.wrench_end, t)
+        G = np.zeros((3, 3))
+        for i in np.flatnonzero(on):
+            G += np.outer(self.wrench_point[i], self.wrench_value[i, :3])
+        return np.concatenate([self.wrench_at(t), G.ravel()])
 
     def efficiency_at(self, t: float, names: tuple[str, ...]) -> np.ndarray:
         """Each thruster's thrust factor over the control period starting at t."""

@@ -17,7 +17,11 @@ from .conftest import ROOT, reserve_domain
 
 pytestmark = pytest.mark.process
 
-EVENTS = {'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0, 0.0, 10.0, 0.0, 0.0, 1.0]},
+# a push at the origin, and from 1.5 s a 5 N pull to starboard on a line at the bow (0.3 m
+# forward): its lever arm turns the vehicle (N = 0.3 x 5 = 1.5 N m at heading 0)
+EVENTS = {'wrench': {'start': [1.0, 1.5], 'end': [2.0, 2.0],
+                     'value': [0.0, 0.0, 10.0, 0.0, 0.0, 1.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0],
+                     'point': [0.0, 0.0, 0.0, 0.3, 0.0, 0.0]},
           'thruster': {'name': ['V2'], 'start': [2.5], 'end': [4.0], 'efficiency': [0.0]}}
 
 
@@ -50,6 +54,9 @@ def test_ros_run_with_events_equals_in_process_run(tmp_path):
     inertia = (case.nominal.mass_matrix() @ np.linalg.inv(case.plant_vehicle.mass_matrix()))[2, 2]
     drift = abs(d[k - 1] - d[k - 2])
     assert d[k] - d[k - 1] == pytest.approx(10.0 * inertia, abs=drift + 0.05), (d[k - 2:k + 1], inertia)
+    k = int(np.flatnonzero(t >= 1.5 - 1e-9)[0])  # the pull at the bow: a yaw moment as well
+    jump = b.series['d_true_force'][k, 5] - b.series['d_true_force'][k - 1, 5]
+    assert 1.0 < jump < 2.0, jump
     assert np.all(b.series['f_thrust'][t >= 2.5 - 1e-9, 4] == 0.0)
     assert np.abs(b.series['f_cmd'][t >= 2.5 - 1e-9, 4]).max() > 0.1
 

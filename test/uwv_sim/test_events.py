@@ -35,6 +35,32 @@ def test_an_external_wrench_is_the_true_disturbance_it_adds():
     assert not external_force(np.zeros(12), np.zeros(6)).any()
 
 
+def test_a_force_at_a_point_adds_its_lever_arm_moment():
+    """events.wrench.point: the body moment of earth-fixed forces F_i at body-fixed points r_i
+    is R^T M + sum_i r_i x (R^T F_i) at any attitude (seeded), the force is unchanged; a
+    forward pull of 10 N on a line 0.3 m to starboard, heading 0, turns the bow to port:
+    N = -3 N m."""
+    ev = EventSchedule.from_mapping({'wrench': {'start': [0.0, 0.0], 'end': [1.0, 1.0],
+                                                'value': [10.0, 0, 0, 0, 0, 0, 0, 5.0, 2.0, 0, 0, 1.0],
+                                                'point': [0, 0.3, 0, 0.2, -0.1, 0.05]}})
+    w = ev.action_at(0.0)
+    assert w.size == 15
+    np.testing.assert_array_equal(w[:6], ev.wrench_at(0.0))
+    np.testing.assert_allclose(external_force(np.zeros(12), EventSchedule.from_mapping(
+        {'wrench': {'start': [0.0], 'end': [1.0], 'value': [10.0, 0, 0, 0, 0, 0], 'point': [0, 0.3, 0]}}
+    ).action_at(0.0)), [10, 0, 0, 0, 0, -3], rtol=0, atol=1e-12)
+    from uwv_dynamics.kinematics import rotation_zyx
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        x = np.concatenate([rng.normal(0, 0.5, 6), np.zeros(6)])
+        R = rotation_zyx(*x[3:6])
+        want = np.concatenate([R.T @ w[:3], R.T @ w[3:6]])
+        for r, F in ((ev.wrench_point[i], ev.wrench_value[i, :3]) for i in range(2)):
+            want[3:] += np.cross(r, R.T @ F)
+        np.testing.assert_allclose(external_force(x, w), want, rtol=0, atol=1e-12)
+    assert not ev.action_at(1.0).any()  # over: nothing, the lever arms neither
+
+
 def test_events_switch_on_the_control_grid_add_and_multiply():
     ev = EventSchedule.from_mapping({
         'wrench': {'start': [20.0, 22.0], 'end': [25.0, 23.0], 'value': [0, 0, 10.0, 0, 0, 0, 1.0, 0, 0, 0, 0, 2.0]},
@@ -55,6 +81,8 @@ def test_events_switch_on_the_control_grid_add_and_multiply():
 @pytest.mark.parametrize('events, text', [
     ({'wrench': {'start': [1.0], 'end': [1.0], 'value': [0.0] * 6}}, r'events\.wrench\.end: expected each end after'),
     ({'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 5}}, r'events\.wrench\.value: expected 6 numbers'),
+    ({'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 6, 'point': [0.0] * 2}},
+     r'events\.wrench\.point: expected 3 numbers'),
     ({'wrench': {'start': [-1.0], 'end': [2.0], 'value': [0.0] * 6}}, r'events\.wrench\.start: expected every'),
     ({'wrench': {'start': [1.0], 'value': [0.0] * 6}}, r'events\.wrench\.end'),
     ({'thruster': {'name': ['V2'], 'start': [1.0], 'end': [2.0], 'efficiency': [1.5]}},
