@@ -352,13 +352,14 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         _stop(proc, bag, early)
 
 
-def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_path):
+@pytest.mark.parametrize('composed', [False, True])
+def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_path, composed):
     """--origin-pose odometry: the drivers' vehicle at 0.10 m, heading 30 deg; every reference of
     the run is the scenario's, shifted by the vehicle's pose when the trajectory started (its
     first reference is that pose), and the ramp that begins at t = 2 s still begins then."""
     out = tmp_path / 'driver.json'
     steps = 400
-    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry')
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry', *(('--composed',) * composed))
     try:
         driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
                                  '--wall', '--yaw', '30', '--steps', str(steps), '--wait-for', ','.join(LOOP)],
@@ -380,7 +381,7 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
             np.testing.assert_allclose(v, w, rtol=0, atol=1e-12)
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
         assert max(p[2] for _ns, p, _v, _a in refs) > p0[2] + 0.01  # the ramp (from 2 s) is in the run
-        log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
+        log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_trajectory"}.log').read_text()
         assert "from the vehicle's pose: z = 0.10" in log and 'psi = 30.0 deg' in log, log
         assert 'the first commands drive it there' not in log, log
     finally:
