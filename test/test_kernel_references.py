@@ -107,11 +107,11 @@ def random_state(rng):
 # -- the plant step --------------------------------------------------------------------------
 
 
-def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load, ext=None, eff=None, levers=()):
+def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load, ext=None, eff=None, levers=(), body=None):
     """The plant over n_sub RK4 steps; ``ext`` an earth-fixed [F, M] acting at the origin (body
     wrench [R^T F, R^T M]), ``levers`` pairs (r, F) of earth-fixed forces whose body-fixed
-    points r add the moment r x (R^T F), ``eff`` the thrusters' efficiencies (delivered thrust
-    eff * f)."""
+    points r add the moment r x (R^T F), ``body`` a body-fixed wrench, ``eff`` the thrusters'
+    efficiencies (delivered thrust eff * f)."""
     w, z_touch, width = load
     eff = np.ones(len(f)) if eff is None else eff
     ext = np.zeros(6) if ext is None else ext
@@ -125,6 +125,8 @@ def plant_reference(x, f, f_cmd, n_sub, h, v, Bm, c, load, ext=None, eff=None, l
         tau = tau + np.concatenate([R.T @ ext[:3], R.T @ ext[3:6]])
         for r, F_i in levers:
             tau = tau + np.concatenate([np.zeros(3), np.cross(r, R.T @ F_i)])
+        if body is not None:
+            tau = tau + body
         nu_dot = np.linalg.solve(v.mass_matrix(), tau - m2c(v.mass_matrix(), nu) @ nu - dmat(nu, v) @ nu - gvec(eta, v))
         return np.concatenate([jac(eta) @ nu, nu_dot])
 
@@ -161,13 +163,15 @@ def test_plant_step_matches_reference(vehicle, thrusters, rng, with_load, with_e
         # a scheduled external wrench and a thruster fault (a scenario's events), or none
         ext = rng.normal(0.0, 10.0, 6) if with_events else np.zeros(6)
         eff = rng.uniform(0.0, 1.0, c.count) if with_events else np.ones(c.count)
-        levers = ()
-        if with_events:  # two of the forces at body-fixed points (events.wrench.point)
+        levers, body = (), np.zeros(6)
+        if with_events:  # two of the forces at body-fixed points (events.wrench.point), and one
+            # body-fixed wrench (events.wrench.frame: body)
             levers = [(rng.normal(0.0, 0.3, 3), rng.normal(0.0, 10.0, 3)) for _ in range(2)]
             G = sum(np.outer(r, F_i) for r, F_i in levers)
-            ext = np.concatenate([ext[:3] + sum(F_i for _r, F_i in levers), ext[3:], G.ravel()])
+            body = rng.normal(0.0, 5.0, 6)
+            ext = np.concatenate([ext[:3] + sum(F_i for _r, F_i in levers), ext[3:], G.ravel(), body])
         plant_advance(x, f, cmd, 10, 0.001, vehicle.packed, thr, load, np.zeros(5), ext, eff)
-        xr, fr = plant_reference(x0, f0, cmd, 10, 0.001, vehicle, c.matrix, c, load, ext, eff, levers)
+        xr, fr = plant_reference(x0, f0, cmd, 10, 0.001, vehicle, c.matrix, c, load, ext, eff, levers, body)
         np.testing.assert_allclose(x, xr, rtol=1e-9, atol=1e-11)
         np.testing.assert_allclose(f, fr, rtol=1e-12, atol=1e-12)
 

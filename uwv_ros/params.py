@@ -75,6 +75,8 @@ SCHEMA: dict[str, tuple[Parameter.Type, str]] = {
                                 'six per event'),
     'events.wrench.point': (DA, 'scheduled external wrenches: the body-fixed x y z [m] where each force acts '
                                 '(its lever arm adds r x F), three per event; default the origin'),
+    'events.wrench.frame': (SA, 'scheduled external wrenches: earth (default) or body, the frame of each '
+                                'one\'s force and moment'),
     'events.thruster.name': (SA, 'scheduled thruster faults: the thruster of each'),
     'events.thruster.start': (DA, 'scheduled thruster faults: start of each [s]'),
     'events.thruster.end': (DA, 'scheduled thruster faults: end of each [s]'),

@@ -79,9 +79,10 @@ def tether_force(x: np.ndarray, tether: np.ndarray) -> np.ndarray:
 @jit
 def external_force(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Body wrench of an earth-fixed force and moment ``w`` = [F (3), M (3)] acting at the body
-    origin: [R^T F, R^T M] (Fossen Eq. 2.18; a scenario's ``events.wrench``). With 15 entries,
-    w[6:] is G = sum_i r_i F_i^T (row-major) of forces F_i applied at body-fixed points r_i,
-    whose moments about the origin add r_i x (R^T F_i), component a: eps_abc (G R)_bc."""
+    origin: [R^T F, R^T M] (Fossen Eq. 2.18; a scenario's ``events.wrench``). With 21 entries,
+    w[6:15] is G = sum_i r_i F_i^T (row-major) of those forces applied at body-fixed points
+    r_i, whose moments about the origin add r_i x (R^T F_i), component a: eps_abc (G R)_bc;
+    and w[15:21] a body-fixed wrench, added as it is."""
     tau = np.zeros(6)
     nonzero = False
     for i in range(w.shape[0]):
@@ -94,7 +95,7 @@ def external_force(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     for i in range(3):
         tau[i] = R[0, i] * w[0] + R[1, i] * w[1] + R[2, i] * w[2]
         tau[3 + i] = R[0, i] * w[3] + R[1, i] * w[4] + R[2, i] * w[5]
-    if w.shape[0] > 6:  # the lever arms: (G R)_bc, then its antisymmetric part
+    if w.shape[0] >= 15:  # the lever arms: (G R)_bc, then its antisymmetric part
         GR = np.zeros((3, 3))
         for b in range(3):
             for c in range(3):
@@ -102,6 +103,9 @@ def external_force(x: np.ndarray, w: np.ndarray) -> np.ndarray:
         tau[3] += GR[1, 2] - GR[2, 1]
         tau[4] += GR[2, 0] - GR[0, 2]
         tau[5] += GR[0, 1] - GR[1, 0]
+    if w.shape[0] >= 21:  # the body-fixed wrench
+        for i in range(6):
+            tau[i] += w[15 + i]
     return tau
 
 
@@ -257,7 +261,7 @@ class Plant:
     def external_wrench(self) -> np.ndarray:
         """The scheduled external action over the period advance() integrates next, as
         :func:`external_force` takes it (6 zeros without events, else
-        :meth:`~uwv_sim.scenarios.EventSchedule.action_at`'s 15)."""
+        :meth:`~uwv_sim.scenarios.EventSchedule.action_at`'s 21)."""
         return self._ext
 
     def efficiency(self) -> np.ndarray:

@@ -156,7 +156,9 @@ class EventSchedule:
     body origin, from ``start`` to ``end`` [s]: ``start``, ``end`` (one entry per event) and
     ``value`` (six per event: Fx Fy Fz Mx My Mz, event after event); optionally ``point``
     (three per event: the body-fixed x y z [m] where the force acts, default the origin; a
-    line tied to a corner), whose lever arm adds the moment r x F in the body frame. ``events.thruster``: a
+    line tied to a corner), whose lever arm adds the moment r x F in the body frame; and
+    ``frame`` (one per event: ``earth``, the default, or ``body``: the force and moment turn
+    with the vehicle, as a fouled propeller's push or a line along the hull would). ``events.thruster``: a
     thruster's produced thrust scaled by ``efficiency`` in [0, 1] (fouled, damaged; 0: failed)
     from ``start`` to ``end``: ``name``, ``start``, ``end``, ``efficiency``. An event acts over
     the control periods [t_k, t_k+1) with start <= t_k < end; overlapping wrenches add,
@@ -168,6 +170,7 @@ class EventSchedule:
     wrench_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wrench_value: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     wrench_point: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    wrench_body: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # frame: body
     thruster_name: tuple[str, ...] = ()
     thruster_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     thruster_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -180,13 +183,18 @@ class EventSchedule:
         if 'wrench' in d:
             w = f'{where}.wrench'
             g = sub_mapping(d, 'wrench', where)
-            check_keys(g, ('start', 'end', 'value'), ('point',), w)
+            check_keys(g, ('start', 'end', 'value'), ('point', 'frame'), w)
             start, end = cls._window(g, w)
             value = as_vector(g['value'], 6 * start.size, f'{w}.value')
             point = (as_vector(g['point'], 3 * start.size, f'{w}.point') if 'point' in g
                      else np.zeros(3 * start.size))
+            frames = g.get('frame', ['earth'] * start.size)
+            if (isinstance(frames, str) or not isinstance(frames, (list, tuple)) or len(frames) != start.size
+                    or any(f not in ('earth', 'body') for f in frames)):
+                raise ConfigError(f'{w}.frame: expected {start.size} of earth or body, one per event, got {frames!r}')
             out.update(wrench_start=start, wrench_end=end, wrench_value=value.reshape(start.size, 6),
-                       wrench_point=point.reshape(start.size, 3))
+                       wrench_point=point.reshape(start.size, 3),
+                       wrench_body=np.array([f == 'body' for f in frames], dtype=bool))
         if 'thruster' in d:
             w = f'{where}.thruster'
             g = sub_mapping(d, 'thruster', where)
@@ -224,19 +232,26 @@ class EventSchedule:
         return (start <= t + eps) & (t + eps < end)
 
     def wrench_at(self, t: float) -> np.ndarray:
-        """The external earth-fixed wrench [N, N m] over the control period starting at t."""
-        on = self._active(self.wrench_start, self.wrench_end, t)
+        """The external earth-fixed wrench [N, N m] over the control period starting at t (the
+        events given in the earth frame)."""
+        on = self._active(self.wrench_start, self.wrench_end, t) & ~self.wrench_body
         return self.wrench_value[on].sum(axis=0) if on.any() else np.zeros(6)
 
     def action_at(self, t: float) -> np.ndarray:
-        """What :func:`uwv_sim.plant.external_force` takes for the period starting at t: the
-        earth-fixed [F, M] at the origin (:meth:`wrench_at`), then G = sum_i r_i F_i^T (9,
-        row-major) of the active forces' body-fixed points."""
+        """What :func:`uwv_sim.plant.external_force` takes for the period starting at t (21):
+        the earth-fixed [F, M] at the origin (:meth:`wrench_at`), G = sum_i r_i F_i^T (9,
+        row-major) of those forces' body-fixed points, and the body-fixed wrench of the
+        ``frame: body`` events, their lever arms included: [F, M + r x F]."""
         on = self._active(self.wrench_start, self.wrench_end, t)
         G = np.zeros((3, 3))
+        body = np.zeros(6)
         for i in np.flatnonzero(on):
-            G += np.outer(self.wrench_point[i], self.wrench_value[i, :3])
-        return np.concatenate([self.wrench_at(t), G.ravel()])
+            r, F = self.wrench_point[i], self.wrench_value[i, :3]
+            if self.wrench_body[i]:
+                body += np.concatenate([F, self.wrench_value[i, 3:] + np.cross(r, F)])
+            else:
+                G += np.outer(r, F)
+        return np.concatenate([self.wrench_at(t), G.ravel(), body])
 
     def efficiency_at(self, t: float, names: tuple[str, ...]) -> np.ndarray:
         """Each thruster's thrust factor over the control period starting at t."""

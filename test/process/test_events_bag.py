@@ -17,11 +17,11 @@ from .conftest import ROOT, reserve_domain
 
 pytestmark = pytest.mark.process
 
-# a push at the origin, and from 1.5 s a 5 N pull to starboard on a line at the bow (0.3 m
-# forward): its lever arm turns the vehicle (N = 0.3 x 5 = 1.5 N m at heading 0)
+# an earth-fixed push at the origin, and from 1.5 s a body-fixed 5 N push to starboard at the
+# bow (0.3 m forward): its lever arm turns the vehicle (N = 0.3 x 5 = 1.5 N m)
 EVENTS = {'wrench': {'start': [1.0, 1.5], 'end': [2.0, 2.0],
                      'value': [0.0, 0.0, 10.0, 0.0, 0.0, 1.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0],
-                     'point': [0.0, 0.0, 0.0, 0.3, 0.0, 0.0]},
+                     'point': [0.0, 0.0, 0.0, 0.3, 0.0, 0.0], 'frame': ['earth', 'body']},
           'thruster': {'name': ['V2'], 'start': [2.5], 'end': [4.0], 'efficiency': [0.0]}}
 
 

@@ -44,7 +44,7 @@ def test_a_force_at_a_point_adds_its_lever_arm_moment():
                                                 'value': [10.0, 0, 0, 0, 0, 0, 0, 5.0, 2.0, 0, 0, 1.0],
                                                 'point': [0, 0.3, 0, 0.2, -0.1, 0.05]}})
     w = ev.action_at(0.0)
-    assert w.size == 15
+    assert w.size == 21 and not w[15:].any()  # no body-fixed event
     np.testing.assert_array_equal(w[:6], ev.wrench_at(0.0))
     np.testing.assert_allclose(external_force(np.zeros(12), EventSchedule.from_mapping(
         {'wrench': {'start': [0.0], 'end': [1.0], 'value': [10.0, 0, 0, 0, 0, 0], 'point': [0, 0.3, 0]}}
@@ -59,6 +59,25 @@ def test_a_force_at_a_point_adds_its_lever_arm_moment():
             want[3:] += np.cross(r, R.T @ F)
         np.testing.assert_allclose(external_force(x, w), want, rtol=0, atol=1e-12)
     assert not ev.action_at(1.0).any()  # over: nothing, the lever arms neither
+
+
+def test_a_body_fixed_wrench_turns_with_the_vehicle():
+    """events.wrench.frame: body: the force and moment are the body wrench at any attitude,
+    the lever arm r x F added (a 10 N forward push 0.2 m to starboard: N = -2 N m), beside an
+    earth-fixed event at the same time."""
+    ev = EventSchedule.from_mapping({'wrench': {'start': [0.0, 0.0], 'end': [1.0, 1.0],
+                                                'value': [10.0, 0, 0, 0, 0, 0.5, 0, 0, 4.0, 0, 0, 0],
+                                                'point': [0, 0.2, 0, 0, 0, 0], 'frame': ['body', 'earth']}})
+    w = ev.action_at(0.0)
+    np.testing.assert_array_equal(w[:6], [0, 0, 4.0, 0, 0, 0])  # the earth-fixed one only
+    np.testing.assert_allclose(w[15:], [10, 0, 0, 0, 0, 0.5 - 2.0], rtol=0, atol=1e-12)
+    from uwv_dynamics.kinematics import rotation_zyx
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        x = np.concatenate([rng.normal(0, 0.5, 6), np.zeros(6)])
+        R = rotation_zyx(*x[3:6])
+        want = np.concatenate([R.T @ [0, 0, 4.0], np.zeros(3)]) + w[15:]
+        np.testing.assert_allclose(external_force(x, w), want, rtol=0, atol=1e-12)
 
 
 def test_events_switch_on_the_control_grid_add_and_multiply():
@@ -83,6 +102,8 @@ def test_events_switch_on_the_control_grid_add_and_multiply():
     ({'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 5}}, r'events\.wrench\.value: expected 6 numbers'),
     ({'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 6, 'point': [0.0] * 2}},
      r'events\.wrench\.point: expected 3 numbers'),
+    ({'wrench': {'start': [1.0], 'end': [2.0], 'value': [0.0] * 6, 'frame': ['ship']}},
+     r"events\.wrench\.frame: expected 1 of earth or body, one per event, got \['ship'\]"),
     ({'wrench': {'start': [-1.0], 'end': [2.0], 'value': [0.0] * 6}}, r'events\.wrench\.start: expected every'),
     ({'wrench': {'start': [1.0], 'value': [0.0] * 6}}, r'events\.wrench\.end'),
     ({'thruster': {'name': ['V2'], 'start': [1.0], 'end': [2.0], 'efficiency': [1.5]}},
