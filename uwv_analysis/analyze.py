@@ -64,6 +64,20 @@ def segments(t: np.ndarray, vel: np.ndarray, min_hold: float = 1.0) -> list[tupl
     return merged
 
 
+def command_gaps(run: BagRun, min_periods: float = 1.5) -> dict:
+    """The silences of ``/uwv/thrusters/cmd``: each interval between two consecutive commands
+    longer than ``min_periods`` control periods (the failsafe's stops, a controller that
+    stopped on a stale estimate, sensors that went silent on a vehicle), as
+    ``command_gaps`` [{after_s, length_s}] and ``longest_command_gap_s`` (0 without one)."""
+    if not run.has('f_cmd') or run.t.size < 2:
+        return {'command_gaps': [], 'longest_command_gap_s': math.nan}
+    period = float(np.median(np.diff(run.t)))
+    t = run.t[~np.isnan(run.series['f_cmd'][:, 0])]
+    d = np.diff(t)
+    gaps = [{'after_s': float(t[i]), 'length_s': float(d[i])} for i in np.flatnonzero(d > min_periods * period)]
+    return {'command_gaps': gaps, 'longest_command_gap_s': max((g['length_s'] for g in gaps), default=0.0)}
+
+
 def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.002,
                 band_psi_deg: float = 0.5) -> dict:
     """Every per-run number, as a flat-ish dict (JSON-ready; NaN where not computable)."""
@@ -107,6 +121,7 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
             out[f'holds_{name}'] = holds
             out[f'settling_{name}'] = settle
         out.update(hold_offsets(run, eta))
+    out.update(command_gaps(run))
     if run.has('gains'):
         g = run.series['gains']
         last = g[~np.isnan(g[:, 0])]
@@ -139,6 +154,11 @@ def _print_table(rows: list[dict]) -> None:
                 offs = ', '.join(f'{h["offset"]:+.4f}' for h in holds)
                 sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', []))
                 print(f'    {name}: hold offsets [{unit}] {offs}; settling after moves [s] {sets}')
+        gaps = r.get('command_gaps') or []
+        if gaps:
+            longest = max(gaps, key=lambda g: g['length_s'])
+            print(f'    commands: {len(gaps)} gap(s) without a thruster command, longest {longest["length_s"]:.2f} s '
+                  f'(after t = {longest["after_s"]:.2f} s)')
         for p in r.get('problems', []):
             print(f'    note: {p}')
 

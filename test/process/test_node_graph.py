@@ -313,6 +313,7 @@ def test_uwv_analyze_metrics_equal_in_process(two_runs):
     assert out.returncode == 0, out.stderr
     row = json.loads(out.stdout)[0]
     assert row['scenario'] == 'nominal' and row['controller'] == 'anlpd'
+    assert row['command_gaps'] == [] and row['longest_command_gap_s'] == 0.0  # lockstep: a command every step
     ref = run_case(load_case('nominal', 'anlpd', duration=DURATION, seed=7)).metrics()
     for k, v in ref.items():
         assert row[k] == pytest.approx(v, rel=1e-6, abs=1e-12, nan_ok=True), k  # est_*: NaN for a 3 s run

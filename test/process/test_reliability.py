@@ -190,6 +190,9 @@ def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thr
     b = read_bag(run.bag)
     cmd_steps = b.counts['/uwv/wrench_cmd']
     assert cmd_steps <= b.t.size - 100, (cmd_steps, b.t.size)  # at least 1 s of steps without a command
+    from uwv_analysis.analyze import command_gaps
+
+    assert command_gaps(b)['longest_command_gap_s'] >= 1.0  # uwv-analyze names the silence
 
 
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):

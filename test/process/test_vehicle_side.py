@@ -635,6 +635,14 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         gaps = np.diff(cmd)[np.diff(cmd) > 0.3]
         assert gaps.size == 2, gaps  # the sensors' silence (1 s), then the observer's stop (1.5 s)
         assert 1.2 <= gaps[1] <= 2.5, gaps  # 1.5 s, less the 0.1 s the latest estimate still served
+        # uwv-analyze reports the same silences of the thruster commands
+        from uwv_analysis.analyze import analyze_run
+        from uwv_analysis.bagio import read_bag
+
+        row = analyze_run(read_bag(bag))
+        long_ones = [g['length_s'] for g in row['command_gaps'] if g['length_s'] > 0.3]
+        np.testing.assert_allclose(long_ones, gaps, rtol=0, atol=0.011)
+        assert row['longest_command_gap_s'] == pytest.approx(gaps.max(), abs=0.011)
     finally:
         _stop(proc, bag, driver)
 
