@@ -188,9 +188,6 @@ class UwvNode(Node):
         skip = self._skip.get(topic, ())
         return tuple(s for s in graph.subscribers_of(topic, self.with_recorder) if s not in skip)
 
-    def _expected(self, topic: str) -> int:
-        return len(self._readers(topic))
-
     def graph_subscription(self, topic: str, callback, raw: bool = False, qos=None):
         """A subscription to a topic of the graph, with the graph's QoS unless ``qos`` is given."""
         type_name = graph.TOPICS[topic][0]

@@ -172,12 +172,18 @@ def declare(node: Node, name: str, ptype: Parameter.Type, description: str, defa
         return None
 
 
+def declare_choice(node: Node, name: str, choices: tuple[str, ...], description: str) -> str:
+    """A string parameter that must be one of ``choices`` (the first is the default), validated
+    with an error naming it: ``name: expected a, b or c, got 'x'``."""
+    value = declare(node, name, S, description, choices[0])
+    if value not in choices:
+        raise ConfigError(f'{name}: expected {", ".join(choices[:-1])} or {choices[-1]}, got {value!r}')
+    return value
+
+
 def declare_mode(node: Node) -> str:
     """The ``mode`` parameter (lockstep | realtime) of the nodes that step with the clock, validated."""
-    mode = declare(node, 'mode', S, 'lockstep | realtime', 'lockstep')
-    if mode not in ('lockstep', 'realtime'):
-        raise ConfigError(f'mode: expected lockstep or realtime, got {mode!r}')
-    return mode
+    return declare_choice(node, 'mode', ('lockstep', 'realtime'), 'lockstep | realtime')
 
 
 def control_period(doc: dict) -> float:
@@ -194,10 +200,8 @@ def declare_sensor_qos(node: Node, mode: str | None = None):
 
     Drivers that publish with the sensor-data QoS (best effort) reach only a best-effort
     reader. A node in lockstep (``mode``) waits for every reading, so it takes reliable only."""
-    value = declare(node, 'sensor_qos', S, 'reliable | best_effort: QoS of the sensor subscriptions '
-                    '(best_effort takes drivers that publish with the sensor-data QoS)', 'reliable')
-    if value not in ('reliable', 'best_effort'):
-        raise ConfigError(f'sensor_qos: expected reliable or best_effort, got {value!r}')
+    value = declare_choice(node, 'sensor_qos', ('reliable', 'best_effort'), 'reliable | best_effort: QoS of the '
+                           'sensor subscriptions (best_effort takes drivers that publish with the sensor-data QoS)')
     if value == 'best_effort' and mode == 'lockstep':
         raise ConfigError('sensor_qos: best_effort needs mode:=realtime (lockstep waits for every reading, '
                           'and a best-effort reader may lose one)')
@@ -227,12 +231,9 @@ def declare_start(node: Node, what: str, trigger: bool = False) -> str:
     trajectory's), also ``trigger``: connected, and then a message on START_TOPIC (an operator's
     go: run_vehicle.sh --start enter)."""
     allowed = ('now', 'connected', 'trigger') if trigger else ('now', 'connected')
-    value = declare(node, 'start', S, f'{" | ".join(allowed)}: publish {what} from the start, once every node of '
-                    'the loop has announced that its endpoints are matched'
-                    + (', or then on a message on ' + graph.START_TOPIC if trigger else ''), 'now')
-    if value not in allowed:
-        raise ConfigError(f'start: expected {", ".join(allowed[:-1])} or {allowed[-1]}, got {value!r}')
-    return value
+    return declare_choice(node, 'start', allowed, f'{" | ".join(allowed)}: publish {what} from the start, once '
+                          'every node of the loop has announced that its endpoints are matched'
+                          + (', or then on a message on ' + graph.START_TOPIC if trigger else ''))
 
 
 def declare_controller(node: Node, description: str) -> str:

@@ -234,7 +234,10 @@ class EventSchedule:
     def wrench_at(self, t: float) -> np.ndarray:
         """The external earth-fixed wrench [N, N m] over the control period starting at t (the
         events given in the earth frame)."""
-        on = self._active(self.wrench_start, self.wrench_end, t) & ~self.wrench_body
+        return self._earth(self._active(self.wrench_start, self.wrench_end, t))
+
+    def _earth(self, on: np.ndarray) -> np.ndarray:
+        on = on & ~self.wrench_body
         return self.wrench_value[on].sum(axis=0) if on.any() else np.zeros(6)
 
     def action_at(self, t: float) -> np.ndarray:
@@ -251,7 +254,7 @@ class EventSchedule:
                 body += np.concatenate([F, self.wrench_value[i, 3:] + np.cross(r, F)])
             else:
                 G += np.outer(r, F)
-        return np.concatenate([self.wrench_at(t), G.ravel(), body])
+        return np.concatenate([self._earth(on), G.ravel(), body])
 
     def efficiency_at(self, t: float, names: tuple[str, ...]) -> np.ndarray:
         """Each thruster's thrust factor over the control period starting at t."""

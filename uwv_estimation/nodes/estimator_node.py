@@ -57,7 +57,15 @@ from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare, declare_groups, declare_mode, declare_sensor_qos, declare_start
+from uwv_ros.params import (
+    control_period,
+    declare,
+    declare_choice,
+    declare_groups,
+    declare_mode,
+    declare_sensor_qos,
+    declare_start,
+)
 from uwv_wire.codec import wire as cdr
 
 
@@ -76,11 +84,9 @@ class EstimatorNode(UwvNode):
         self.wait_for_loop = declare_start(self, 'the odometry') == 'connected'
         if self.wait_for_loop and self.mode != 'realtime':
             raise ConfigError('start: connected needs mode:=realtime (in lockstep the simulator starts the loop)')
-        self.prior = declare(self, 'prior', Parameter.Type.STRING,
-                             'realtime: the state before both sensors are heard: scenario (the initial '
-                             'state) or none (no odometry until then: a vehicle)', 'scenario')
-        if self.prior not in ('scenario', 'none'):
-            raise ConfigError(f'prior: expected scenario or none, got {self.prior!r}')
+        self.prior = declare_choice(self, 'prior', ('scenario', 'none'),
+                                    'realtime: the state before both sensors are heard: scenario (the initial '
+                                    'state) or none (no odometry until then: a vehicle)')
         if self.prior == 'none' and self.mode != 'realtime':
             raise ConfigError('prior: none needs mode:=realtime (lockstep publishes step 0 on the prior, '
                               'as the in-process runner does)')

@@ -38,13 +38,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from rclpy.parameter import Parameter
 
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.validation import as_vector, sub_mapping
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare, declare_groups, declare_start
+from uwv_ros.params import control_period, declare_choice, declare_groups, declare_start
 from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
 
@@ -63,10 +62,8 @@ class TrajectoryNode(UwvNode):
         eta0 = as_vector(sc.get('initial_eta', [0.0] * 6), 6, 'scenario.initial_eta')
         self.trajectory = Trajectory.from_mapping(sub_mapping(doc, 'trajectory', ''), eta0)
         self.pub = self.graph_publisher('/uwv/reference')
-        origin = declare(self, 'time_origin', Parameter.Type.STRING,
-                         'zero | first: the /clock time the trajectory starts at (first: a vehicle\'s clock)', 'zero')
-        if origin not in ('zero', 'first'):
-            raise ConfigError(f'time_origin: expected zero or first, got {origin!r}')
+        origin = declare_choice(self, 'time_origin', ('zero', 'first'),
+                                'zero | first: the /clock time the trajectory starts at (first: a vehicle\'s clock)')
         self.origin_ns: int | None = 0 if origin == 'zero' else None
         start = declare_start(self, 'the references', trigger=True)
         self.wait_for_loop = start != 'now'
@@ -77,11 +74,9 @@ class TrajectoryNode(UwvNode):
             from std_msgs.msg import String
 
             self.create_subscription(String, graph.START_TOPIC, self.on_start, graph.START_QOS)
-        pose = declare(self, 'origin_pose', Parameter.Type.STRING,
-                       'scenario | odometry: the trajectory begins at its way-points, or shifted to the '
-                       'vehicle\'s pose when it starts (time_origin:=first)', 'scenario')
-        if pose not in ('scenario', 'odometry'):
-            raise ConfigError(f'origin_pose: expected scenario or odometry, got {pose!r}')
+        pose = declare_choice(self, 'origin_pose', ('scenario', 'odometry'),
+                              'scenario | odometry: the trajectory begins at its way-points, or shifted to the '
+                              'vehicle\'s pose when it starts (time_origin:=first)')
         if pose == 'odometry' and origin == 'zero':
             raise ConfigError('origin_pose: odometry needs time_origin:=first (the trajectory starts at the '
                               'vehicle\'s pose when the loop starts, not at the simulator\'s clock zero)')
