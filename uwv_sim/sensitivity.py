@@ -191,10 +191,13 @@ def _search_key(j: dict, objective: str) -> tuple:
 
 
 def run_search(objective: str, seed: int, workers: int | None = None, progress=None,
-               scenarios: Sequence[str] = SCENARIOS) -> tuple[dict, dict]:
+               scenarios: Sequence[str] = SCENARIOS, on_start: Callable[[dict], None] | None = None,
+               judge_all: bool = False) -> tuple[dict, dict, dict | None]:
     """The coordinate search on a local Dask cluster, judged on the cases of ``scenarios`` only
     (all three by default; ``('nominal',)`` calibrates on Scenario 1 and leaves the other two as
-    a check); returns the best point and its judgement there."""
+    a check). The start is the defaults (the same plant as no overrides: the same bits), and
+    ``on_start`` gets its judgement as soon as it is in. Returns the best point, its judgement
+    there and, with ``judge_all``, its judgement on all twelve cases (run on the same cluster)."""
     judged: dict[tuple, dict] = {}
     with client(workers) as c:
 
@@ -206,8 +209,17 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
                 judged[tuple(sorted(p.items()))] = j
             return [_search_key(judged[tuple(sorted(p.items()))], objective) for p in points]
 
-        x, _ = coordinate_search(SEARCH, search_defaults(), evaluate, progress=progress)
-    return x, judged[tuple(sorted(x.items()))]
+        start = search_defaults()
+        evaluate([start])
+        if on_start:
+            on_start(judged[tuple(sorted(start.items()))])
+        x, _ = coordinate_search(SEARCH, start, evaluate, progress=progress)
+        everything = None
+        if judge_all:
+            rows = c.gather(c.map(_case_row, [(search_overrides(x), seed, scen, ctrl) for scen in SCENARIOS
+                                              for ctrl in CONTROLLERS], pure=False))
+            everything = judge(rows)
+    return x, judged[tuple(sorted(x.items()))], everything
 
 
 def _search_yaml(values: Mapping[str, float], j: dict, objective: str, seed: int,
@@ -229,15 +241,16 @@ def _search_yaml(values: Mapping[str, float], j: dict, objective: str, seed: int
     return '\n'.join(lines) + '\n' + yaml.safe_dump(body, sort_keys=True, default_flow_style=None)
 
 
+def _case_row(item: tuple, params_dir: Path = PARAMS_DIR) -> dict:
+    """One case's metrics beside the paper's: ``item`` is (overrides, seed, scenario, controller)."""
+    overrides, seed, scen, ctrl = item
+    m = run_case(load_case(scen, ctrl, params_dir, seed=seed, overrides=overrides)).metrics()
+    return {'scenario': scen, 'controller': ctrl, **m, 'paper': dict(zip(KEYS, PAPER[scen][ctrl]))}
+
+
 def variant_rows(overrides: dict | None, seed: int, params_dir: Path = PARAMS_DIR,
                  scenarios: Sequence[str] = SCENARIOS) -> list[dict]:
-    rows = []
-    for scen in scenarios:
-        for ctrl in CONTROLLERS:
-            case = load_case(scen, ctrl, params_dir, seed=seed, overrides=overrides)
-            m = run_case(case).metrics()
-            rows.append({'scenario': scen, 'controller': ctrl, **m, 'paper': dict(zip(KEYS, PAPER[scen][ctrl]))})
-    return rows
+    return [_case_row((overrides, seed, scen, ctrl), params_dir) for scen in scenarios for ctrl in CONTROLLERS]
 
 
 def _depth_pairs(rows: list[dict]) -> int:
@@ -274,16 +287,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     fit_on = tuple(s for s in SCENARIOS if s in fit_on)
     t0 = time.perf_counter()
     if args.search:
-        start = judge(variant_rows(None, args.seed, scenarios=fit_on))
-        print(f'defaults on {",".join(fit_on)}: {start["cells"]}/{start["of"]} cells, '
-              f'{start["winners"]}/{start["rows_compared"]} winners, {start["depth_pairs"]}/'
-              f'{start["rows_compared"] // 2} pairs, misfit {start["misfit"]:.2f}', file=sys.stderr, flush=True)
+        def on_start(start: dict) -> None:
+            print(f'defaults on {",".join(fit_on)}: {start["cells"]}/{start["of"]} cells, '
+                  f'{start["winners"]}/{start["rows_compared"]} winners, {start["depth_pairs"]}/'
+                  f'{start["rows_compared"] // 2} pairs, misfit {start["misfit"]:.2f}', file=sys.stderr, flush=True)
 
         def progress(name: str, x: dict, key: tuple) -> None:
             print(f'{time.perf_counter() - t0:6.0f} s  {name} = {x[name]:g}  -> {key}', file=sys.stderr, flush=True)
 
-        x, fit = run_search(args.search, args.seed, args.workers, progress, scenarios=fit_on)
-        j = fit if fit_on == tuple(SCENARIOS) else judge(variant_rows(search_overrides(x), args.seed))
+        whole = fit_on == tuple(SCENARIOS)
+        x, fit, everything = run_search(args.search, args.seed, args.workers, progress, scenarios=fit_on,
+                                        on_start=on_start, judge_all=not whole)
+        j = fit if whole else everything
         text = _search_yaml(x, j, args.search, args.seed, fit_on, fit)
         if args.out:
             args.out.write_text(text)

@@ -95,7 +95,8 @@ def test_search_command_on_a_dask_cluster_writes_the_best_plant(tmp_path, monkey
     """``uwv-sensitivity --search cells`` end to end on a local Dask cluster of two worker
     processes, with the search cut to the trim error (two levels): +0.8 N puts nominal BS's
     RMSE_z within x2 (38 cells, section 6), so the search moves there and writes a params
-    file that loads and gives those 38 cells."""
+    file that loads and gives those cells (checked on the nominal cases, where the 38th is: 13
+    of 16, against the defaults' 12)."""
     import uwv_sim.sensitivity as sens
 
     monkeypatch.setattr(sens, 'SEARCH', {'realism.net_buoyancy_offset': (0.4, 0.8)})
@@ -104,7 +105,7 @@ def test_search_command_on_a_dask_cluster_writes_the_best_plant(tmp_path, monkey
     assert '38/48 cells within x2' in out.read_text()
     doc = load_params_file(out)
     assert doc['realism']['net_buoyancy_offset'] == 0.8
-    assert judge(variant_rows(doc, 1))['cells'] == 38
+    assert judge(variant_rows(doc, 1, scenarios=('nominal',)))['cells'] == 13
     assert 'defaults on nominal,parametric,load_drop: 37/48 cells' in capsys.readouterr().err
 
 
