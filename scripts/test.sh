@@ -1,7 +1,40 @@
 #!/usr/bin/env bash
 # Runs the whole test suite (creates .venv on first use). Extra arguments go to pytest.
+#
+# Without arguments the suite runs in two parts: first every test not marked `alone`, spread
+# over one pytest worker per core (pytest-xdist; each test has a ROS domain of its own, so
+# tests side by side never hear each other), then the `alone` tests one after another, with
+# no other test beside them: those that measure the wall clock (realtime pacing, latencies,
+# silences) and those that read or change the host's /dev/shm as a whole.
+# With arguments it is one plain pytest run, e.g. `./scripts/test.sh -m "not process"` or
+# `./scripts/test.sh test/uwv_sim -x`. UWV_TEST_WORKERS=N chooses the workers (1: the whole
+# suite in one process, one test after another).
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 cd "$UWV_ROOT"
 # Lint first (ruff, configured in pyproject.toml): a finding fails the suite like a test.
 ruff check . || { echo "uwv: ruff found problems (ruff check . --fix fixes the simple ones)" >&2; exit 1; }
-exec python -m pytest "$@"
+if [ "$#" -gt 0 ]; then
+  exec python -m pytest "$@"
+fi
+workers="${UWV_TEST_WORKERS:-$(python -c 'import os; print(min(os.cpu_count() or 1, 4))')}"
+if ! [[ "$workers" =~ ^[1-9][0-9]*$ ]]; then
+  echo "uwv: UWV_TEST_WORKERS: expected an integer >= 1, got '$workers'" >&2
+  exit 2
+fi
+if [ "$workers" = 1 ]; then
+  exec python -m pytest
+fi
+set +e
+python -m pytest -n "$workers" -m "not alone"
+first=$?
+echo "uwv: the tests that measure wall-clock timing, one after another" >&2
+python -m pytest -m alone
+second=$?
+# pytest's exit 5 is "no test collected": not a failure of a part that has none
+[ "$first" = 5 ] && first=0
+[ "$second" = 5 ] && second=0
+if [ "$first" != 0 ] || [ "$second" != 0 ]; then
+  echo "uwv: the suite failed (side by side: exit $first; alone: exit $second)" >&2
+  [ "$first" != 0 ] && exit "$first"
+  exit "$second"
+fi

@@ -266,6 +266,7 @@ def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run, composed
     assert b.t.size > 50
 
 
+@pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_mode_reports_command_delay(start_run, tmp_path):
     trace = tmp_path / 'trace'
     run = start_run('nominal', 'bs', '--duration', '3', '--realtime', env_extra={'UWV_TRACE': str(trace)})

@@ -142,6 +142,7 @@ def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, sec
     return run
 
 
+@pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     """The controller stopped for 1.5 s in realtime: the simulator's failsafe stops every
     thruster and the run fails naming it. (1.5 s, not longer: the controller's inputs queue up
@@ -172,6 +173,7 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
 
 
+@pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thrusters(start_run):
     """The observer stopped for 1.5 s in realtime with ABS: the controller goes on with the
     latest estimate for disturbance_timeout (0.1 s), then stops commanding (it does not hold a

@@ -128,6 +128,7 @@ def _orphans(names: set[str]) -> set[str]:
     return out
 
 
+@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
 def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     """The nodes leave without rclpy's shutdown under the supervisor (UWV_FAST_EXIT); the
     supervisor then removes the Fast DDS segments of its gone processes. A segment that
@@ -141,6 +142,7 @@ def test_a_run_leaves_no_shared_memory_segments_behind(start_run):
     assert not _orphans(_segments() - before), log
 
 
+@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
 def test_stale_ports_of_the_run_domain_are_removed_unless_someone_listens(ros_domain):
     """A port with no ``_el`` (a sender made it for a participant that had left) is what
     ``fastdds shm clean`` leaves; the supervisor removes those of its domain, but nothing while
@@ -173,6 +175,7 @@ def test_stale_ports_of_the_run_domain_are_removed_unless_someone_listens(ros_do
             f.unlink(missing_ok=True)
 
 
+@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
 def test_the_orphan_check_tells_a_gone_owner_from_a_live_one(ros_env):
     """The check above is not vacuous: a participant's segments have a live owner while it
     runs and none once it is SIGKILLed (which leaves them behind; fastdds shm clean then

@@ -26,7 +26,9 @@ from uwv_ros.dds import DEFAULT_PROFILE
 from uwv_sim.scenarios import load_case
 from uwv_wire.codec import wire as cdr
 
-pytestmark = pytest.mark.process
+# every test here runs the loop on a 100 Hz wall clock and measures it (delays, silences, counts
+# of commands): with the cores to itself (scripts/test.sh)
+pytestmark = [pytest.mark.process, pytest.mark.alone]
 
 VEHICLE_SIDE = ('uwv-estimator', 'uwv-trajectory', 'uwv-observer', 'uwv-controller', 'uwv-allocator', 'uwv-recorder')
 STEPS = 300  # 3 s at 100 Hz

@@ -71,6 +71,7 @@ def test_local_cluster_rows_are_paired_and_equal_uwv_batch(tmp_path, capsys):
                     'vs_plant.net_buoyancy_scale.png', 'vs_thrusters.time_constant.png']
 
 
+@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
 def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
     spec = dict(SPEC, seeds=[1, 2, 3], duration=3.0)
     spec_file = tmp_path / 'spec.yaml'
