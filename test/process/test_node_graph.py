@@ -243,6 +243,7 @@ def test_killed_controller_stops_the_run_naming_it(start_run):
     assert b.t.size > 50
 
 
+@pytest.mark.alone  # every process gone within 5 s, the nice-19 recorder closing the bag
 @pytest.mark.parametrize('composed', [False, True])
 def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run, composed):
     """Ctrl-C: every process gone within 5 s, exit 130, the bag complete; composed too, where

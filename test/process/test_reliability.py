@@ -197,6 +197,7 @@ def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thr
     assert command_gaps(b)['longest_command_gap_s'] >= 1.0  # uwv-analyze names the silence
 
 
+@pytest.mark.alone  # the recorder (nice 19) must catch up on 3 s of samples within the supervisor's 25 s
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
     of blocking) every publisher failed with 'cannot publish data'. With the run profile's

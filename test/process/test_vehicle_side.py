@@ -26,9 +26,10 @@ from uwv_ros.dds import DEFAULT_PROFILE
 from uwv_sim.scenarios import load_case
 from uwv_wire.codec import wire as cdr
 
-# every test here runs the loop on a 100 Hz wall clock and measures it (delays, silences, counts
-# of commands): with the cores to itself (scripts/test.sh)
-pytestmark = [pytest.mark.process, pytest.mark.alone]
+pytestmark = pytest.mark.process
+# the tests that run the loop on a 100 Hz wall clock measure it (delays, silences, counts of
+# commands), so each has the machine to itself (scripts/test.sh runs them one after another)
+ALONE = pytest.mark.alone
 
 VEHICLE_SIDE = ('uwv-estimator', 'uwv-trajectory', 'uwv-observer', 'uwv-controller', 'uwv-allocator', 'uwv-recorder')
 STEPS = 300  # 3 s at 100 Hz
@@ -93,6 +94,7 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
             fh.close()
 
 
+@ALONE
 def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env, tmp_path):
     """A command for every tick while the sensors speak, none while they are silent (the
     odometry stops after sensor_timeout, so the drivers' failsafe can stop the thrusters),
@@ -142,6 +144,7 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     assert counts.get('/uwv/ground_truth/odom', 0) == 0  # no simulator: no ground truth
 
 
+@ALONE
 def test_the_vehicle_side_on_the_wall_clock_with_no_clock(ros_env, tmp_path):
     """``use_sim_time:=false`` and no /clock: the drivers stamp each reading with the ROS time
     it was taken at, on no grid; the IMU reading is the control tick, and the trajectory
@@ -177,6 +180,7 @@ def test_the_vehicle_side_on_the_wall_clock_with_no_clock(ros_env, tmp_path):
     assert odom[0] - 10**9 < log_times[0] and log_times[-1] < odom[-1] + 10**9
 
 
+@ALONE
 def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_path):
     """Why ``sensor_qos`` exists: DDS matches no reliable reader with a best-effort writer, so
     with the default the estimator hears nothing of such drivers. The /clock alone does not make
@@ -261,6 +265,7 @@ def _stop(proc: subprocess.Popen, bag: Path, *others: subprocess.Popen | None) -
             os.kill(pid, signal.SIGKILL)
 
 
+@ALONE
 @pytest.mark.parametrize('drivers, composed', [('after', False), ('before', False), ('after', True)])
 def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path, drivers, composed):
     """The script starts the six nodes, says when the loop is connected, and on Ctrl-C stops
@@ -354,6 +359,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         _stop(proc, bag, early)
 
 
+@ALONE
 @pytest.mark.parametrize('composed', [False, True])
 def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_path, composed):
     """--origin-pose odometry: the drivers' vehicle at 0.10 m, heading 30 deg; every reference of
@@ -390,6 +396,7 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
         _stop(proc, bag)
 
 
+@ALONE
 @pytest.mark.parametrize('composed', [False, True])
 def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tmp_path, composed):
     """No drivers: after --ready-timeout it names what the loop waits for, and keeps waiting; a
@@ -470,6 +477,7 @@ def test_the_vehicle_bag_check_allows_only_what_came_before_the_recorder(tmp_pat
     assert vehicle_bag_problems(bag, logs)[-1] == 'no publication counts from uwv_estimator'
 
 
+@ALONE
 def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
     """The loop runs before the trajectory is there (drivers up, the trajectory node started
     late): the controller has odometry but nothing to track. It then keeps only the newest
@@ -524,6 +532,7 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
 HUNG_S = 4.0  # [s] the recorder stopped (SIGSTOP) while the loop runs
 
 
+@ALONE
 @pytest.mark.parametrize('history', ['bounded', 'keep_all'])
 def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
     """The recorder hangs for HUNG_S (SIGSTOP: no reads, no acknowledgements) while the loop
@@ -584,6 +593,7 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
         _stop(proc, bag, driver)
 
 
+@ALONE
 def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
     """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s
     (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
@@ -687,6 +697,7 @@ def test_the_loop_watch_names_the_first_silent_link_and_only_it():
                               '/uwv/wrench_cmd 1x, longest 1.0 s')
 
 
+@ALONE
 def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_path):
     """--start enter, the drivers running: once connected the loop runs (state, estimate) with
     nothing to track, so no command goes out; Enter starts the trajectory at its t = 0, and the
@@ -758,6 +769,7 @@ sys.exit(0 if pub.get_subscription_count() >= 2 else 1)
 """
 
 
+@ALONE
 def test_run_vehicle_starts_the_trajectory_on_a_message_from_any_publisher(ros_env, tmp_path):
     """--start topic: an operator's own tool (here a plain rclpy script) publishes the go on
     /uwv/start; the trajectory starts then, and the supervisor says who gave it."""
