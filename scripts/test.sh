@@ -27,7 +27,7 @@ fi
 set +e
 python -m pytest -n "$workers" -m "not alone"
 first=$?
-echo "uwv: the tests that measure wall-clock timing, one after another" >&2
+echo "uwv: the tests marked alone (wall-clock timing, /dev/shm as a whole), one after another" >&2
 python -m pytest -m alone
 second=$?
 # pytest's exit 5 is "no test collected": not a failure of a part that has none
