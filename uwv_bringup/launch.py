@@ -690,6 +690,11 @@ class Supervisor:
                 late = self.alive()
                 _say(f'FAILED: {", ".join(late)} did not finish within {AFTER_RUN:g} s after the run ended')
                 self.stop_all()
+                self.write_codes()
+                # what the bag lacks, too: a recorder stopped now closes its bag (SIGTERM)
+                _summary, problems, _lines = self.bag_problems()
+                if problems:
+                    _say('FAILED: bag does not match the publishers: ' + '; '.join(problems))
                 return 1
             time.sleep(0.05)
 
@@ -717,9 +722,9 @@ class Supervisor:
             print(last, file=sys.stderr, flush=True)
         return CODE_CONFIG if rc == CODE_CONFIG else 1
 
-    def finished(self) -> int:
-        self.shm_clean.start()  # every node has ended: clean while the bag is read
-        self.write_codes()
+    def bag_problems(self) -> tuple[dict | None, list[str], dict[str, list[str]]]:
+        """The simulator's summary, what the bag lacks against every node's own count of what
+        it published, and the nodes' log lines."""
         nodes = [n for members in self.members.values() for n in members]
         lines = {name: self.node_lines(name) for name in nodes}
         summary = _json_after(f'{SIM}: ', [ln for ln in lines[SIM] if ln.startswith(f'{SIM}: {{')])
@@ -728,12 +733,18 @@ class Supervisor:
             counts = _json_after(f'{name}: published ', lines[name])
             if counts:
                 published[name] = counts
-        if summary is not None:
-            print('run: ' + json.dumps({k: v for k, v in summary.items() if k != 'published'}), file=sys.stderr)
         problems = completeness(self.bag, published, summary, not self.opts.realtime)
         missing_reports = [n for n in nodes if n != RECORDER and n not in published]
         if missing_reports:
             problems.append(f'no publication counts from {", ".join(missing_reports)}')
+        return summary, problems, lines
+
+    def finished(self) -> int:
+        self.shm_clean.start()  # every node has ended: clean while the bag is read
+        self.write_codes()
+        summary, problems, lines = self.bag_problems()
+        if summary is not None:
+            print('run: ' + json.dumps({k: v for k, v in summary.items() if k != 'published'}), file=sys.stderr)
         code = 0
         from uwv_analysis.bagio import main as print_metrics
 

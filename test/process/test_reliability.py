@@ -203,8 +203,9 @@ def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     of blocking) every publisher failed with 'cannot publish data'. With the run profile's
     20,000 samples the publishers go on; but 3 s of samples overflow the recorder's
     shared-memory port (512 descriptors), after which Fast DDS may stop delivering some
-    writers' samples to it. Either way the run must not pass with a short bag: exit 0 with
-    every message, or exit 1 naming what the bag lacks."""
+    writers' samples to it; the recorder then waits for them until the supervisor stops it,
+    25 s after the run, and closes its bag. Either way the run must not pass with a short bag:
+    exit 0 with every message, or exit 1 naming what the bag lacks (last)."""
     run = start_run('nominal', 'bs', '--duration', '20')
     run.wait_running()
     time.sleep(0.5)
