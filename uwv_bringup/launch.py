@@ -71,6 +71,7 @@ CODE_CONFIG = 2  # a node's exit code for a configuration error
 CODE_FAILSAFE = 6  # the simulator's exit code when the realtime failsafe engaged
 STOP_GRACE = 4.0  # [s] SIGTERM -> SIGKILL
 AFTER_RUN = 25.0  # [s] how long the other nodes may take to finish once the simulator is done
+# (UWV_AFTER_RUN sets it, and UWV_ACK_TIMEOUT and UWV_DRAIN_TIMEOUT the nodes' own limits: end_limits)
 DOMAIN_RANGE = (100, 200)
 LOCK_DIR = Path(os.environ.get('UWV_LOCK_DIR', '/tmp'))
 
@@ -512,6 +513,7 @@ class Supervisor:
         self.stopping = False
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
+        self.after_run = end_limits()[2]  # checked in main()
 
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
@@ -686,9 +688,9 @@ class Supervisor:
                 return self.node_failed(name, rc)
             if len(self.codes) == len(self.procs):
                 return self.finished()
-            if sim_done_at is not None and time.monotonic() - sim_done_at > AFTER_RUN:
+            if sim_done_at is not None and time.monotonic() - sim_done_at > self.after_run:
                 late = self.alive()
-                _say(f'FAILED: {", ".join(late)} did not finish within {AFTER_RUN:g} s after the run ended')
+                _say(f'FAILED: {", ".join(late)} did not finish within {self.after_run:g} s after the run ended')
                 self.stop_all()
                 self.write_codes()
                 # what the bag lacks, too: a recorder stopped now closes its bag (SIGTERM)
@@ -878,11 +880,25 @@ class ShmClean:
                 pass
 
 
+def end_limits() -> tuple[float, float, float]:
+    """The end of a run's limits, in seconds: every sample acknowledged, every node drained
+    (both the nodes', uwv_ros.node), and every node finished once the simulator is done (the
+    supervisor's); UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT and UWV_AFTER_RUN set them."""
+    from uwv_dynamics.errors import ConfigError
+    from uwv_ros import node
+
+    try:
+        return (*node.end_limits(), node.env_seconds('UWV_AFTER_RUN', AFTER_RUN))
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
         rec_nice = recorder_nice(opts.composed)
+        end_limits()
         check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

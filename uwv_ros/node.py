@@ -27,6 +27,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import struct
@@ -51,6 +52,27 @@ EARLY = 'published before every reader was matched'  # the line of GraphPublishe
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
+# the environment may set both (README, Reliability): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
+
+
+def env_seconds(name: str, default: float) -> float:
+    """A number of seconds > 0 from the environment variable ``name`` (``default`` if unset);
+    a ConfigError names it otherwise."""
+    text = os.environ.get(name, '').strip()
+    if not text:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = float('nan')
+    if not (value > 0.0 and math.isfinite(value)):
+        raise ConfigError(f'{name}: expected a number of seconds > 0, got {text!r}')
+    return value
+
+
+def end_limits() -> tuple[float, float]:
+    """(ack, drain): the end of a run's two limits, ACK_TIMEOUT and DRAIN_TIMEOUT by default."""
+    return env_seconds('UWV_ACK_TIMEOUT', ACK_TIMEOUT), env_seconds('UWV_DRAIN_TIMEOUT', DRAIN_TIMEOUT)
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
 
 
@@ -290,6 +312,7 @@ class UwvNode(Node):
     def begin_drain(self) -> None:
         if self._drain_start is None:
             self._drain_start = time.monotonic()
+            self._ack_timeout, self._drain_timeout = end_limits()  # checked at start (serve)
 
     def drain_complete(self) -> bool:
         """Every node has drained (the recorder adds: and it has written everything)."""
@@ -300,20 +323,21 @@ class UwvNode(Node):
         waited = now - self._drain_start
         if not self._drained_sent:
             acked = all(p.wait_for_all_acked(_NO_WAIT) for p in self._graph_pubs.values())
-            if not acked and waited < ACK_TIMEOUT:
+            if not acked and waited < self._ack_timeout:
                 return
             if not acked:
                 late = [t for t, p in self._graph_pubs.items() if not p.wait_for_all_acked(_NO_WAIT)]
-                self.get_logger().warning(f'not every sample acknowledged after {ACK_TIMEOUT:g} s: {late}')
+                self.get_logger().warning(f'not every sample acknowledged after {self._ack_timeout:g} s: {late}')
             self._drained_sent = True
             self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'))
             self.get_logger().info(f'drained: every sample acknowledged after {waited:.2f} s')
         if self.drain_complete():
             self.get_logger().info(f'leaving: every node drained, {waited:.2f} s after the run ended')
             self.finish(self.exit_code)
-        elif waited > DRAIN_TIMEOUT:
+        elif waited > self._drain_timeout:
             missing = sorted(self.peers() - set(self.drained))
-            self.get_logger().warning(f'leaving without every node drained after {DRAIN_TIMEOUT:g} s: {missing}')
+            self.get_logger().warning(f'leaving without every node drained after {self._drain_timeout:g} s: '
+                                      f'{missing}')
             self.finish(self.exit_code)
 
     def parse(self, parser, *args):
@@ -506,6 +530,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         prof = cProfile.Profile()
         prof.enable()
     try:
+        end_limits()  # a bad UWV_ACK_TIMEOUT or UWV_DRAIN_TIMEOUT fails the start, named
         executor = _executor(os.environ.get('UWV_EXECUTOR', 'events'))
         for factory in node_factories:
             name = getattr(factory, 'NODE_NAME', 'uwv')

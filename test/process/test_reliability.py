@@ -197,6 +197,41 @@ def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thr
     assert command_gaps(b)['longest_command_gap_s'] >= 1.0  # uwv-analyze names the silence
 
 
+def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_names_the_loss(start_run):
+    """The recorder stopped (SIGSTOP) from early in the stepping to the end: the nodes give up
+    on its acknowledgements and its drain (UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT, here 0.5 and
+    1 s), the simulator leaves, and UWV_AFTER_RUN (2 s) later the supervisor names the
+    recorder and stops it (SIGKILL: a stopped process does not act on its SIGTERM). Exit 1,
+    and the last line says what the bag lacks: it was never closed."""
+    run = start_run('nominal', 'bs', '--duration', '10',
+                    env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2'})
+    run.wait_running()
+    time.sleep(0.3)
+    os.kill(run.pids()['uwv_recorder'], signal.SIGSTOP)
+    t0 = time.monotonic()
+    rc = run.wait(timeout=120)
+    assert rc == 1, run.stderr
+    assert time.monotonic() - t0 < 30.0  # 1.5 s of stepping, 1 s of drain, 2 s, the grace
+    assert 'FAILED: uwv_recorder did not finish within 2 s after the run ended' in run.stderr, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith('run_scenario: FAILED: bag does not match the publishers: '), run.stderr
+    assert 'the bag has no metadata.yaml (the recorder did not close it)' in last, last
+    assert run.exit_codes()['uwv_recorder'] == '-9'
+    sim = (run.logs / 'uwv_sim.log').read_text()
+    assert 'not every sample acknowledged after 0.5 s' in sim and 'every node drained after 1 s' in sim, sim
+
+
+@pytest.mark.parametrize('name, value', [('UWV_AFTER_RUN', '0'), ('UWV_ACK_TIMEOUT', 'abc'),
+                                         ('UWV_DRAIN_TIMEOUT', '-1')])
+def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, value):
+    out = subprocess.run(['bash', str(SCRIPT), '--duration', '1', '--bag', str(tmp_path / 'bag')],
+                         env=dict(ros_env, **{name: value}), capture_output=True, text=True, timeout=60,
+                         stdin=subprocess.DEVNULL)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip().splitlines()[-1].endswith(f'{name}: expected a number of seconds > 0, got {value!r}')
+    assert not (tmp_path / 'bag.logs' / 'pids').exists()
+
+
 @pytest.mark.alone  # the recorder (nice 19) must catch up on 3 s of samples within the supervisor's 25 s
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
