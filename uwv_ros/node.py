@@ -53,6 +53,7 @@ TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, dra
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
 # the environment may set both (README, Reliability): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
+_NO_WAIT = rclpy.duration.Duration(seconds=0)
 
 
 def env_seconds(name: str, default: float) -> float:
@@ -73,7 +74,6 @@ def env_seconds(name: str, default: float) -> float:
 def end_limits() -> tuple[float, float]:
     """(ack, drain): the end of a run's two limits, ACK_TIMEOUT and DRAIN_TIMEOUT by default."""
     return env_seconds('UWV_ACK_TIMEOUT', ACK_TIMEOUT), env_seconds('UWV_DRAIN_TIMEOUT', DRAIN_TIMEOUT)
-_NO_WAIT = rclpy.duration.Duration(seconds=0)
 
 
 # graph types that do not begin with a stamp (every other one begins with its header)
