@@ -29,23 +29,21 @@ export PYTHONUNBUFFERED=1
 # Every ROS process of this project stays on this host. The run supervisor reserves a
 # ROS_DOMAIN_ID of its own when none is set (tests pick theirs); nothing here chooses one.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-# numba's on-disk cache lives in the venv (git-ignored), so compiles happen once. numba keys
-# a cached kernel on its own file only, so a kernel would keep a stale copy of a helper from
-# another file that has changed: the cache folder is therefore named after a hash of the core
-# sources, and a change anywhere in them compiles afresh (older folders are removed). The
-# kernels are compiled here, once, rather than in six nodes at once.
-if [ -z "${NUMBA_CACHE_DIR:-}" ]; then
-  src_hash=$(cd "$UWV_ROOT" && find uwv_dynamics uwv_observer uwv_control uwv_thrusters uwv_sim -maxdepth 1 -name '*.py' \
-             | LC_ALL=C sort | xargs cat | sha1sum | cut -c1-12)
-  export NUMBA_CACHE_DIR="$UWV_VENV/numba-cache/$src_hash"
-  if [ ! -f "$NUMBA_CACHE_DIR/.complete" ]; then
-    rm -rf "$UWV_VENV/numba-cache"
-    need_warmup=1
-  fi
+# numba's on-disk cache: a folder per version of the kernels' sources, under the venv
+# (git-ignored), so compiles happen once per change of a kernel file. numba keys a cached
+# kernel on its own file only, and a kernel holds compiled copies of the helpers it calls from
+# other files, so the folder is named after a hash of every kernel file
+# (uwv_dynamics/_kernel_cache.py, which Python also applies on its own when this script is not
+# used). The kernels are compiled here, once, rather than in six nodes at once.
+if [ -z "${UWV_NUMBA_CACHE_ROOT:-}" ]; then
+  export UWV_NUMBA_CACHE_ROOT="${NUMBA_CACHE_DIR:-$UWV_VENV/numba-cache}"
 fi
+# -S: no site packages needed (the root is given above), and the start is 40 ms shorter
+cache_exports="$("$UWV_VENV/bin/python" -S "$UWV_ROOT/uwv_dynamics/_kernel_cache.py")"
+eval "$cache_exports"
+[ -f "$NUMBA_CACHE_DIR/.complete" ] || need_warmup=1
 if [ "${need_warmup:-0}" = 1 ]; then
   echo "uwv: compiling the numba kernels (once per change of the core, about a minute)" >&2
-  mkdir -p "$NUMBA_CACHE_DIR"
   "$UWV_VENV/bin/python" -m uwv_sim.warmup >&2
   touch "$NUMBA_CACHE_DIR/.complete"
 fi
