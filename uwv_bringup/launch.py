@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import fcntl
 import json
-import math
 import os
 import random
 import re
@@ -122,13 +121,13 @@ class Options:
 
 
 def _seconds(option: str, text: str) -> float:
+    from uwv_dynamics.errors import ConfigError
+    from uwv_dynamics.validation import as_seconds  # numpy: imported when first needed
+
     try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f'{option}: expected a number of seconds > 0, got {text!r}') from None
-    if not (value > 0.0 and math.isfinite(value)):
-        raise UsageError(f'{option}: expected a number of seconds > 0, got {text!r}')
-    return value
+        return as_seconds(text, option)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def check_controller(name: str) -> None:

@@ -80,6 +80,23 @@ def as_float(
     return x
 
 
+def as_seconds(value: Any, name: str) -> float:
+    """A duration: a finite number of seconds > 0, given as a number or as the text of one
+    (a command-line option, an environment variable)."""
+    if isinstance(value, str):
+        try:
+            x = float(value)
+        except ValueError:
+            x = math.nan
+    elif isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        x = math.nan
+    else:
+        x = float(value)
+    if not (x > 0.0 and math.isfinite(x)):
+        raise ConfigError(f'{name}: expected a number of seconds > 0, got {value!r}')
+    return x
+
+
 def as_int(value: Any, name: str, *, minimum: int | None = None) -> int:
     """An integer (not a bool, not a float) with an optional lower bound."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

@@ -27,7 +27,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import struct
@@ -43,6 +42,7 @@ from rclpy.time import Time
 from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.validation import as_seconds
 from uwv_wire.cdr import MessageError, clock_ns
 
 from . import dds, graph
@@ -60,15 +60,7 @@ def env_seconds(name: str, default: float) -> float:
     """A number of seconds > 0 from the environment variable ``name`` (``default`` if unset);
     a ConfigError names it otherwise."""
     text = os.environ.get(name, '').strip()
-    if not text:
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        value = float('nan')
-    if not (value > 0.0 and math.isfinite(value)):
-        raise ConfigError(f'{name}: expected a number of seconds > 0, got {text!r}')
-    return value
+    return as_seconds(text, name) if text else default
 
 
 def end_limits() -> tuple[float, float]:

@@ -54,6 +54,7 @@ import numpy as np
 import yaml
 
 from uwv_dynamics.errors import ConfigError, UWVError
+from uwv_dynamics.validation import as_seconds
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .parallel import client as dask_client
@@ -138,8 +139,10 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
     else:
         raise ConfigError(f'seeds: expected a non-empty list of integers >= 0 or {{from: A, to: B}}, got {seeds_doc!r}')
     duration = doc.get('duration')
-    if duration is not None and not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ConfigError(f'duration: expected a number of seconds > 0, got {duration!r}')
+    if duration is not None:
+        if isinstance(duration, str):  # a YAML string is not a number, even if it reads as one
+            raise ConfigError(f'duration: expected a number of seconds > 0, got {duration!r}')
+        as_seconds(duration, 'duration')
     draws = doc.get('draws', 1)
     if not (isinstance(draws, int) and draws >= 1):
         raise ConfigError(f'draws: expected an integer >= 1, got {draws!r}')

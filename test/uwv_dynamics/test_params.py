@@ -70,3 +70,22 @@ def test_params_file_must_be_ros_params(tmp_path):
         load_params_file(p)
     with pytest.raises(ConfigError, match='not found'):
         load_params_file(tmp_path / 'missing.yaml')
+
+
+@pytest.mark.parametrize('value, expected', [(1, 1.0), (0.05, 0.05), ('2.5', 2.5), (' 3 ', 3.0), (1e9, 1e9)])
+def test_a_duration_is_a_finite_number_of_seconds_above_zero(value, expected):
+    import numpy as np
+
+    from uwv_dynamics.validation import as_seconds
+
+    assert as_seconds(value, 'timeout') == expected
+    assert as_seconds(np.float64(expected), 'timeout') == expected
+
+
+@pytest.mark.parametrize('value', [0, 0.0, -1, math.nan, math.inf, 'inf', 'nan', '0', 'abc', '', True, None, [1]])
+def test_a_bad_duration_is_named_with_what_was_given(value):
+    from uwv_dynamics.validation import as_seconds
+
+    with pytest.raises(ConfigError) as err:
+        as_seconds(value, 'scenario.timeout')
+    assert str(err.value) == f'scenario.timeout: expected a number of seconds > 0, got {value!r}'

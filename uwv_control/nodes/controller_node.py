@@ -31,9 +31,8 @@ import numpy as np
 from rclpy.parameter import Parameter
 
 from uwv_control.controllers import make_controller
-from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams, disturbance_from_force
-from uwv_dynamics.validation import sub_mapping
+from uwv_dynamics.validation import as_seconds, sub_mapping
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
@@ -62,9 +61,7 @@ class ControllerNode(UwvNode):
         timeout = declare(self, 'disturbance_timeout', Parameter.Type.DOUBLE,
                           'adaptive laws: seconds the latest disturbance estimate may stand in for a '
                           'missing one before the commands stop', 0.1)
-        if not (timeout > 0.0 and timeout < float('inf')):
-            raise ConfigError(f'disturbance_timeout: expected a number of seconds > 0, got {timeout!r}')
-        self.dist_timeout_ns = int(round(timeout * 1e9))
+        self.dist_timeout_ns = int(round(as_seconds(timeout, 'disturbance_timeout') * 1e9))
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle

@@ -53,6 +53,7 @@ import numpy as np
 from rclpy.parameter import Parameter
 
 from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_ros import graph
@@ -78,9 +79,7 @@ class EstimatorNode(UwvNode):
         qos = declare_sensor_qos(self, self.mode)
         timeout = declare(self, 'sensor_timeout', Parameter.Type.DOUBLE,
                           'realtime: seconds without an IMU or depth reading before the odometry stops', 0.1)
-        if not (timeout > 0.0 and timeout < float('inf')):
-            raise ConfigError(f'sensor_timeout: expected a number of seconds > 0, got {timeout!r}')
-        self.timeout_ns = int(round(timeout * 1e9))
+        self.timeout_ns = int(round(as_seconds(timeout, 'sensor_timeout') * 1e9))
         self.wait_for_loop = declare_start(self, 'the odometry') == 'connected'
         if self.wait_for_loop and self.mode != 'realtime':
             raise ConfigError('start: connected needs mode:=realtime (in lockstep the simulator starts the loop)')

@@ -35,6 +35,7 @@ from std_msgs.msg import String
 
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.model import VehicleParams
+from uwv_dynamics.validation import as_seconds
 from uwv_estimation.specs import SensorSpecs
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
@@ -62,9 +63,7 @@ class SimNode(UwvNode):
                                        'before every thruster is stopped (an ESC timeout: 0.1-0.3 s, '
                                        'docs/reference/realism_sources.md)', 0.25)
         for name in ('timeout', 'start_timeout', 'command_timeout'):
-            value = getattr(self, name)
-            if not (value > 0.0 and value < float('inf')):
-                raise ConfigError(f'{name}: expected a number of seconds > 0, got {value!r}')
+            as_seconds(getattr(self, name), name)
         doc = declare_groups(self, ('vehicle', 'thrusters', 'scenario', 'noise', 'plant', 'load', 'events',
                                     'trajectory', 'realism', 'sensors'), extra=realism_entries())
         nominal = VehicleParams.from_mapping(doc.get('vehicle', {}))
