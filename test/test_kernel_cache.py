@@ -218,7 +218,7 @@ def test_python_alone_uses_the_hashed_folder_and_children_keep_it(tmp_path):
         assert _cache_dir_in_child(env) == str(Path(sys.prefix) / 'numba-cache' / kc.source_hash(ROOT))
 
 
-def test_old_folders_are_removed_when_a_new_one_is_made(tmp_path):
+def test_old_folders_are_removed_when_a_new_one_is_made(tmp_path, capsys):
     root = tmp_path / 'root'
     old, recent, other = root / ('a' * 12), root / ('b' * 12), root / 'not-a-hash'
     for d in (old, recent, other):
@@ -229,13 +229,27 @@ def test_old_folders_are_removed_when_a_new_one_is_made(tmp_path):
     env = {'UWV_NUMBA_CACHE_ROOT': str(root)}
     folder = kc.configure(env, base=ROOT)
     assert folder.is_dir() and env['NUMBA_CACHE_DIR'] == str(folder)
+    # a new folder means a compile on first use: said once, not again
+    assert f'numba compiles them on first use into {folder}' in capsys.readouterr().err
+    assert kc.configure(env, base=ROOT) == folder and capsys.readouterr().err == ''
     assert not old.exists()  # unused for over a day
     assert recent.exists()  # perhaps another checkout's, in use
     assert other.exists()  # not ours to remove
 
 
-def test_an_unwritable_root_is_named(tmp_path):
+def test_an_unwritable_root_is_named_and_an_unwritable_default_falls_back(tmp_path, monkeypatch):
     blocker = tmp_path / 'file'
     blocker.write_text('')
     with pytest.raises(OSError, match='UWV_NUMBA_CACHE_ROOT'):
         kc.configure({'UWV_NUMBA_CACHE_ROOT': str(blocker / 'below')}, base=ROOT)
+    # nothing chosen and the default place read-only (here: below a file): the user's own
+    # folder under the temporary folder
+    import tempfile
+
+    monkeypatch.setattr(sys, 'prefix', str(blocker / 'venv'))
+    monkeypatch.setattr(sys, 'base_prefix', '/elsewhere')
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path / 'tmp'))
+    env = {}
+    folder = kc.configure(env, base=ROOT, announce=False)
+    assert folder == tmp_path / 'tmp' / f'uwv-numba-cache-{os.getuid()}' / kc.source_hash(ROOT)
+    assert folder.is_dir() and env['NUMBA_CACHE_DIR'] == str(folder)

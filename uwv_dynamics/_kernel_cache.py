@@ -26,9 +26,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import MutableMapping
 from pathlib import Path
@@ -91,6 +89,8 @@ def cache_dir(environ: MutableMapping[str, str] | None = None, base: Path = BASE
 
 
 def _prune(root: Path, keep: Path, now: float) -> None:
+    import shutil
+
     for other in root.iterdir():
         if other == keep or not _HASH_DIR.fullmatch(other.name) or not other.is_dir():
             continue
@@ -101,7 +101,7 @@ def _prune(root: Path, keep: Path, now: float) -> None:
             pass
 
 
-def _use(root: Path, digest: str) -> Path:
+def _use(root: Path, digest: str, announce: bool) -> Path:
     folder = root / digest
     now = time.time()
     new = not folder.is_dir()
@@ -109,29 +109,35 @@ def _use(root: Path, digest: str) -> Path:
     os.utime(folder, (now, now))
     if new:
         _prune(root, folder, now)
+        if announce:  # the compile itself comes on first use, and takes a while: say why
+            print(f'uwv: the kernels\' sources are new here: numba compiles them on first use into {folder} '
+                  '(about 40 s, once)', file=sys.stderr, flush=True)
     return folder
 
 
-def configure(environ: MutableMapping[str, str] | None = None, base: Path = BASE) -> Path:
+def configure(environ: MutableMapping[str, str] | None = None, base: Path = BASE, announce: bool = True) -> Path:
     """Choose the cache folder, create it, and export it (``NUMBA_CACHE_DIR``) and its root.
 
     Called by ``uwv_dynamics._jit`` before numba is imported, so every kernel of the process
     is cached there. Marks the folder as used (its modification time) and, when it is new,
-    removes the folders of other hashes unused for :data:`PRUNE_AFTER_S`.
+    removes the folders of other hashes unused for :data:`PRUNE_AFTER_S` and (``announce``)
+    says on stderr that a compile is coming.
     """
     env = os.environ if environ is None else environ
     chosen = bool(env.get('UWV_NUMBA_CACHE_ROOT') or env.get('NUMBA_CACHE_DIR'))
     root = cache_root(env)
     digest = source_hash(base)
     try:
-        folder = _use(root, digest)
+        folder = _use(root, digest, announce)
     except OSError as exc:
         if chosen:
             raise OSError(f'uwv: cannot create the numba cache folder {root / digest} ({exc.strerror}); '
                           'set UWV_NUMBA_CACHE_ROOT to a writable folder') from exc
         # the default place is read-only (a system-wide install): a folder of this user's
+        import tempfile
+
         root = Path(tempfile.gettempdir()) / f'uwv-numba-cache-{os.getuid()}'
-        folder = _use(root, digest)
+        folder = _use(root, digest, announce)
     env['UWV_NUMBA_CACHE_ROOT'] = str(root)
     env['NUMBA_CACHE_DIR'] = str(folder)
     return folder
@@ -143,7 +149,7 @@ if __name__ == '__main__':
 
     env = dict(os.environ)
     try:
-        configure(env)
+        configure(env, announce=False)  # the script says it (and compiles at once)
     except OSError as exc:
         print(exc, file=sys.stderr)
         sys.exit(2)
