@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import random
 import re
@@ -41,6 +42,8 @@ from pathlib import Path
 from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER  # light: no numba, no numpy
 from uwv_ros.dds import write_profile  # light: no rclpy
+
+from . import diskspace
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
@@ -229,11 +232,13 @@ def new_bag(given: Path | None, name: str) -> Path:
     return bag
 
 
-def check_params_files(files: list[Path]) -> None:
+def check_params_files(files: list[Path]) -> dict:
     """The structure of each ROS 2 params file and its top-level groups (the values are
-    validated by the nodes, each with an error that names the parameter)."""
+    validated by the nodes, each with an error that names the parameter). Returns the
+    ``scenario`` group as the files give it, the later file winning (for the disk check)."""
     import yaml
 
+    scenario: dict = {}
     for path in files:
         try:
             doc = yaml.safe_load(path.read_text())
@@ -257,6 +262,19 @@ def check_params_files(files: list[Path]) -> None:
             for key in params:
                 if key not in GROUPS:
                     raise UsageError(f'{path}: {key}: unknown parameter group; expected one of {", ".join(GROUPS)}')
+            if isinstance(params.get('scenario'), dict):
+                scenario.update(params['scenario'])
+    return scenario
+
+
+def run_steps(opts: Options, scenario: dict) -> tuple[float, int] | None:
+    """(duration, control steps) of the run, or None if the files do not give numbers (the
+    nodes then name the bad value)."""
+    duration = opts.duration if opts.duration is not None else scenario.get('duration')
+    period = scenario.get('control_period', 0.01)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in (duration, period)):
+        return None
+    return float(duration), int(math.ceil(duration / period))
 
 
 class DomainLock:
@@ -513,6 +531,7 @@ class Supervisor:
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
         self.after_run = end_limits()[2]  # checked in main()
+        self.disk = diskspace.DiskWatch(self.bag)
 
     # -- processes -------------------------------------------------------------------------
     def ros_args(self) -> list[str]:
@@ -677,6 +696,12 @@ class Supervisor:
                 self.stop_all()
                 _say(f'stopped; bag {self.bag}')
                 return 130
+            if (full := self.disk.check(time.monotonic())) is not None:
+                _say(f'{full}; stopping every node')
+                self.stop_all()
+                self.write_codes()
+                _say(f'FAILED: {full}; bag up to that point in {self.bag}')
+                return 1
             for name in self.poll():
                 rc = self.codes[name]
                 if SIM in self.members[name] and rc in (0, CODE_FAILSAFE):
@@ -712,6 +737,8 @@ class Supervisor:
             what = f'{name} left before the run was over (exit code 0)'
         else:
             what = f'{name} died ({_why(rc)})'
+        if (full := diskspace.full_disk(self.bag)) is not None:
+            what += f'; {full}'  # its own log, on that disk, may say nothing
         _say(f'{what}; stopping the other nodes')
         for line in self.tail(name):
             print(f'  {name}: {line}', file=sys.stderr)
@@ -762,8 +789,11 @@ class Supervisor:
         return code
 
     def write_codes(self) -> None:
-        self.logs.mkdir(parents=True, exist_ok=True)
-        (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+        try:
+            self.logs.mkdir(parents=True, exist_ok=True)
+            (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+        except OSError as exc:  # a full disk: the run's own message matters more than this file
+            _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})')
 
 
 def flocked_inodes() -> set[int]:
@@ -898,7 +928,10 @@ def main(argv: list[str] | None = None) -> int:
         opts = parse_args(argv)
         rec_nice = recorder_nice(opts.composed)
         end_limits()
-        check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        run = run_steps(opts, scenario)
+        if run is not None and (problem := diskspace.room_problem(opts.bag, run[1], f'a {run[0]:g} s run')):
+            raise UsageError(problem)
         env = dict(os.environ)
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env['PYTHONUNBUFFERED'] = '1'

@@ -60,6 +60,7 @@ from uwv_control.registry import label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
 
+from . import diskspace
 from .launch import (
     BASE_FILES,
     CODE_CONFIG,
@@ -347,6 +348,7 @@ class VehicleSupervisor:
         self.stdin_closed = False
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
+        self.disk = diskspace.DiskWatch(self.bag)
 
     def ros_args(self) -> list[str]:
         """Every node's arguments: the params files, the clock, the controller, the writer depth."""
@@ -486,6 +488,12 @@ class VehicleSupervisor:
                     _say('stopping: the sources of the loop first, the recorder last')
                     self.stop_in_order()
                     return self.finished()
+                if (full := self.disk.check(time.monotonic())) is not None:
+                    _say(f'{full}; stopping: the sources of the loop first, the recorder last')
+                    self.stop_in_order()
+                    self.finished()
+                    _say(f'FAILED: {full}; bag up to that point in {self.bag}')
+                    return 1
                 for name in self.poll():
                     return self.node_failed(name, self.codes[name])
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
@@ -552,6 +560,8 @@ class VehicleSupervisor:
         time.sleep(0.3)  # a node that died often takes peers with it: name the first
         self.poll()
         what = f'{name} left (exit code 0)' if rc == 0 else f'{name} died ({_why(rc)})'
+        if (full := diskspace.full_disk(self.bag)) is not None:
+            what += f'; {full}'  # its own log, on that disk, may say nothing
         _say(f'{what}; stopping the other nodes')
         self.stop_in_order()
         self.write_codes()
@@ -581,14 +591,22 @@ class VehicleSupervisor:
         return 0
 
     def write_codes(self) -> None:
-        (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+        try:
+            (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+        except OSError as exc:  # a full disk: the run's own message matters more than this file
+            _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})')
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
-        check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        period = scenario.get('control_period', 0.01)
+        if isinstance(period, (int, float)) and not isinstance(period, bool) and period > 0:
+            # a vehicle run lasts until Ctrl-C: room for a minute of it, at least
+            if problem := diskspace.room_problem(opts.bag, int(60.0 / period), 'a minute of the run'):
+                raise UsageError(problem)
         from uwv_ros import dds
 
         profile = dds.use_default_profile()  # for the nodes and the supervisor's own watcher
