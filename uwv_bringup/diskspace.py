@@ -52,16 +52,17 @@ def _mb(n: float) -> str:
     return f'{n / 1e6:.1f} MB'
 
 
-def room_problem(bag: Path, steps: int | None, what: str) -> str | None:
+def room_problem(bag: Path, steps: int | None, what: str, option: str = '--bag') -> str | None:
     """None if the bag's disk has room for ``steps`` control steps of bag (``what`` says whose)
-    plus :data:`RESERVE`; else the line that says what is free and what is needed."""
+    plus :data:`RESERVE`; else the line that says what is free and what is needed (``option``:
+    the command's option that chooses the place)."""
     need = (steps or 0) * BYTES_PER_STEP + RESERVE
     free = free_bytes(bag)
     if free >= need:
         return None
-    return (f'--bag: {_existing(bag)} has {_mb(free)} free; {what} needs about {_mb(need)} '
+    return (f'{option}: {_existing(bag)} has {_mb(free)} free; room for {what}: about {_mb(need)} '
             f'({_mb(need - RESERVE)} of bag at {BYTES_PER_STEP} B per control step, and {_mb(RESERVE)} kept free '
-            'to close it): free some space or choose another --bag')
+            f'to close it): free some space or choose another {option}')
 
 
 def full_disk(bag: Path, reserve: int = RESERVE) -> str | None:

@@ -210,6 +210,30 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
     return 1 if failed else 0
 
 
+def room_problem(out: Path, extra: list[str]) -> str | None:
+    """The line that says the disk of ``out`` lacks room for the 12 bags, or None (each case's
+    supervisor checks its own bag too, and watches the disk while it runs)."""
+    from uwv_bringup import diskspace, launch
+
+    opts = launch.Options()
+    if '--duration' in extra:
+        try:
+            opts.duration = launch._seconds('--duration', extra[extra.index('--duration') + 1])
+        except launch.UsageError as exc:  # one line now, not 12 failed cases
+            raise UsageError(str(exc)) from None
+    steps = 0
+    for scenario in SCENARIOS:
+        try:
+            doc = launch.check_params_files([*(launch.PARAMS / n for n in launch.BASE_FILES),
+                                             launch.PARAMS / f'{scenario}.yaml'])
+        except launch.UsageError as exc:
+            raise UsageError(str(exc)) from None
+        run = launch.run_steps(opts, doc)
+        steps += len(CONTROLLERS) * (run[1] if run else 0)
+    n = len(SCENARIOS) * len(CONTROLLERS)
+    return diskspace.room_problem(out, steps, f'the {n} cases', option='--out')
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in ('-h', '--help'):
@@ -217,10 +241,15 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         out, extra, jobs = parse_args(argv)
+        created = [p for p in (out, *out.parents) if not p.exists()]  # leaf first
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise UsageError(f'--out {out}: cannot create the folder ({exc.strerror})') from None
+        if problem := room_problem(out, extra):
+            for d in created:  # leave nothing behind
+                d.rmdir()
+            raise UsageError(problem)
     except UsageError as exc:
         print(f'run_paper: {exc}', file=sys.stderr, flush=True)
         return CODE_USAGE

@@ -50,7 +50,7 @@ def test_room_is_bag_bytes_per_step_and_the_reserve(tmp_path):
     assert free > 0
     steps = int(free / diskspace.BYTES_PER_STEP) + 1  # one step more than the disk holds
     line = diskspace.room_problem(tmp_path / 'bag', steps, 'this run')
-    assert line is not None and line.startswith(f'--bag: {tmp_path} has ') and 'this run needs about' in line
+    assert line is not None and line.startswith(f'--bag: {tmp_path} has ') and 'room for this run: about' in line
     assert diskspace.full_disk(tmp_path, reserve=0) is None
     assert diskspace.full_disk(tmp_path, reserve=free + 10**12).startswith('the disk of the bag is full (')
     watch = diskspace.DiskWatch(tmp_path, reserve=free + 10**12, period=1.0)  # a reserve no disk has
@@ -65,7 +65,7 @@ def test_a_run_longer_than_the_disk_holds_does_not_start(ros_env, tmp_path):
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     last = out.stderr.strip().splitlines()[-1]
-    assert last.startswith(f'run_scenario: --bag: {tmp_path} has ') and 'a 1e+09 s run needs about' in last
+    assert last.startswith(f'run_scenario: --bag: {tmp_path} has ') and 'room for a 1e+09 s run: about' in last
     assert 'Traceback' not in out.stderr
     assert not bag.exists() and not Path(str(bag) + '.logs').exists()  # nothing started, nothing written
 
@@ -75,7 +75,7 @@ def test_the_disk_check_uses_the_scenario_files_duration(ros_env, small_disk):
     out = subprocess.run(['bash', str(SCRIPT), 'nominal', 'abs', '--bag', str(disk / 'bag')],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
-    assert f'--bag: {disk} has 8.4 MB free; a 60 s run needs about 31.6 MB' in out.stderr
+    assert f'--bag: {disk} has 8.4 MB free; room for a 60 s run: about 31.6 MB' in out.stderr
     assert list(disk.iterdir()) == []
 
 
@@ -84,7 +84,7 @@ def test_run_vehicle_needs_room_for_a_minute(ros_env, small_disk):
     out = subprocess.run(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(disk / 'bag')],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
-    assert f'--bag: {disk} has 8.4 MB free; a minute of the run needs about 31.6 MB' in out.stderr
+    assert f'--bag: {disk} has 8.4 MB free; room for a minute of the run: about 31.6 MB' in out.stderr
     assert list(disk.iterdir()) == []
 
 
@@ -153,3 +153,14 @@ def test_run_vehicle_stops_before_the_disk_is_full_with_a_valid_bag(ros_env, sma
                 pid = int(line.split()[1])
                 if alive(pid):
                     os.kill(pid, signal.SIGKILL)
+
+
+def test_run_paper_needs_room_for_the_twelve_bags(ros_env, tmp_path):
+    """One line before any case starts (not 12 failed cases), and no output folder."""
+    out = tmp_path / 'paper'
+    res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_paper.sh'), '--duration', '1e8', '--out', str(out)],
+                         env=ros_env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().splitlines()[-1].startswith(f'run_paper: --out: {out} has ')
+    assert 'room for the 12 cases: about 43200' in res.stderr  # 12 x 1e10 steps x 3600 B, in MB
+    assert not out.exists() and res.stdout == ''
