@@ -320,7 +320,14 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
             log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else name}.log').read_text()
             assert 'published before every reader' not in log, log
             assert f'{name}: published {{' in log, log  # its own count, which the bag check read
-        assert counts['/uwv/odom'] == counts['/uwv/thrusters/cmd']
+        # a command for every odometry, but the steps the estimator began before the trajectory
+        # (they start on the same announcement, and may hear it a period apart: seen once, in a
+        # full suite run, as odometry 300 against commands 299): the controller names those it skipped
+        ctl_log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_controller"}.log').read_text()
+        early = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctl_log)
+        skipped = int(early.group(1)) if early else 0
+        assert skipped <= 2, ctl_log
+        assert counts['/uwv/odom'] - skipped == counts['/uwv/thrusters/cmd']
         from rosbags.highlevel import AnyReader
 
         with AnyReader([bag]) as reader:
@@ -516,6 +523,10 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
         assert delays.max() < MAX_DELAY_MS / 5, f'a command {delays.max():.0f} ms after its step'
         # the case was the one meant: the loop ran while there was no reference
         assert 'no reference yet' in ctrl_log.read_text()
+        # and the steps still waiting when the first reference came are named as skipped
+        # (at most the 100 ms the controller keeps, 11 steps, and one more arriving meanwhile)
+        early = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctrl_log.read_text())
+        assert early is not None and 1 <= int(early.group(1)) <= 12, ctrl_log.read_text()
     finally:
         for p in procs.values():
             if p.poll() is None:

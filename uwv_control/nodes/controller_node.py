@@ -101,10 +101,14 @@ class ControllerNode(UwvNode):
             return
         ns, p, v, a = parsed
         if self.latest_ref is None:  # the trajectory starts here: no reference will come for an older step
-            for old in [s for s in self.odom if s < ns]:
+            older = [s for s in self.odom if s < ns]
+            for old in older:
                 del self.odom[old]
                 self.dist.pop(old, None)
-                self.skipped += 1
+            self.skipped += len(older)
+            if older:  # realtime: the estimator began a step or two before the trajectory
+                self.get_logger().info(f'the first reference is for t = {ns * 1e-9:.2f} s: '
+                                       f'{len(older)} earlier odometry step(s) without one skipped')
         self.ref[ns] = (p, v, a)
         self.latest_ref = (p, v, a)
         self.process()
