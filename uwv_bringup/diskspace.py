@@ -56,11 +56,14 @@ def room_problem(bag: Path, steps: int | None, what: str, option: str = '--bag')
     """None if the bag's disk has room for ``steps`` control steps of bag (``what`` says whose)
     plus :data:`RESERVE`; else the line that says what is free and what is needed (``option``:
     the command's option that chooses the place)."""
+    place = _existing(bag)
+    if os.statvfs(place).f_flag & os.ST_RDONLY:
+        return f'{option}: {place} is on a read-only file system: choose another {option}'
     need = (steps or 0) * BYTES_PER_STEP + RESERVE
     free = free_bytes(bag)
     if free >= need:
         return None
-    return (f'{option}: {_existing(bag)} has {_mb(free)} free; room for {what}: about {_mb(need)} '
+    return (f'{option}: {place} has {_mb(free)} free; room for {what}: about {_mb(need)} '
             f'({_mb(need - RESERVE)} of bag at {BYTES_PER_STEP} B per control step, and {_mb(RESERVE)} kept free '
             f'to close it): free some space or choose another {option}')
 

@@ -164,3 +164,13 @@ def test_run_paper_needs_room_for_the_twelve_bags(ros_env, tmp_path):
     assert res.stderr.strip().splitlines()[-1].startswith(f'run_paper: --out: {out} has ')
     assert 'room for the 12 cases: about 43200' in res.stderr  # 12 x 1e10 steps x 3600 B, in MB
     assert not out.exists() and res.stdout == ''
+
+
+def test_a_read_only_disk_is_named_as_such(ros_env, small_disk):
+    disk = small_disk(64)
+    subprocess.run(['mount', '-o', 'remount,ro', str(disk)], check=True)
+    out = subprocess.run(['bash', str(SCRIPT), 'nominal', 'abs', '--duration', '1', '--bag', str(disk / 'bag')],
+                         env=ros_env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and 'Traceback' not in out.stderr, out.stderr
+    assert out.stderr.strip().splitlines()[-1] == (f'run_scenario: --bag: {disk} is on a read-only file system: '
+                                                  'choose another --bag')
