@@ -361,6 +361,8 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
             failed = 0
             bar = tqdm(total=len(todo), desc='uwv-sweep', unit='case', disable=not progress)
             with open(journal, 'a') as fh:
+                if fh.tell() and _last_byte(journal) != b'\n':
+                    fh.write('\n')  # a line cut by a kill or a full disk: end it, so the next is whole
                 case_of = {f.key: c for f, c in zip(futures, todo)}
                 for i, fut in enumerate(as_completed(futures)):
                     try:
@@ -388,6 +390,12 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
     # from the first submission to the last result, and the cluster's start: for benchmarks
     (out / 'timing.json').write_text(json.dumps(timing, indent=1))
     return rows
+
+
+def _last_byte(path: Path) -> bytes:
+    with open(path, 'rb') as fh:
+        fh.seek(-1, os.SEEK_END)
+        return fh.read(1)
 
 
 def _observer(r: Mapping) -> str:
@@ -525,6 +533,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UWVError as exc:
         print(f'uwv-sweep: {exc}', file=sys.stderr)
         return 2
+    except OSError as exc:  # a full disk, most often: what is kept, and how to go on
+        where = exc.filename or args.out
+        print(f'uwv-sweep: cannot write {where} ({exc.strerror}); the cases finished so far are in '
+              f'{args.out / "results.jsonl"}, and the same command goes on from them', file=sys.stderr)
+        return 1
     failed = sum(r['status'] != 'ok' for r in rows)
     print(f'uwv-sweep: {len(rows)} cases ({failed} failed) in {time.perf_counter() - t0:.1f} s; '
           f'results in {args.out / "results.parquet"}, summary in {args.out / "summary.md"}')

@@ -212,3 +212,45 @@ def test_a_sweep_compares_observers_paired(tmp_path, monkeypatch):
 def test_a_bad_observers_list_is_an_error_naming_it(observers, text):
     with pytest.raises(ConfigError, match=text):
         load_spec(dict(SPEC, observers=observers))
+
+
+def test_a_line_cut_at_the_end_of_the_journal_costs_only_its_own_case(tmp_path):
+    """A kill or a full disk can leave the journal's last line cut; the next run ends that line
+    before it appends, so its own first result is not glued to it (and lost again)."""
+    spec = dict(SPEC, controllers=['bs'], scenarios=['nominal'], draws=3)
+    out = tmp_path / 's'
+    first = run_sweep(spec, out, workers=1, progress=False)
+    journal = out / 'results.jsonl'
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 3
+    journal.write_text(lines[0] + '\n' + lines[1][: len(lines[1]) // 2])  # case 2 cut, case 3 never written
+    again = run_sweep(spec, out, workers=1, progress=False)
+    parsed = []
+    for line in journal.read_text().splitlines():
+        try:
+            parsed.append(json.loads(line)['case_id'])
+        except ValueError:
+            parsed.append(None)
+    assert parsed.count(None) == 1  # the cut line, alone on its line
+    assert sorted(c for c in parsed if c) == sorted(r['case_id'] for r in first)  # each case once, whole
+    assert {r['case_id']: r['rmse_z_m'] for r in again} == {r['case_id']: r['rmse_z_m'] for r in first}
+
+
+def test_a_full_disk_is_one_line_naming_what_is_kept(tmp_path, capsys):
+    from uwv_sim.sweep import main
+
+    disk = tmp_path / 'disk'
+    disk.mkdir()
+    mount = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs', str(disk)], capture_output=True,
+                           text=True)
+    if mount.returncode != 0:
+        pytest.skip(f'cannot mount a tmpfs here (root is needed): {mount.stderr.strip()}')
+    try:
+        spec = tmp_path / 'spec.yaml'
+        spec.write_text(yaml.safe_dump(dict(SPEC, controllers=['bs', 'abs'], scenarios=['nominal'], draws=20)))
+        assert main([str(spec), '--out', str(disk / 'sw'), '--workers', '1', '--no-progress']) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err[-1].startswith('uwv-sweep: cannot write ') and '(No space left on device)' in err[-1]
+        assert err[-1].endswith(f'{disk / "sw" / "results.jsonl"}, and the same command goes on from them')
+    finally:
+        subprocess.run(['umount', '-l', str(disk)], capture_output=True)
