@@ -235,6 +235,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(rows, indent=2, default=float))
     elif rows:
         _print_table(rows)
+    try:
+        _write_outputs(args, rows, runs)
+    except OSError as exc:  # a bad path or a full disk: the metrics above stand
+        print(f'uwv-analyze: cannot write {exc.filename or "the output"} ({exc.strerror})', file=sys.stderr)
+        return 1
+    return 1 if failed else 0
+
+
+def _write_outputs(args, rows: list[dict], runs: list) -> None:
+    """--csv, --report and --figures."""
     if args.csv and rows:
         with open(args.csv, 'w', newline='') as fh:
             w = csv.DictWriter(fh, fieldnames=CSV_KEYS, extrasaction='ignore')
@@ -249,7 +259,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         made = draw_all(runs, args.figures)
         print(f'uwv-analyze: {len(made)} figures written to {args.figures}', file=sys.stderr)
-    return 1 if failed else 0
 
 
 if __name__ == '__main__':

@@ -36,7 +36,28 @@ from .parallel import default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
-__all__ = ['main', 'paper_rows', 'paper_markdown', 'hold_offsets']
+__all__ = ['main', 'output_problem', 'paper_rows', 'paper_markdown', 'hold_offsets']
+
+
+def output_problem(path: Path | None, option: str) -> str | None:
+    """Why the output file ``path`` cannot be written, for a command to say before it computes
+    for minutes (None: it can, or no file was asked for)."""
+    if path is None:
+        return None
+    path = path.absolute()
+    if path.is_dir():
+        return f'{option}: {path} is a folder, not a file'
+    if not path.parent.is_dir():
+        return f'{option}: {path.parent}: no such folder'
+    existed = path.exists()
+    try:  # a real open: permissions, a read-only or pseudo file system (root passes os.access)
+        with open(path, 'a'):
+            pass
+    except OSError as exc:
+        return f'{option}: cannot write {path} ({exc.strerror})'
+    if not existed:
+        path.unlink()
+    return None
 
 
 def parse_seeds(text: str) -> list[int]:

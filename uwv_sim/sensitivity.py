@@ -267,6 +267,18 @@ def _line(name: str, rows: list[dict]) -> str:
     return (f'| {name} | {f["cells_within"]}/48 | {f["winners"]}/12 | {_depth_pairs(rows)}/6 | {nz} | {npsi} |')
 
 
+def _write(out: Path | None, text: str) -> int:
+    """Write --out (0), or say why not (1: the text still goes to stdout)."""
+    if out is None:
+        return 0
+    try:
+        out.write_text(text)
+    except OSError as exc:  # a disk that filled meanwhile
+        print(f'uwv-sensitivity: cannot write {out} ({exc.strerror})', file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog='uwv-sensitivity', description=__doc__.split('\n\n')[0])
     p.add_argument('--seed', type=int, default=1)
@@ -285,6 +297,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown or not fit_on:
         p.error(f'--fit-on: expected scenarios among {", ".join(SCENARIOS)}, got {args.fit_on!r}')
     fit_on = tuple(s for s in SCENARIOS if s in fit_on)
+    from .batch import output_problem
+
+    if why := output_problem(args.out, '--out'):  # before the runs, not after them
+        print(f'uwv-sensitivity: {why}', file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     if args.search:
         def on_start(start: dict) -> None:
@@ -300,11 +317,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                                         on_start=on_start, judge_all=not whole)
         j = fit if whole else everything
         text = _search_yaml(x, j, args.search, args.seed, fit_on, fit)
-        if args.out:
-            args.out.write_text(text)
+        code = _write(args.out, text)
         print(text)
         print('cells outside x2: ' + '; '.join(j['misses']), file=sys.stderr)
-        return 0
+        return code
     lines = ['| variant | cells within x2 | RMSE winners | adaptive better in depth | nominal RMSE_z [mm] '
              'BS / ABS / NLPD / ANLPD | nominal RMSE_psi [deg] BS / ABS / NLPD / ANLPD |',
              '|---|---|---|---|---|---|']
@@ -324,11 +340,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, rows in zip(names, map_ordered(variant_rows, items, workers, tick)):
         lines.append(_line(name, rows))
     text = '\n'.join(lines) + '\n'
-    if args.out:
-        args.out.write_text(text)
+    code = _write(args.out, text)
     print(text)
     print(f'{len(lines) - 2} variants x 12 cases in {time.perf_counter() - t0:.0f} s', file=sys.stderr)
-    return 0
+    return code
 
 
 if __name__ == '__main__':

@@ -123,7 +123,7 @@ def robust_pick(rows: list[dict], law: str, margin: float = 1.5) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .batch import parse_seeds
+    from .batch import output_problem, parse_seeds
 
     p = argparse.ArgumentParser(prog='uwv-tune', description=__doc__.split('\n\n')[0])
     p.add_argument('--law', choices=tuple(GRIDS), required=True)
@@ -136,6 +136,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         p.error(f'--workers: expected an integer >= 1, got {args.workers}')
+    if why := output_problem(args.json, '--json'):  # before the grid, not after it
+        print(f'uwv-tune: {why}', file=sys.stderr)
+        return 2
     try:
         seeds = parse_seeds(args.seeds)
 
@@ -150,14 +153,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UWVError as exc:
         print(f'uwv-tune: {exc}', file=sys.stderr)
         return 2
+    code = 0
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+        try:
+            args.json.write_text(json.dumps(rows, indent=1))
+        except OSError as exc:  # a disk that filled meanwhile: the picks below still print
+            print(f'uwv-tune: cannot write {args.json} ({exc.strerror})', file=sys.stderr)
+            code = 1
     for title, best in (('lowest objective', rows[0]), ('robust pick', robust_pick(rows, args.law))):
         print(f'{title} ({args.law}, {args.dof}): ' + ', '.join(f'{n} = {best[n]:g}' for n in GRIDS[args.law])
               + f'; objective {best["objective"]:.5f}, true {best["true"]:.5f}, INT {best["int"]:.1f}')
     for n, g in best['gains'].items():
         print(f'  {n}: {json.dumps([round(v, 6) for v in g])}')
-    return 0
+    return code
 
 
 if __name__ == '__main__':

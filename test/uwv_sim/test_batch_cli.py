@@ -87,3 +87,25 @@ def test_paper_takes_the_params_files(tmp_path):
     shift = trimmed[('nominal', 'bs')] - base[('nominal', 'bs')]
     assert shift == pytest.approx(-1.6 / (435.0 * 0.97), rel=0.25)
     assert abs(trimmed[('nominal', 'abs')] - base[('nominal', 'abs')]) < 0.3e-3  # the observer takes it out
+
+
+@pytest.mark.parametrize('command, option', [('uwv-tune --law nlpd', '--json'), ('uwv-sensitivity', '--out')])
+def test_a_result_file_that_cannot_be_written_is_named_before_the_runs(tmp_path, capsys, command, option):
+    """Minutes of runs are not spent for a result that cannot be kept: a missing folder, a
+    folder in place of the file, or a place no one can write (a pseudo file system)."""
+    import importlib
+    from pathlib import Path
+
+    from uwv_sim.batch import output_problem
+
+    prog, *args = command.split()
+    module = importlib.import_module({'uwv-tune': 'uwv_sim.tune', 'uwv-sensitivity': 'uwv_sim.sensitivity'}[prog])
+    for bad, text in ((tmp_path / 'no' / 'r.json', f'{tmp_path / "no"}: no such folder'),
+                      (tmp_path, f'{tmp_path} is a folder, not a file'),
+                      (Path('/proc/uwv-r.json'), 'cannot write /proc/uwv-r.json (')):
+        assert module.main([*args, option, str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f'{prog}: {option}: ') and text in err, err
+        assert 'objective' not in err and 'variants' not in err  # no run began
+    good = tmp_path / 'r.json'
+    assert output_problem(good, option) is None and not good.exists()  # the probe leaves nothing behind
