@@ -100,6 +100,16 @@ def test_missing_topic_reported_and_the_rest_computed(tmp_path, capsys):
     assert lines[0].startswith('bag,scenario,controller') and len(lines) == 2
 
 
+def test_an_output_that_cannot_be_written_is_one_line_after_the_metrics(tmp_path, capsys):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.31), np.full(STEPS, 0.3), np.zeros(STEPS),
+                    topics=['/uwv/odom', '/uwv/ground_truth/odom', '/uwv/reference'])
+    for option, where in (('--csv', tmp_path / 'no' / 'out.csv'), ('--report', tmp_path / 'no' / 'r.md')):
+        assert analyze_main([str(bag), option, str(where)]) == 1
+        out, err = capsys.readouterr()
+        assert 'RMSE_z' in out  # the metrics were printed before
+        assert err.strip().splitlines()[-1] == f'uwv-analyze: cannot write {where} (No such file or directory)'
+
+
 def test_nothing_computable_exits_non_zero(tmp_path, capsys):
     bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.zeros(STEPS),
                     topics=['/uwv/observer/gains'])
