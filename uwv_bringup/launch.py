@@ -436,6 +436,43 @@ def recorder_nice(composed: bool, default: int | None = None) -> int:
     return int(given)
 
 
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _libc_prctl():
+    """libc's prctl, or None off Linux (looked up before a fork, not in the child)."""
+    if not sys.platform.startswith('linux'):
+        return None
+    import ctypes
+
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _libc_prctl()
+
+
+def die_with_parent(parent: int, sig: int = signal.SIGTERM) -> None:
+    """In a child just forked from ``parent``: have the kernel send ``sig`` to it when the
+    parent dies. A supervisor killed by SIGKILL or the OOM killer gets no chance to stop its
+    nodes, which would go on running (measured: all seven, in a realtime run) with nobody to
+    check their bag; with this they stop as on Ctrl-C, and the recorder closes the bag. The
+    setting survives the exec of ``nice`` and python. Async-signal-safe: no import, no lock."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the prctl took effect
+        os.kill(os.getpid(), sig)
+
+
+def child_of_this_process():
+    """A ``preexec_fn`` for Popen: :func:`die_with_parent` with this process as the parent (the
+    supervisor starts its nodes before any other thread of its own runs)."""
+    parent = os.getpid()
+    return lambda: die_with_parent(parent)
+
+
 class ForkedNode:
     """A node process forked from the supervisor, with the part of ``subprocess.Popen``'s
     interface the supervisor uses (pid, poll, wait, send_signal, returncode)."""
@@ -456,6 +493,7 @@ class ForkedNode:
         sys.stdout.flush()
         sys.stderr.flush()
         log_fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        parent = os.getpid()
         pid = os.fork()
         if pid:
             os.close(log_fd)
@@ -463,10 +501,11 @@ class ForkedNode:
         code = 1
         try:  # the child: never returns into the supervisor's code
             os.setpgid(0, 0)  # a process group of its own, as the exec path (see start())
-            for fd in close:
-                os.close(fd)
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, signal.SIG_DFL)
+            die_with_parent(parent)
+            for fd in close:
+                os.close(fd)
             devnull = os.open(os.devnull, os.O_RDONLY)
             os.dup2(devnull, 0)
             os.dup2(log_fd, 1)
@@ -629,7 +668,8 @@ class Supervisor:
                 # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
                 # (measured: lockstep 3.3x instead of 3.9x real time).
                 self.procs[proc] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                                    env=penv, cwd=ROOT, process_group=0, pass_fds=fds)
+                                                    env=penv, cwd=ROOT, process_group=0, pass_fds=fds,
+                                                    preexec_fn=child_of_this_process())
         for fd in pipe_ends:
             os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))

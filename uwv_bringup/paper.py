@@ -109,17 +109,21 @@ class Case:
         sys.stdout.flush()
         sys.stderr.flush()
         self.t0 = time.monotonic()
+        parent = os.getpid()
         pid = os.fork()
         if pid == 0:  # the case's supervisor: stdout to our pipe, stderr to its file
             code = 1
             try:
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                from uwv_bringup.launch import die_with_parent
+
+                die_with_parent(parent)  # run_paper killed (SIGKILL): its cases stop their nodes
                 os.close(read_end)
                 os.dup2(write_end, 1)
                 os.dup2(stderr, 2)
                 os.close(write_end)
                 os.close(stderr)
-                signal.signal(signal.SIGINT, signal.SIG_DFL)
-                signal.signal(signal.SIGTERM, signal.SIG_DFL)
                 from uwv_bringup import launch
 
                 code = launch.main(self.argv)

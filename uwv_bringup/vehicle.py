@@ -80,6 +80,7 @@ from .launch import (
     check_controller,
     check_observer,
     check_params_files,
+    child_of_this_process,
     new_bag,
     recorder_nice,
 )
@@ -401,7 +402,8 @@ class VehicleSupervisor:
             with open(self.logs / f'{name}.log', 'wb') as log:
                 env = self.env if name != RECORDER else dict(self.env, FASTDDS_BUILTIN_TRANSPORTS=RECORDER_TRANSPORT)
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
-                                                    stderr=subprocess.STDOUT, env=env, process_group=0)
+                                                    stderr=subprocess.STDOUT, env=env, process_group=0,
+                                                    preexec_fn=child_of_this_process())
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
 
     def poll(self) -> list[str]:

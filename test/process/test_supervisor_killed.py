@@ -1,0 +1,126 @@
+"""The supervisor itself killed (SIGKILL, the OOM killer): its nodes do not run on without it.
+
+Each node has the kernel's parent-death signal (``uwv_bringup.launch.die_with_parent``): when
+the process that started it dies, it gets SIGTERM and stops as on Ctrl-C, so the recorder
+closes the bag. Without it all seven nodes of a realtime run went on running (measured).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from test.process.conftest import ROOT, alive
+
+pytestmark = [pytest.mark.process, pytest.mark.ros]
+
+
+def _pids(logs: Path) -> dict[str, int]:
+    f = logs / 'pids'
+    return {n: int(p) for n, p in (ln.split() for ln in f.read_text().splitlines())} if f.exists() else {}
+
+
+def _gone_within(pids: dict[str, int], seconds: float) -> list[str]:
+    """The names of the processes still alive after ``seconds`` (waiting for all to go)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        left = [n for n, p in pids.items() if alive(p) and not _zombie(p)]
+        if not left:
+            return []
+        time.sleep(0.1)
+    return [n for n, p in pids.items() if alive(p) and not _zombie(p)]
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return 'State:\tZ' in Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+
+
+def _kill_left(pids: dict[str, int]) -> None:
+    for pid in pids.values():
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize('mode', [(), ('--composed',), ('--realtime',)])
+def test_the_nodes_stop_when_run_scenario_is_killed(start_run, mode):
+    run = start_run('nominal', 'abs', '--duration', '600', *mode)
+    run.wait_running()
+    time.sleep(0.5)
+    pids = run.pids()
+    assert len(pids) == (2 if mode == ('--composed',) else 7)
+    run.proc.kill()  # the supervisor (run_scenario.sh execs it)
+    run.proc.wait(timeout=10)
+    try:
+        left = _gone_within(pids, 15.0)
+        assert not left, f'still running without their supervisor: {left}'
+        # they stopped as on Ctrl-C: the recorder closed the bag
+        assert (run.bag / 'metadata.yaml').is_file()
+    finally:
+        _kill_left(pids)
+
+
+def test_the_nodes_stop_when_run_vehicle_is_killed(ros_env, tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_vehicle.sh'), 'abs', '--bag', str(bag)], env=ros_env,
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    logs = Path(f'{bag}.logs')
+    pids: dict[str, int] = {}
+    try:
+        end = time.monotonic() + 60
+        while len(pids) < 6 and time.monotonic() < end:  # five nodes of the loop and the recorder
+            pids = _pids(logs)
+            time.sleep(0.1)
+        assert len(pids) == 6, pids
+        time.sleep(2.0)  # the nodes up, waiting for the drivers
+        proc.kill()
+        proc.wait(timeout=10)
+        left = _gone_within(pids, 15.0)
+        assert not left, f'still running without their supervisor: {left}'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _kill_left(pids)
+
+
+def test_the_cases_stop_when_run_paper_is_killed(ros_env, tmp_path):
+    """run_paper.sh forks a supervisor per case; killed, its cases stop their nodes."""
+    out = tmp_path / 'paper'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_paper.sh'), '--duration', '600', '--jobs', '2',
+                             '--out', str(out)], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    pids: dict[str, int] = {}
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end:
+            pids = {f'{d.name}:{n}': p for d in out.glob('*.logs') for n, p in _pids(d).items()}
+            if len(pids) >= 4:  # two cases under way (composed: two processes each)
+                break
+            time.sleep(0.1)
+        assert len(pids) >= 4, pids
+        time.sleep(1.0)
+        proc.kill()
+        proc.wait(timeout=10)
+        left = _gone_within(pids, 20.0)
+        assert not left, f'still running without run_paper: {left}'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _kill_left(pids)
+    # the case supervisors themselves (children of run_paper) go too, once they have stopped
+    # their nodes and checked their bags
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        mine = subprocess.run(['pgrep', '-f', f'uwv_bringup.paper.*{out}'], capture_output=True, text=True).stdout
+        sups = {f'case {p}': int(p) for p in mine.split()}
+        if not _gone_within(sups, 0.0):
+            break
+        time.sleep(0.2)
+    assert not _gone_within(sups, 0.0), sups
