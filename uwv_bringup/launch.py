@@ -26,6 +26,7 @@ What it guarantees (README, "Reliability"):
 from __future__ import annotations
 
 import fcntl
+import io
 import json
 import math
 import os
@@ -298,6 +299,61 @@ class DomainLock:
             self.domain, self._fh = dom, fh
             return dom
         raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run')
+
+
+class _Tee(io.TextIOBase):
+    """A text stream that writes to ``stream`` while it works and to ``log`` (if any) always.
+
+    A supervisor's terminal can go away in the middle of a run (an ssh session to the vehicle
+    dropped): every later write to it fails (EIO, or EPIPE for a pipe), and a print would end
+    the supervisor before it has stopped its nodes and checked the bag."""
+
+    def __init__(self, stream, log) -> None:
+        self.stream, self.log, self.gone = stream, log, False
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, s: str) -> int:
+        if not self.gone:
+            try:
+                self.stream.write(s)
+            except (OSError, ValueError):
+                self.gone = True
+        if self.log is not None:
+            try:
+                self.log.write(s)
+            except OSError:  # a full disk: the watch stops the run
+                pass
+        return len(s)
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self.stream.flush()
+            except (OSError, ValueError):
+                self.gone = True
+        if self.log is not None:
+            try:
+                self.log.flush()
+            except OSError:
+                pass
+
+    def fileno(self) -> int:
+        return self.stream.fileno()
+
+
+def keep_output(log_path: Path | None) -> None:
+    """From here on, this process's stdout and stderr also go to ``log_path`` (the run's
+    ``supervisor.log``; None: only survive a terminal that is gone)."""
+    log = open(log_path, 'a', buffering=1) if log_path is not None else None  # noqa: SIM115 - for the process
+    sys.stdout = _Tee(sys.stdout, log)
+    sys.stderr = _Tee(sys.stderr, log)
+
+
+# what the supervisors take as "stop the run as on Ctrl-C": a terminal's Ctrl-C, a kill, and
+# the hang-up of a terminal that went away (SIGHUP's default would end the supervisor at once)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _say(msg: str, prog: str = PROG) -> None:
@@ -732,7 +788,7 @@ class Supervisor:
         sim_done_at: float | None = None
         while True:
             if self.interrupted:
-                _say('interrupted, stopping every node')
+                _say(f'interrupted ({signal.Signals(self.interrupted).name}), stopping every node')
                 self.stop_all()
                 _say(f'stopped; bag {self.bag}')
                 return 130
@@ -1000,8 +1056,9 @@ def main(argv: list[str] | None = None) -> int:
         'scenario': opts.scenario_name, 'controller': opts.controller, 'observer': opts.observer,
         'mode': 'realtime' if opts.realtime else 'lockstep',
         'ros_domain_id': domain, 'dds_partition': partition, 'bag': str(opts.bag)}, indent=1) + '\n')
-    signal.signal(signal.SIGINT, sup.on_signal)
-    signal.signal(signal.SIGTERM, sup.on_signal)
+    keep_output(sup.logs / 'supervisor.log')
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, sup.on_signal)
     mode = 'realtime' if opts.realtime else 'lockstep'
     _say(f'{opts.scenario_name} / {opts.controller} ({mode}), ROS_DOMAIN_ID={domain}, '
          f'DDS partition {partition}, bag {opts.bag}')

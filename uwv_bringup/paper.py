@@ -114,8 +114,8 @@ class Case:
         if pid == 0:  # the case's supervisor: stdout to our pipe, stderr to its file
             code = 1
             try:
-                signal.signal(signal.SIGINT, signal.SIG_DFL)
-                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+                    signal.signal(sig, signal.SIG_DFL)
                 from uwv_bringup.launch import die_with_parent
 
                 die_with_parent(parent)  # run_paper killed (SIGKILL): its cases stop their nodes
@@ -171,8 +171,9 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
     def on_signal(signum, _frame) -> None:
         stop.append(signum)
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    launch.keep_output(None)  # a terminal that is gone does not end us (each case logs its own)
+    for sig in launch.STOP_SIGNALS:
+        signal.signal(sig, on_signal)
     sel = selectors.DefaultSelector()
     failed = 0
     t_start = time.monotonic()

@@ -69,6 +69,7 @@ from .launch import (
     PARAMS,
     RECORDER,
     STOP_GRACE,
+    STOP_SIGNALS,
     ShmClean,
     UsageError,
     _error_line,
@@ -81,6 +82,7 @@ from .launch import (
     check_observer,
     check_params_files,
     child_of_this_process,
+    keep_output,
     new_bag,
     recorder_nice,
 )
@@ -481,13 +483,15 @@ class VehicleSupervisor:
         try:
             while True:
                 if self.interrupted and not connected:  # nothing ran: no bag to check
-                    _say('interrupted before the loop was connected, stopping every node')
+                    _say(f'interrupted ({signal.Signals(self.interrupted).name}) before the loop was connected, '
+                         'stopping every node')
                     self.stop_in_order()
                     self.write_codes()
                     _say(f'stopped; bag {self.bag}')
                     return 130
                 if self.interrupted:
-                    _say('stopping: the sources of the loop first, the recorder last')
+                    _say(f'{signal.Signals(self.interrupted).name}: stopping: the sources of the loop first, '
+                         'the recorder last')
                     self.stop_in_order()
                     return self.finished()
                 if (full := self.disk.check(time.monotonic())) is not None:
@@ -631,8 +635,9 @@ def main(argv: list[str] | None = None) -> int:
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
         'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
-    signal.signal(signal.SIGINT, sup.on_signal)
-    signal.signal(signal.SIGTERM, sup.on_signal)
+    keep_output(sup.logs / 'supervisor.log')
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, sup.on_signal)
     _say(f'{opts.controller}, clock {opts.clock}, sensors {opts.sensor_qos}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]} '
          f'({env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), {"composed" if opts.composed else "one process per node"}, '
          f'bag {opts.bag}')

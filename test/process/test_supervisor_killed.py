@@ -124,3 +124,64 @@ def test_the_cases_stop_when_run_paper_is_killed(ros_env, tmp_path):
             break
         time.sleep(0.2)
     assert not _gone_within(sups, 0.0), sups
+
+
+def _hang_up(proc: subprocess.Popen) -> None:
+    """What a dropped ssh session does to a script in its terminal: the terminal is gone (every
+    write to it fails: here the pipes' read ends are closed) and the script gets SIGHUP."""
+    proc.stdout.close()
+    proc.stderr.close()
+    proc.send_signal(signal.SIGHUP)
+
+
+def test_a_hang_up_with_the_terminal_gone_stops_run_scenario_cleanly(ros_env, tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'nominal', 'abs', '--realtime',
+                             '--duration', '600', '--bag', str(bag)], env=ros_env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    logs = Path(f'{bag}.logs')
+    pids: dict[str, int] = {}
+    try:
+        sim_log, end = logs / 'uwv_sim.log', time.monotonic() + 60
+        while not (sim_log.exists() and 'all nodes ready' in sim_log.read_text()) and time.monotonic() < end:
+            time.sleep(0.1)
+        pids = _pids(logs)
+        assert len(pids) == 7, pids
+        time.sleep(1.0)
+        _hang_up(proc)
+        assert proc.wait(timeout=30) == 130  # as Ctrl-C, not killed by the signal or by a write
+        assert not _gone_within(pids, 5.0)
+        assert (bag / 'metadata.yaml').is_file()
+        # what it said went to its log, the terminal being gone
+        said = (logs / 'supervisor.log').read_text()
+        assert 'interrupted (SIGHUP), stopping every node' in said and f'stopped; bag {bag}' in said, said
+        assert 'Traceback' not in said
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _kill_left(pids)
+
+
+def test_a_hang_up_with_the_terminal_gone_stops_run_vehicle_in_order(ros_env, tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_vehicle.sh'), 'abs', '--bag', str(bag)], env=ros_env,
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    logs = Path(f'{bag}.logs')
+    pids: dict[str, int] = {}
+    try:
+        end = time.monotonic() + 60
+        while len(pids) < 6 and time.monotonic() < end:
+            pids = _pids(logs)
+            time.sleep(0.1)
+        assert len(pids) == 6, pids
+        time.sleep(2.0)
+        _hang_up(proc)
+        assert proc.wait(timeout=30) == 130
+        assert not _gone_within(pids, 5.0)
+        said = (logs / 'supervisor.log').read_text()
+        assert 'interrupted (SIGHUP) before the loop was connected, stopping every node' in said, said
+        assert 'Traceback' not in said
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _kill_left(pids)
