@@ -192,6 +192,9 @@ def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thr
     b = read_bag(run.bag)
     cmd_steps = b.counts['/uwv/wrench_cmd']
     assert cmd_steps <= b.t.size - 100, (cmd_steps, b.t.size)  # at least 1 s of steps without a command
+    # and the controller counts them: every odometry without a command, in its resumed line
+    named = int(log.split('commands resumed at t = ')[1].split(' s (')[1].split(' step(s)')[0])
+    assert named == b.counts['/uwv/odom'] - cmd_steps, (named, b.counts['/uwv/odom'], cmd_steps)
     from uwv_analysis.analyze import command_gaps
 
     assert command_gaps(b)['longest_command_gap_s'] >= 1.0  # uwv-analyze names the silence

@@ -320,14 +320,20 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
             log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else name}.log').read_text()
             assert 'published before every reader' not in log, log
             assert f'{name}: published {{' in log, log  # its own count, which the bag check read
-        # a command for every odometry, but the steps the estimator began before the trajectory
-        # (they start on the same announcement, and may hear it a period apart: seen once, in a
-        # full suite run, as odometry 300 against commands 299): the controller names those it skipped
+        # a command for every odometry, but the steps the controller names as skipped: those the
+        # estimator began before the trajectory (they start on the same announcement, and may
+        # hear it a period apart), and those of the realtime guard against a stale estimate (the
+        # observer late at the start, in a slow hour). Seen three times in session 14's runs, in
+        # the slowest hour on record: odometry 300 against commands 299, 301 against 299 (1 + 1
+        # named) and 301 against 295 (6 named); at most the 100 ms of odometry the controller
+        # keeps before the first reference (11 steps), and a few more
         ctl_log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_controller"}.log').read_text()
-        early = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctl_log)
-        skipped = int(early.group(1)) if early else 0
-        assert skipped <= 2, ctl_log
-        assert counts['/uwv/odom'] - skipped == counts['/uwv/thrusters/cmd']
+        before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctl_log)
+        stale = [int(n) for n in re.findall(r'commands resumed at t = .* \((\d+) step\(s\) without a command\)',
+                                            ctl_log)]
+        skipped = (int(before_ref.group(1)) if before_ref else 0) + sum(stale)
+        assert skipped <= 15, ctl_log
+        assert counts['/uwv/odom'] - skipped == counts['/uwv/thrusters/cmd'], ctl_log
         from rosbags.highlevel import AnyReader
 
         with AnyReader([bag]) as reader:
@@ -525,8 +531,8 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
         assert 'no reference yet' in ctrl_log.read_text()
         # and the steps still waiting when the first reference came are named as skipped
         # (at most the 100 ms the controller keeps, 11 steps, and one more arriving meanwhile)
-        early = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctrl_log.read_text())
-        assert early is not None and 1 <= int(early.group(1)) <= 12, ctrl_log.read_text()
+        before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctrl_log.read_text())
+        assert before_ref is not None and 1 <= int(before_ref.group(1)) <= 12, ctrl_log.read_text()
     finally:
         for p in procs.values():
             if p.poll() is None:

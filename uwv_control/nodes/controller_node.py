@@ -83,6 +83,7 @@ class ControllerNode(UwvNode):
         self.latest_dist_ns: int | None = None  # the stamp of the newest estimate
         self.first_ns: int | None = None  # the first step taken or skipped (the estimate's grace)
         self.dist_stale = False  # the commands are stopped for a stale estimate
+        self.stale_steps = 0  # the steps without a command in the current such episode
         self.prev_ns: int | None = None
         self.skipped = 0  # steps dropped while there was no reference yet
 
@@ -168,11 +169,14 @@ class ControllerNode(UwvNode):
                             self.get_logger().error(f'commands stopped: {why} '
                                                     f'(disturbance_timeout {self.dist_timeout_ns * 1e-9:g} s)')
                         self.dist_stale = True
+                        self.stale_steps += 1
                         continue
                     force = self.latest_dist
                 if self.dist_stale:
                     self.dist_stale = False
-                    self.get_logger().info(f'commands resumed at t = {ns * 1e-9:.2f} s')
+                    self.get_logger().info(f'commands resumed at t = {ns * 1e-9:.2f} s '
+                                           f'({self.stale_steps} step(s) without a command)')
+                    self.stale_steps = 0
                 d_hat = disturbance_from_force(eta, nu, force, self.nominal.packed)
             out = self.law.step(eta, nu, p, v, a, d_hat, adaptation_dt(self.prev_ns, ns, self.period_ns))
             self.pub_cmd.publish(cdr.write_wrench(ns, out.tau, cv.BODY))
