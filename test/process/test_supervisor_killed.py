@@ -185,3 +185,29 @@ def test_a_hang_up_with_the_terminal_gone_stops_run_vehicle_in_order(ros_env, tm
         if proc.poll() is None:
             proc.kill()
         _kill_left(pids)
+
+
+def test_a_hang_up_with_the_terminal_gone_stops_run_paper_and_its_cases(ros_env, tmp_path):
+    out = tmp_path / 'paper'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_paper.sh'), '--duration', '600', '--jobs', '2',
+                             '--out', str(out)], env=ros_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    pids: dict[str, int] = {}
+    try:
+        end = time.monotonic() + 90
+        while len(pids) < 4 and time.monotonic() < end:  # two cases under way (composed: two processes each)
+            pids = {f'{d.name}:{n}': p for d in out.glob('*.logs') for n, p in _pids(d).items()}
+            time.sleep(0.1)
+        assert len(pids) >= 4, pids
+        time.sleep(1.0)
+        _hang_up(proc)
+        assert proc.wait(timeout=60) == 130  # run_paper's code for an interrupted run
+        assert not _gone_within(pids, 5.0)
+        for logs in out.glob('*.logs'):  # each running case stopped as on Ctrl-C, its bag closed
+            said = (logs / 'supervisor.log').read_text()
+            assert 'interrupted (SIGINT), stopping every node' in said, said
+            assert (out / logs.name.removesuffix('.logs') / 'metadata.yaml').is_file()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _kill_left(pids)
