@@ -43,6 +43,27 @@ def _zombie(pid: int) -> bool:
         return False
 
 
+def _script(name: str, *args: str, env: dict[str, str]) -> subprocess.Popen:
+    """One of the user's scripts, its output on pipes (a terminal the tests can take away)."""
+    return subprocess.Popen(['bash', str(ROOT / 'scripts' / name), *args], env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _wait_for_pids(find, at_least: int, timeout: float = 90.0) -> dict[str, int]:
+    """``find()`` (name -> PID of the nodes started so far) once it has ``at_least`` of them."""
+    end, pids = time.monotonic() + timeout, {}
+    while len(pids) < at_least and time.monotonic() < end:
+        pids = find()
+        time.sleep(0.1)
+    assert len(pids) >= at_least, pids
+    return pids
+
+
+def _paper_pids(out: Path) -> dict[str, int]:
+    """Every node of every run_paper case so far (composed: two processes a case)."""
+    return {f'{d.name}:{n}': p for d in out.glob('*.logs') for n, p in _pids(d).items()}
+
+
 def _kill_left(pids: dict[str, int]) -> None:
     for pid in pids.values():
         if alive(pid):
@@ -69,16 +90,10 @@ def test_the_nodes_stop_when_run_scenario_is_killed(start_run, mode):
 
 def test_the_nodes_stop_when_run_vehicle_is_killed(ros_env, tmp_path):
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_vehicle.sh'), 'abs', '--bag', str(bag)], env=ros_env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    logs = Path(f'{bag}.logs')
+    proc = _script('run_vehicle.sh', 'abs', '--bag', str(bag), env=ros_env)
     pids: dict[str, int] = {}
     try:
-        end = time.monotonic() + 60
-        while len(pids) < 6 and time.monotonic() < end:  # five nodes of the loop and the recorder
-            pids = _pids(logs)
-            time.sleep(0.1)
-        assert len(pids) == 6, pids
+        pids = _wait_for_pids(lambda: _pids(Path(f'{bag}.logs')), 6)  # five nodes of the loop and the recorder
         time.sleep(2.0)  # the nodes up, waiting for the drivers
         proc.kill()
         proc.wait(timeout=10)
@@ -93,18 +108,10 @@ def test_the_nodes_stop_when_run_vehicle_is_killed(ros_env, tmp_path):
 def test_the_cases_stop_when_run_paper_is_killed(ros_env, tmp_path):
     """run_paper.sh forks a supervisor per case; killed, its cases stop their nodes."""
     out = tmp_path / 'paper'
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_paper.sh'), '--duration', '600', '--jobs', '2',
-                             '--out', str(out)], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = _script('run_paper.sh', '--duration', '600', '--jobs', '2', '--out', str(out), env=ros_env)
     pids: dict[str, int] = {}
     try:
-        end = time.monotonic() + 90
-        while time.monotonic() < end:
-            pids = {f'{d.name}:{n}': p for d in out.glob('*.logs') for n, p in _pids(d).items()}
-            if len(pids) >= 4:  # two cases under way (composed: two processes each)
-                break
-            time.sleep(0.1)
-        assert len(pids) >= 4, pids
+        pids = _wait_for_pids(lambda: _paper_pids(out), 4)  # two cases under way
         time.sleep(1.0)
         proc.kill()
         proc.wait(timeout=10)
@@ -136,17 +143,15 @@ def _hang_up(proc: subprocess.Popen) -> None:
 
 def test_a_hang_up_with_the_terminal_gone_stops_run_scenario_cleanly(ros_env, tmp_path):
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'nominal', 'abs', '--realtime',
-                             '--duration', '600', '--bag', str(bag)], env=ros_env, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = _script('run_scenario.sh', 'nominal', 'abs', '--realtime', '--duration', '600', '--bag', str(bag),
+                   env=ros_env)
     logs = Path(f'{bag}.logs')
     pids: dict[str, int] = {}
     try:
         sim_log, end = logs / 'uwv_sim.log', time.monotonic() + 60
         while not (sim_log.exists() and 'all nodes ready' in sim_log.read_text()) and time.monotonic() < end:
             time.sleep(0.1)
-        pids = _pids(logs)
-        assert len(pids) == 7, pids
+        pids = _wait_for_pids(lambda: _pids(logs), 7)
         time.sleep(1.0)
         _hang_up(proc)
         assert proc.wait(timeout=30) == 130  # as Ctrl-C, not killed by the signal or by a write
@@ -164,16 +169,11 @@ def test_a_hang_up_with_the_terminal_gone_stops_run_scenario_cleanly(ros_env, tm
 
 def test_a_hang_up_with_the_terminal_gone_stops_run_vehicle_in_order(ros_env, tmp_path):
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_vehicle.sh'), 'abs', '--bag', str(bag)], env=ros_env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = _script('run_vehicle.sh', 'abs', '--bag', str(bag), env=ros_env)
     logs = Path(f'{bag}.logs')
     pids: dict[str, int] = {}
     try:
-        end = time.monotonic() + 60
-        while len(pids) < 6 and time.monotonic() < end:
-            pids = _pids(logs)
-            time.sleep(0.1)
-        assert len(pids) == 6, pids
+        pids = _wait_for_pids(lambda: _pids(logs), 6)
         time.sleep(2.0)
         _hang_up(proc)
         assert proc.wait(timeout=30) == 130
@@ -189,16 +189,10 @@ def test_a_hang_up_with_the_terminal_gone_stops_run_vehicle_in_order(ros_env, tm
 
 def test_a_hang_up_with_the_terminal_gone_stops_run_paper_and_its_cases(ros_env, tmp_path):
     out = tmp_path / 'paper'
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_paper.sh'), '--duration', '600', '--jobs', '2',
-                             '--out', str(out)], env=ros_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+    proc = _script('run_paper.sh', '--duration', '600', '--jobs', '2', '--out', str(out), env=ros_env)
     pids: dict[str, int] = {}
     try:
-        end = time.monotonic() + 90
-        while len(pids) < 4 and time.monotonic() < end:  # two cases under way (composed: two processes each)
-            pids = {f'{d.name}:{n}': p for d in out.glob('*.logs') for n, p in _pids(d).items()}
-            time.sleep(0.1)
-        assert len(pids) >= 4, pids
+        pids = _wait_for_pids(lambda: _paper_pids(out), 4)  # two cases under way
         time.sleep(1.0)
         _hang_up(proc)
         assert proc.wait(timeout=60) == 130  # run_paper's code for an interrupted run
