@@ -919,7 +919,10 @@ def stale_ports(domain: int) -> list[str]:
     one after the other), and it stayed on the host after the run, in about one run in ten
     (52 KiB each). Ports are 7400 + 250 domain + 0..249 (RTPS's port mapping), so only the run's
     domain is looked at; and if any port of it still has a live listener, another participant
-    is on that domain (a ROS_DOMAIN_ID shared with something else), and nothing is removed."""
+    is on that domain (a ROS_DOMAIN_ID shared with something else), and nothing is removed.
+    A port's named semaphore (``sem.fastrtps_port<N>_mutex``, 32 B) is left by the tool too,
+    and after any process killed hard: 53 of them had piled up on this host over two days;
+    the run's domain's go with their ports, and those whose port is gone."""
     shm = Path('/dev/shm')
     if not shm.is_dir():
         return []
@@ -943,6 +946,14 @@ def stale_ports(domain: int) -> list[str]:
             removed.append(path.name)
         except OSError:
             pass
+    for sem in shm.glob('sem.fastrtps_port*_mutex'):
+        num = sem.name[len('sem.fastrtps_port'):-len('_mutex')]
+        if num.isdigit() and base <= int(num) < base + 250 and not (shm / f'fastrtps_port{num}').exists():
+            try:
+                sem.unlink(missing_ok=True)
+                removed.append(sem.name)
+            except OSError:
+                pass
     return sorted(removed)
 
 

@@ -145,8 +145,12 @@ def test_run_vehicle_stops_before_the_disk_is_full_with_a_valid_bag(ros_env, sma
     finally:
         for p in (proc, driver):
             if p.poll() is None:
-                p.kill()
-                p.wait(timeout=10)
+                p.send_signal(signal.SIGINT)  # rclpy's own shutdown: no shared memory left behind
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(timeout=10)
         pids = Path(f'{bag}.logs') / 'pids'
         if pids.exists():
             for line in pids.read_text().splitlines():

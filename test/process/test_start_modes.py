@@ -157,6 +157,7 @@ def test_stale_ports_of_the_run_domain_are_removed_unless_someone_listens(ros_do
     other = 7400 + 250 * (ros_domain + 1) + 11
     made = [shm / f'fastrtps_port{n}' for n in (base + 11, base + 13, other)]
     listener = shm / f'fastrtps_port{base + 15}'
+    stale_ports(ros_domain)  # what earlier runs on this domain number left (a clean slate)
     try:
         for f in made:
             f.write_bytes(b'')
@@ -172,6 +173,37 @@ def test_stale_ports_of_the_run_domain_are_removed_unless_someone_listens(ros_do
         assert not Path(f'{listener}_el').exists()
     finally:
         for f in (*made, listener, Path(f'{listener}_el')):
+            f.unlink(missing_ok=True)
+
+
+@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
+def test_the_semaphores_of_gone_ports_of_the_run_domain_are_removed(ros_domain):
+    """``sem.fastrtps_port<N>_mutex`` stays behind when its port is gone; the supervisor removes
+    those of its domain (not a live port's, not another domain's)."""
+    import fcntl
+
+    from uwv_bringup.launch import stale_ports
+
+    shm = Path('/dev/shm')
+    base = 7400 + 250 * ros_domain
+    stale_ports(ros_domain)  # a clean slate
+    gone = shm / f'sem.fastrtps_port{base + 21}_mutex'  # its port is gone
+    other = shm / f'sem.fastrtps_port{7400 + 250 * (ros_domain + 1) + 21}_mutex'
+    port = shm / f'fastrtps_port{base + 23}'
+    live = shm / f'sem.fastrtps_port{base + 23}_mutex'  # its port has a live listener
+    try:
+        for f in (gone, other, port, live):
+            f.write_bytes(b'')
+        with open(f'{port}_el', 'w') as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            assert stale_ports(ros_domain) == []  # someone listens on the domain: nothing is touched
+            assert gone.exists() and live.exists()
+        port.unlink()
+        Path(f'{port}_el').unlink()
+        assert stale_ports(ros_domain) == sorted([gone.name, live.name])
+        assert not gone.exists() and not live.exists() and other.exists()
+    finally:
+        for f in (gone, other, port, live, Path(f'{port}_el')):
             f.unlink(missing_ok=True)
 
 
