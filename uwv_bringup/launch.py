@@ -921,7 +921,7 @@ def stale_ports(domain: int) -> list[str]:
     domain is looked at; and if any port of it still has a live listener, another participant
     is on that domain (a ROS_DOMAIN_ID shared with something else), and nothing is removed.
     A port's named semaphore (``sem.fastrtps_port<N>_mutex``, 32 B) is left by the tool too,
-    and after any process killed hard: 53 of them had piled up on this host over two days;
+    and after any process killed hard: 56 of them had piled up on this host over two days;
     the run's domain's go with their ports, and those whose port is gone."""
     shm = Path('/dev/shm')
     if not shm.is_dir():
