@@ -814,9 +814,13 @@ class Supervisor:
                 self.stop_all()
                 self.write_codes()
                 # what the bag lacks, too: a recorder stopped now closes its bag (SIGTERM)
-                _summary, problems, _lines = self.bag_problems()
+                _summary, problems, lines = self.bag_problems()
                 if problems:
                     _say('FAILED: bag does not match the publishers: ' + '; '.join(problems))
+                if self.codes.get(self.proc_of(SIM)) == CODE_FAILSAFE:
+                    # the cause last, as at a normal end: a node stalled in realtime can also be
+                    # late to finish (its shared-memory port overflowed; seen once in CI)
+                    _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
                 return 1
             time.sleep(0.05)
 

@@ -224,6 +224,26 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     assert 'not every sample acknowledged after 0.5 s' in sim and 'every node drained after 1 s' in sim, sim
 
 
+@pytest.mark.alone  # realtime: paced by the wall clock
+def test_a_failsafe_is_named_last_even_when_the_stalled_node_is_also_late(start_run):
+    """The controller stopped (SIGSTOP) in realtime to the end: the failsafe stops the
+    thrusters, the simulator leaves (exit 6), the controller never finishes, and the supervisor
+    stops it after UWV_AFTER_RUN. The cause, the failsafe, is the last line, as at a normal end
+    (once in CI a controller stopped for 1.5 s was also late: its shared-memory port overflowed,
+    and the last line named only the late node)."""
+    run = start_run('nominal', 'bs', '--duration', '4', '--realtime',
+                    env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2'})
+    run.wait_running()
+    time.sleep(0.5)
+    os.kill(run.pids()['uwv_controller'], signal.SIGSTOP)
+    rc = run.wait(timeout=120)
+    assert rc == 1, run.stderr
+    assert 'FAILED: uwv_controller did not finish within 2 s after the run ended' in run.stderr, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith('run_scenario: FAILED: uwv_sim: failsafe: the thrusters were stopped for '), run.stderr
+    assert run.exit_codes()['uwv_sim'] == '6' and run.exit_codes()['uwv_controller'] == '-9'
+
+
 @pytest.mark.parametrize('name, value', [('UWV_AFTER_RUN', '0'), ('UWV_ACK_TIMEOUT', 'abc'),
                                          ('UWV_DRAIN_TIMEOUT', '-1')])
 def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, value):
