@@ -48,6 +48,16 @@ def free_bytes(path: Path) -> int:
     return st.f_bavail * st.f_frsize
 
 
+def _free_if_below(bag: Path, reserve: int) -> int | None:
+    """The free bytes of the bag's disk when fewer than ``reserve``; None when there are
+    enough, or the disk cannot be read (gone: the recorder's failure will say so)."""
+    try:
+        free = free_bytes(bag)
+    except OSError:
+        return None
+    return free if free < reserve else None
+
+
 def _mb(n: float) -> str:
     return f'{n / 1e6:.1f} MB'
 
@@ -57,10 +67,11 @@ def room_problem(bag: Path, steps: int | None, what: str, option: str = '--bag')
     plus :data:`RESERVE`; else the line that says what is free and what is needed (``option``:
     the command's option that chooses the place)."""
     place = _existing(bag)
-    if os.statvfs(place).f_flag & os.ST_RDONLY:
+    st = os.statvfs(place)
+    if st.f_flag & os.ST_RDONLY:
         return f'{option}: {place} is on a read-only file system: choose another {option}'
     need = (steps or 0) * BYTES_PER_STEP + RESERVE
-    free = free_bytes(bag)
+    free = st.f_bavail * st.f_frsize
     if free >= need:
         return None
     return (f'{option}: {place} has {_mb(free)} free; room for {what}: about {_mb(need)} '
@@ -71,11 +82,8 @@ def room_problem(bag: Path, steps: int | None, what: str, option: str = '--bag')
 def full_disk(bag: Path, reserve: int = RESERVE) -> str | None:
     """The line that says the bag's disk is (nearly) full, or None (for a node's failure: its
     log, on that disk, may be empty)."""
-    try:
-        free = free_bytes(bag)
-    except OSError:
-        return None
-    if free >= reserve:
+    free = _free_if_below(bag, reserve)
+    if free is None:
         return None
     return f'the disk of the bag is full ({_mb(free)} left on {_existing(bag)})'
 
@@ -94,11 +102,8 @@ class DiskWatch:
         if now < self.next:
             return None
         self.next = now + self.period
-        try:
-            free = free_bytes(self.bag)
-        except OSError:  # the disk went away: the recorder's failure will say so
-            return None
-        if free >= self.reserve:
+        free = _free_if_below(self.bag, self.reserve)
+        if free is None:
             return None
         return (f'the disk of the bag is nearly full ({_mb(free)} left on {_existing(self.bag)}; a run stops '
                 f'below {_mb(self.reserve)}, to close the bag): the run was stopped')

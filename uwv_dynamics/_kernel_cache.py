@@ -31,7 +31,7 @@ import time
 from collections.abc import MutableMapping
 from pathlib import Path
 
-__all__ = ['PRUNE_AFTER_S', 'cache_dir', 'cache_root', 'configure', 'kernel_files', 'source_hash']
+__all__ = ['PRUNE_AFTER_S', 'cache_root', 'configure', 'kernel_files', 'source_hash']
 
 #: the folder that holds the project's packages (the repository, or site-packages)
 BASE = Path(__file__).resolve().parents[1]
@@ -81,11 +81,6 @@ def cache_root(environ: MutableMapping[str, str] | None = None) -> Path:
     if sys.prefix != sys.base_prefix:
         return Path(sys.prefix) / 'numba-cache'
     return Path(env.get('XDG_CACHE_HOME') or Path.home() / '.cache') / 'uwv' / 'numba-cache'
-
-
-def cache_dir(environ: MutableMapping[str, str] | None = None, base: Path = BASE) -> Path:
-    """The folder for the kernels of the sources under ``base``: ``<root>/<hash>``."""
-    return cache_root(environ) / source_hash(base)
 
 
 def _prune(root: Path, keep: Path, now: float) -> None:
