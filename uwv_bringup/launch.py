@@ -42,6 +42,7 @@ from pathlib import Path
 
 from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER  # light: no numba, no numpy
+from uwv_ros import heartbeat  # stdlib only
 from uwv_ros.dds import write_profile  # light: no rclpy
 
 from . import diskspace
@@ -75,6 +76,12 @@ CODE_FAILSAFE = 6  # the simulator's exit code when the realtime failsafe engage
 STOP_GRACE = 4.0  # [s] SIGTERM -> SIGKILL
 AFTER_RUN = 25.0  # [s] how long the other nodes may take to finish once the simulator is done
 # (UWV_AFTER_RUN sets it, and UWV_ACK_TIMEOUT and UWV_DRAIN_TIMEOUT the nodes' own limits: end_limits)
+# [s] a process whose loop has not run this long (its heartbeat, uwv_ros.heartbeat) stops the run
+# (UWV_STALL_LIMIT). Above the 5 s a publish may block waiting for a slow reader (uwv_ros.dds),
+# and above the lockstep command timeout (5 s), so that the simulator names a silent topic first.
+STALL_LIMIT = 10.0
+STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the rest is in its log)
+STALL_NOTE = 1.0  # [s] a loop not run this long is named beside another failure (its likely cause)
 DOMAIN_RANGE = (100, 200)
 LOCK_DIR = Path(os.environ.get('UWV_LOCK_DIR', '/tmp'))
 
@@ -625,7 +632,9 @@ class Supervisor:
         self.stopping = False
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
-        self.after_run = end_limits()[2]  # checked in main()
+        self.after_run, self.stall_limit = end_limits()[2:]  # checked in main()
+        self.stalls = heartbeat.StallWatch({})  # filled by start()
+        self._next_stall_check = 0.0
         self.disk = diskspace.DiskWatch(self.bag)
 
     # -- processes -------------------------------------------------------------------------
@@ -687,10 +696,13 @@ class Supervisor:
             ack_r, ack_w = os.pipe()
             grow_pipe(data_w)
         pipe_ends = tuple(fd for fd in (data_r, data_w, ack_r, ack_w) if fd >= 0)
+        beats = {}
         for proc, members in groups:
             self.members[proc] = members
             log_path = self.logs / f'{proc}.log'
-            penv, fds = env, ()
+            beats[proc] = self.logs / f'{proc}.heartbeat'
+            beats[proc].unlink(missing_ok=True)
+            penv, fds = dict(env, **{heartbeat.ENV: str(beats[proc])}), ()
             if not members:  # the bag writer of the composed recorder
                 nice = self.recorder_nice
                 argv = [proc, str(data_r), str(ack_w), str(self.bag)]
@@ -708,7 +720,7 @@ class Supervisor:
                 argv = [COMPOSED, ','.join(by_name[n][1] for n in members), node_args, *self.ros_args()]
                 target = 'uwv_bringup.composed:main'
                 if tap:
-                    penv, fds = dict(env, **{ENV: f'{data_w},{ack_r}'}), (data_w, ack_r)
+                    penv, fds = dict(penv, **{ENV: f'{data_w},{ack_r}'}), (data_w, ack_r)
             if forked:
                 self.procs[proc] = ForkedNode.start(target, argv, log_path, penv, nice,
                                                     close=tuple(fd for fd in pipe_ends if fd not in fds))
@@ -729,6 +741,7 @@ class Supervisor:
         for fd in pipe_ends:
             os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+        self.stalls = heartbeat.StallWatch({n: (p.pid, beats[n]) for n, p in self.procs.items()})
 
     def proc_of(self, node: str) -> str:
         return next(p for p, members in self.members.items() if node in members)
@@ -798,6 +811,8 @@ class Supervisor:
                 self.write_codes()
                 _say(f'FAILED: {full}; bag up to that point in {self.bag}')
                 return 1
+            if sim_done_at is None and (stall := self.stalled()) is not None:
+                return self.node_stalled(*stall)
             for name in self.poll():
                 rc = self.codes[name]
                 if SIM in self.members[name] and rc in (0, CODE_FAILSAFE):
@@ -810,7 +825,10 @@ class Supervisor:
                 return self.finished()
             if sim_done_at is not None and time.monotonic() - sim_done_at > self.after_run:
                 late = self.alive()
-                _say(f'FAILED: {", ".join(late)} did not finish within {self.after_run:g} s after the run ended')
+                why = [heartbeat.process_state(self.procs[n].pid) for n in late
+                       if heartbeat.is_stopped(self.procs[n].pid)]
+                _say(f'FAILED: {", ".join(late)} did not finish within {self.after_run:g} s after the run ended'
+                     + (f' ({"; ".join(why)})' if why else ''))
                 self.stop_all()
                 self.write_codes()
                 # what the bag lacks, too: a recorder stopped now closes its bag (SIGTERM)
@@ -823,6 +841,70 @@ class Supervisor:
                     _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
                 return 1
             time.sleep(0.05)
+
+    def stalled(self) -> tuple[str, float] | None:
+        """The process whose loop has not run for the stall limit (checked every beat period)."""
+        now = time.monotonic()
+        if now < self._next_stall_check:
+            return None
+        self._next_stall_check = now + heartbeat.PERIOD
+        # not self.alive(): its poll would take the exit of a node that just ended from the
+        # supervise loop, which then never names it
+        running = [n for n in self.procs if n not in self.codes]
+        late = self.stalls.stalled(now, self.stall_limit, names=running)
+        return late[0] if late else None
+
+    def stall_notes(self, but: str) -> tuple[str, dict[str, list[str]]]:
+        """'; <process> has not run its loop for ...' for every other live process whose loop
+        has not run for STALL_NOTE, and where each hangs: named beside a failure, such a process
+        is most often its cause (in lockstep, a stopped observer makes the simulator time out
+        on the silent command)."""
+        names = [n for n in self.alive() if n != but]
+        late = self.stalls.stalled(time.monotonic(), STALL_NOTE, names=names)
+        return (''.join(f'; {self.stalls.describe(n, age)}' for n, age in late),
+                {n: self.stack(n) for n, _age in late})
+
+    def stack(self, name: str) -> list[str]:
+        """Where the loop of a live process hangs: its Python stacks, innermost first (the
+        faulthandler of uwv_ros.heartbeat writes them to its log on DUMP_SIGNAL); nothing for a
+        stopped process, which cannot answer."""
+        if heartbeat.is_stopped(self.procs[name].pid):
+            return []
+        log = self.logs / f'{name}.log'
+        before = len(_log_lines(log))
+        self._signal(name, heartbeat.DUMP_SIGNAL)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            time.sleep(0.1)
+            dump = [ln for ln in _log_lines(log)[before:] if ln.strip()]
+            if any(ln.lstrip().startswith('File ') for ln in dump):
+                time.sleep(0.1)  # the rest of the dump
+                return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
+        return []
+
+    @staticmethod
+    def print_stacks(stacks: dict[str, list[str]]) -> None:
+        for name, lines in stacks.items():
+            for line in lines:
+                print(f'  {name}: {line}', file=sys.stderr)
+
+    def node_stalled(self, name: str, age: float) -> int:
+        """A process whose loop stopped running while the run goes on: nothing would end the run
+        (a stalled simulator stops its clock, and every other node waits for it). Show where it
+        hangs, stop every node, fail."""
+        what = self.stalls.describe(name, age)
+        stack = self.stack(name)
+        _say(f'{what}; stopping every node')
+        self.print_stacks({name: stack})
+        self.stopping = True
+        for n in self.alive():
+            self._signal(n, signal.SIGTERM)
+            if heartbeat.is_stopped(self.procs[n].pid):
+                self._signal(n, signal.SIGCONT)  # so that it acts on its SIGTERM (the recorder closes its bag)
+        self.stop_all()
+        self.write_codes()
+        _say(f'FAILED: {what}; bag up to that point in {self.bag}')
+        return 1
 
     def run_over(self) -> bool:
         """The simulator has ended the run (its summary line, written before its 'done')."""
@@ -837,11 +919,14 @@ class Supervisor:
             what = f'{name} left before the run was over (exit code 0)'
         else:
             what = f'{name} died ({_why(rc)})'
+        notes, stacks = self.stall_notes(but=name)
+        what += notes
         if (full := diskspace.full_disk(self.bag)) is not None:
             what += f'; {full}'  # its own log, on that disk, may say nothing
         _say(f'{what}; stopping the other nodes')
         for line in self.tail(name):
             print(f'  {name}: {line}', file=sys.stderr)
+        self.print_stacks(stacks)
         self.stop_all()
         self.write_codes()
         _say(f'FAILED: {what}; bag up to that point in {self.bag}')
@@ -1020,15 +1105,17 @@ class ShmClean:
                 pass
 
 
-def end_limits() -> tuple[float, float, float]:
-    """The end of a run's limits, in seconds: every sample acknowledged, every node drained
-    (both the nodes', uwv_ros.node), and every node finished once the simulator is done (the
-    supervisor's); UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT and UWV_AFTER_RUN set them."""
+def end_limits() -> tuple[float, float, float, float]:
+    """The run's time limits, in seconds: every sample acknowledged, every node drained
+    (both the nodes', uwv_ros.node), every node finished once the simulator is done, and a
+    process's loop not run (the supervisor's); UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT,
+    UWV_AFTER_RUN and UWV_STALL_LIMIT set them."""
     from uwv_dynamics.errors import ConfigError
     from uwv_ros import node
 
     try:
-        return (*node.end_limits(), node.env_seconds('UWV_AFTER_RUN', AFTER_RUN))
+        return (*node.end_limits(), node.env_seconds('UWV_AFTER_RUN', AFTER_RUN),
+                node.env_seconds('UWV_STALL_LIMIT', STALL_LIMIT))
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
 
@@ -1038,7 +1125,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         rec_nice = recorder_nice(opts.composed)
-        end_limits()
+        end_limits()  # a bad UWV_ACK_TIMEOUT, ..., UWV_STALL_LIMIT: one line, nothing started
         scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         run = run_steps(opts, scenario)
         if run is not None and (problem := diskspace.room_problem(opts.bag, run[1], f'a {run[0]:g} s run')):

@@ -58,6 +58,7 @@ from pathlib import Path
 
 from uwv_control.registry import label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
+from uwv_ros import heartbeat  # stdlib only
 from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
 
 from . import diskspace
@@ -68,6 +69,7 @@ from .launch import (
     NODES,
     PARAMS,
     RECORDER,
+    STALL_NOTE,
     STOP_GRACE,
     STOP_SIGNALS,
     ShmClean,
@@ -289,9 +291,11 @@ class LoopWatch:
     to say: a topic silent for ``timeout`` whose inputs are live names its publisher; its
     recovery says how long it was silent. ``summary()`` the episodes at the end."""
 
-    def __init__(self, timeout: float, now: float, watched=WATCHED) -> None:
+    def __init__(self, timeout: float, now: float, watched=WATCHED, explain=None) -> None:
         self.timeout = timeout
         self.watched = watched
+        # who -> '' or ' (<its process's loop has not run for ...>)', from its heartbeat
+        self.explain = explain or (lambda _who: '')
         self.last = {topic: now for topic, _who, _inputs in watched}  # silence counts from the connection
         self.live_since = dict(self.last)  # topic -> when it last came back after a silence
         self.silent_since: dict[str, float] = {}  # topic -> start of its reported silence
@@ -323,7 +327,7 @@ class LoopWatch:
                                 'thrusters\' driver must stop them)')
                 else:
                     why = f'{who} stopped publishing it, with its inputs ({", ".join(inputs)}) live'
-                out.append(f'no {topic} for {since:.1f} s: {why}')
+                out.append(f'no {topic} for {since:.1f} s: {why}{self.explain(who)}')
         return out
 
     def summary(self, t: float) -> str:
@@ -352,6 +356,7 @@ class VehicleSupervisor:
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
         self.disk = diskspace.DiskWatch(self.bag)
+        self.stalls = heartbeat.StallWatch({})  # filled by start()
 
     def ros_args(self) -> list[str]:
         """Every node's arguments: the params files, the clock, the controller, the writer depth."""
@@ -397,16 +402,21 @@ class VehicleSupervisor:
     def start(self) -> None:
         self.logs.mkdir(parents=True, exist_ok=True)
         nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
+        beats = {name: self.logs / f'{name}.heartbeat' for name in self.members}
         for name in self.members:
             cmd = self.argv(name)
             if nice.get(name):
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
+            beats[name].unlink(missing_ok=True)
             with open(self.logs / f'{name}.log', 'wb') as log:
-                env = self.env if name != RECORDER else dict(self.env, FASTDDS_BUILTIN_TRANSPORTS=RECORDER_TRANSPORT)
+                env = dict(self.env, **{heartbeat.ENV: str(beats[name])})
+                if name == RECORDER:
+                    env['FASTDDS_BUILTIN_TRANSPORTS'] = RECORDER_TRANSPORT
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
                                                     stderr=subprocess.STDOUT, env=env, process_group=0,
                                                     preexec_fn=child_of_this_process())
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+        self.stalls = heartbeat.StallWatch({n: (p.pid, beats[n]) for n, p in self.procs.items()})
 
     def poll(self) -> list[str]:
         ended = []
@@ -555,12 +565,23 @@ class VehicleSupervisor:
         supervisor costs the loop nothing it could wait for."""
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        watch = LoopWatch(self.opts.stall_timeout, now)
+        watch = LoopWatch(self.opts.stall_timeout, now, explain=self.loop_state)
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
         for topic, _who, _inputs in WATCHED:
             watcher.create_subscription(graph.msg_class(graph.TOPICS[topic][0]), topic,
                                         lambda _m, t=topic: watch.heard(t, time.monotonic()), qos, raw=True)
         return watch
+
+    def loop_state(self, who: str) -> str:
+        """' (<process> has not run its loop for ...: its process is stopped ...)' when the process
+        of the node ``who`` is stopped, or has not beaten for STALL_NOTE (hung, not slow)."""
+        if who not in {n for members in self.members.values() for n in members}:
+            return ''  # a driver, not ours
+        proc = self.proc_of(who)
+        age = self.stalls.ages(time.monotonic(), names=[proc]).get(proc)
+        if age is None or not (heartbeat.is_stopped(self.procs[proc].pid) or age > STALL_NOTE):
+            return ''
+        return f' ({self.stalls.describe(proc, age)})'
 
     def node_failed(self, name: str, rc: int) -> int:
         time.sleep(0.3)  # a node that died often takes peers with it: name the first

@@ -46,6 +46,8 @@ from uwv_dynamics.validation import as_seconds
 from uwv_wire.cdr import MessageError, clock_ns
 
 from . import dds, graph
+from .heartbeat import PERIOD as BEAT_PERIOD
+from .heartbeat import Heartbeat
 from .params import declare, declare_writer_depth
 
 EARLY = 'published before every reader was matched'  # the line of GraphPublisher.early counts at exit
@@ -532,6 +534,9 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             node.steady_timer(TICK_PERIOD, node.tick)
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
+        beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
+        if beat is not None:
+            nodes[0].steady_timer(BEAT_PERIOD, beat.beat)
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
         # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
         # (this loop runs once per callback: its test must cost next to nothing; measured, the

@@ -96,8 +96,103 @@ def test_stalled_observer_ends_the_run_naming_the_silent_topic(start_run):
             pass
     assert rc == 1 and time.monotonic() - t0 < 20.0
     assert 'uwv_sim died (exit code 3)' in run.stderr
+    # the cause is named beside it, from the observer's heartbeat (uwv_ros.heartbeat)
+    assert ('uwv_sim died (exit code 3); uwv_observer has not run its loop for ' in run.stderr
+            and 'its process is stopped: SIGSTOP or a debugger' in run.stderr), run.stderr
     assert 'no /uwv/thrusters/cmd stamped' in run.stderr.strip().splitlines()[-1]
     assert not any(alive(p) for p in run.pids().values())
+
+
+@pytest.mark.parametrize('composed', [False, True])
+def test_a_stalled_simulator_ends_the_run_instead_of_hanging_it(start_run, composed):
+    """The simulator stopped (SIGSTOP) mid-run: its clock stops, and every other node waits for
+    it, so before the heartbeats nothing ended the run (Ctrl-C did). Now the supervisor sees its
+    loop not run for UWV_STALL_LIMIT (2 s here), stops every node (the stopped one resumed, so
+    that it stops cleanly) and fails naming it, with the bag closed and readable."""
+    run = start_run('nominal', 'bs', '--duration', '60', *(['--composed'] if composed else []),
+                    env_extra={'UWV_STALL_LIMIT': '2'})
+    run.wait_running()
+    time.sleep(1.0)
+    name = 'uwv_composed' if composed else 'uwv_sim'
+    os.kill(run.pids()[name], signal.SIGSTOP)
+    t0 = time.monotonic()
+    rc = run.wait(timeout=60)
+    assert rc == 1, run.stderr
+    assert time.monotonic() - t0 < 2.0 + 0.25 + 4.0 + 3.0  # the limit, a beat, the stop grace, slack
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith(f'run_scenario: FAILED: {name} has not run its loop for '), run.stderr
+    assert last.endswith(f's (its process is stopped: SIGSTOP or a debugger); bag up to that point in {run.bag}')
+    assert not any(alive(p) for p in run.pids().values())
+    assert (run.bag / 'metadata.yaml').exists()  # the recorder closed it
+    assert read_bag(run.bag).t.size > 50
+
+
+HANGING_PID = '''
+from my_pid import PidController
+
+
+class HangingPid(PidController):
+    """The example PID with a bug: its 151st step never returns (a dead loop)."""
+
+    calls = 0
+
+    def step(self, *args):
+        HangingPid.calls += 1
+        while HangingPid.calls > 150:
+            pass
+        return super().step(*args)
+'''
+
+
+@pytest.fixture
+def hanging_plugin(tmp_path):
+    import shutil
+
+    folder = tmp_path / 'plugins'
+    folder.mkdir()
+    shutil.copy(ROOT / 'examples' / 'pid_controller.py', folder / 'my_pid.py')
+    (folder / 'hang_pid.py').write_text(HANGING_PID)
+    return {'PYTHONPATH': str(folder)}
+
+
+def _stack_lines(stderr: str, node: str) -> list[str]:
+    return [ln for ln in stderr.splitlines() if ln.startswith(f'  {node}: ') and 'File "' in ln]
+
+
+def test_a_plugin_law_in_a_dead_loop_is_named_with_where_it_hangs(start_run, hanging_plugin):
+    """Lockstep: the simulator times out on the missing command (--timeout 2), and the supervisor
+    names the cause beside it, from the controller's heartbeat, with the controller's Python
+    stack (innermost first: the plugin's step)."""
+    run = start_run('nominal', 'hang_pid:HangingPid', '--duration', '30', '--timeout', '2', env_extra=hanging_plugin)
+    rc = run.wait(timeout=120)
+    assert rc == 1, run.stderr
+    assert ('uwv_sim died (exit code 3); uwv_controller has not run its loop for ' in run.stderr
+            and 'its process is running: a callback that does not return, a dead loop?' in run.stderr), run.stderr
+    stack = _stack_lines(run.stderr, 'uwv_controller')
+    assert stack and 'hang_pid.py", line ' in stack[0] and stack[0].endswith(' in step'), run.stderr
+    assert 'no /uwv/thrusters/cmd stamped ' in run.stderr.strip().splitlines()[-1]
+    assert not any(alive(p) for p in run.pids().values())
+
+
+@pytest.mark.alone  # realtime: paced by the wall clock
+def test_realtime_a_plugin_law_in_a_dead_loop_stops_the_run_at_the_stall_limit(start_run, hanging_plugin):
+    """Realtime: the simulator goes on (the failsafe stops the thrusters), so the run would last
+    its 30 s and then 25 s more for the late controller; at UWV_STALL_LIMIT (2 s) the supervisor
+    stops it, naming the controller and where it hangs."""
+    run = start_run('nominal', 'hang_pid:HangingPid', '--duration', '30', '--realtime',
+                    env_extra=dict(hanging_plugin, UWV_STALL_LIMIT='2'))
+    run.wait_running()
+    t0 = time.monotonic()
+    rc = run.wait(timeout=120)
+    assert rc == 1, run.stderr
+    assert time.monotonic() - t0 < 1.5 + 2.0 + 4.0 + 5.0  # 150 steps, the limit, the stop grace, slack
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith('run_scenario: FAILED: uwv_controller has not run its loop for '), run.stderr
+    assert 'its process is running: a callback that does not return, a dead loop?' in last
+    stack = _stack_lines(run.stderr, 'uwv_controller')
+    assert stack and 'hang_pid.py", line ' in stack[0] and stack[0].endswith(' in step'), run.stderr
+    assert run.exit_codes()['uwv_controller'] == '-9'  # a dead loop never acts on its SIGTERM
+    assert (run.bag / 'metadata.yaml').exists()
 
 
 def _other_domain(ros_domain: int):
@@ -245,7 +340,7 @@ def test_a_failsafe_is_named_last_even_when_the_stalled_node_is_also_late(start_
 
 
 @pytest.mark.parametrize('name, value', [('UWV_AFTER_RUN', '0'), ('UWV_ACK_TIMEOUT', 'abc'),
-                                         ('UWV_DRAIN_TIMEOUT', '-1')])
+                                         ('UWV_DRAIN_TIMEOUT', '-1'), ('UWV_STALL_LIMIT', 'nan')])
 def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, value):
     out = subprocess.run(['bash', str(SCRIPT), '--duration', '1', '--bag', str(tmp_path / 'bag')],
                          env=dict(ros_env, **{name: value}), capture_output=True, text=True, timeout=60,

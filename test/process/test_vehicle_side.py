@@ -648,6 +648,9 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         obs = [i for i, ln in enumerate(lines) if ln.startswith('no /uwv/disturbance_estimate for')]
         assert len(obs) == 1 and imu[0] < obs[0], text
         assert 'uwv_observer stopped publishing it, with its inputs (/uwv/odom) live' in lines[obs[0]], text
+        # and why: its heartbeat (uwv_ros.heartbeat) and its process's state
+        assert 'uwv_observer has not run its loop for' in lines[obs[0]], text
+        assert 'its process is stopped: SIGSTOP or a debugger' in lines[obs[0]], text
         gap = float(re.search(r'/uwv/disturbance_estimate again after ([\d.]+) s', text).group(1))
         assert 1.2 <= gap <= 2.5, text
         # the sensors' silence silenced the estimator too, but that is not the estimator's

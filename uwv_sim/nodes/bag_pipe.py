@@ -29,6 +29,9 @@ import sys
 import time
 from pathlib import Path
 
+from uwv_ros.heartbeat import PERIOD as BEAT_PERIOD
+from uwv_ros.heartbeat import Heartbeat
+
 HEADER = struct.Struct('<1sHqI')
 FLUSH_AT = 1 << 16  # [bytes] hand the buffer to the pipe once it holds this much
 PIPE_SIZE = 1 << 20  # [bytes] the pipe's capacity (Linux F_SETPIPE_SZ; the default is 64 KiB)
@@ -137,9 +140,15 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
     count = 0
     buf = bytearray()
     size = HEADER.size
+    beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
+    next_beat = 0.0
     while not ended:
-        if term and time.monotonic() - term[0] > TERM_GRACE:
+        now = time.monotonic()
+        if term and now - term[0] > TERM_GRACE:
             break
+        if beat is not None and now >= next_beat:
+            beat.beat()
+            next_beat = now + BEAT_PERIOD
         ready = select.select([fd], [], [], 0.2)[0]
         if not ready:
             continue

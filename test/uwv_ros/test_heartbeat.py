@@ -1,0 +1,111 @@
+"""The heartbeat of a process (uwv_ros.heartbeat), with real processes: one that beats from
+its loop and is then stopped, one stuck in a dead loop, one blocked in a call that never
+returns. The supervisor's side must tell how long each loop has not run, in what state its
+process is, and, for a live one, where it hangs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from uwv_ros.heartbeat import ENV, PERIOD, Heartbeat, StallWatch, is_stopped, last_beat, process_state
+
+CHILD = textwrap.dedent("""
+    import sys, threading, time
+    from uwv_ros.heartbeat import PERIOD, Heartbeat
+
+    beat = Heartbeat.from_env()
+    print('beating', flush=True)
+    kind = sys.argv[1]
+    if kind == 'loop':          # beats from its loop for ever
+        while True:
+            beat.beat()
+            time.sleep(PERIOD)
+
+    def spin_for_ever():        # a callback with a bug
+        x = 0
+        while True:
+            x += 1
+
+    def wait_for_ever():        # a call that never returns (a deadlock)
+        threading.Event().wait()
+
+    {'dead_loop': spin_for_ever, 'blocked': wait_for_ever}[kind]()
+""")
+
+
+@pytest.fixture
+def child(tmp_path):
+    procs = []
+
+    def start(kind: str):
+        path = tmp_path / f'{kind}.heartbeat'
+        p = subprocess.Popen([sys.executable, '-c', CHILD, kind], env=dict(os.environ, **{ENV: str(path)}),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stdout.readline().strip() == 'beating'
+        procs.append(p)
+        return p, path
+
+    yield start
+    for p in procs:
+        p.kill()
+        p.wait()
+
+
+def test_a_beating_loop_is_fresh_and_a_stopped_one_ages_and_is_named_stopped(child):
+    p, path = child('loop')
+    watch = StallWatch({'node': (p.pid, path)})
+    time.sleep(3 * PERIOD)
+    age = watch.ages(time.monotonic())['node']
+    assert 0.0 <= age <= 2 * PERIOD  # a beat every PERIOD (0.25 s), with room for a busy machine
+    assert watch.stalled(time.monotonic(), 1.0) == []
+    os.kill(p.pid, signal.SIGSTOP)
+    try:
+        time.sleep(1.5)
+        assert is_stopped(p.pid)
+        [(name, age)] = watch.stalled(time.monotonic(), 1.0)
+        assert name == 'node' and 1.5 <= age <= 1.5 + 2 * PERIOD + 0.5
+        assert watch.describe(name, age).endswith('(its process is stopped: SIGSTOP or a debugger)')
+    finally:
+        os.kill(p.pid, signal.SIGCONT)
+    time.sleep(3 * PERIOD)
+    assert watch.stalled(time.monotonic(), 1.0) == [] and not is_stopped(p.pid)
+
+
+@pytest.mark.parametrize('kind, state, frame', [
+    ('dead_loop', 'its process is running: a callback that does not return, a dead loop?', 'spin_for_ever'),
+    ('blocked', 'its process is waiting in a call that does not return, a deadlock?', 'wait_for_ever'),
+])
+def test_a_hung_loop_is_named_with_its_state_and_dumps_where_it_hangs(child, kind, state, frame):
+    p, path = child(kind)
+    time.sleep(1.0)
+    watch = StallWatch({'node': (p.pid, path)})
+    [(name, age)] = watch.stalled(time.monotonic(), 0.8)  # it beat once, at its start
+    assert age >= 1.0
+    assert process_state(p.pid) == state
+    # the supervisor asks where it hangs (faulthandler, registered by from_env); the process lives on
+    os.kill(p.pid, signal.SIGUSR1)
+    time.sleep(0.5)
+    assert p.poll() is None
+    p.kill()
+    err = p.communicate()[1]
+    assert f'in {frame}' in err, err
+    assert err.index(f'in {frame}') < err.index('in <module>')  # innermost first
+
+
+def test_no_file_or_no_beat_yet_is_no_beat(tmp_path):
+    assert last_beat(tmp_path / 'missing') is None
+    (tmp_path / 'empty').write_bytes(b'')
+    assert last_beat(tmp_path / 'empty') is None
+    watch = StallWatch({'a': (os.getpid(), tmp_path / 'missing'), 'b': (os.getpid(), tmp_path / 'empty')})
+    assert watch.ages(time.monotonic()) == {} and watch.stalled(time.monotonic(), 0.0) == []
+    hb = Heartbeat(tmp_path / 'hb')  # a beat at creation
+    t = last_beat(hb.path)
+    assert t is not None and 0.0 <= time.monotonic() - t < 1.0
+    assert process_state(2 ** 22 + 12345) == 'its process is gone'

@@ -1,0 +1,122 @@
+"""A process's heartbeat: proof that its main loop still runs, for the run's supervisor.
+
+A node whose process is stopped (SIGSTOP, a debugger), stuck in a callback that does not
+return (a dead loop), or blocked in a call that never comes back (a deadlock) publishes
+nothing and says nothing. In lockstep the simulator names the silent topic after its
+``timeout``, but a stalled *simulator* stops the run's clock, and every other node then waits
+for it for ever. So every process of a run writes, from a timer of its own executor (the
+thread that runs the callbacks), the time of the system's monotonic clock into a small file,
+every ``PERIOD`` seconds; the supervisor reads it and knows how long each loop has not run.
+
+The file is 8 bytes, a little-endian double, rewritten in place (one ``pwrite``, about 2 us).
+``CLOCK_MONOTONIC`` is one clock for every process of the host, and a change of the wall
+clock does not move it. Stdlib only: the supervisor and the composed recorder's bag writer
+use it without rclpy.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import os
+import signal
+import struct
+import sys
+import time
+from pathlib import Path
+
+ENV = 'UWV_HEARTBEAT'  # the file of this process's heartbeat (set by the supervisor)
+PERIOD = 0.25  # [s] wall clock between beats
+DUMP_SIGNAL = signal.SIGUSR1  # the Python stack of every thread to the process's log (faulthandler)
+_FORMAT = '<d'
+
+
+class Heartbeat:
+    """The writing side: ``beat()`` on every turn of the loop that must be seen running."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.beat()
+
+    @classmethod
+    def from_env(cls) -> Heartbeat | None:
+        """The heartbeat the supervisor asked for (``UWV_HEARTBEAT``), or None. A process
+        with one also dumps its Python stacks on DUMP_SIGNAL, so that the supervisor can show
+        where a stalled loop hangs."""
+        path = os.environ.get(ENV)
+        if not path:
+            return None
+        faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
+        return cls(path)
+
+    def beat(self, _=None) -> None:
+        os.pwrite(self.fd, struct.pack(_FORMAT, time.monotonic()), 0)
+
+
+def last_beat(path: str | os.PathLike) -> float | None:
+    """The monotonic time of the newest beat in ``path``, or None (no file or no beat yet)."""
+    try:
+        with open(path, 'rb') as fh:
+            data = fh.read(8)
+    except OSError:
+        return None
+    if len(data) != 8:
+        return None  # created, not yet written (or cut short): not a beat
+    return struct.unpack(_FORMAT, data)[0]
+
+
+_STATES = {
+    'T': 'its process is stopped: SIGSTOP or a debugger',
+    't': 'its process is stopped by a debugger',
+    'R': 'its process is running: a callback that does not return, a dead loop?',
+    'S': 'its process is waiting in a call that does not return, a deadlock?',
+    'D': 'its process is waiting on the disk or the kernel',
+    'Z': 'its process has ended',
+}
+
+
+def process_state(pid: int) -> str:
+    """What ``/proc/<pid>/stat`` says of the process's main thread, in words."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return 'its process is gone'
+    state = stat.rsplit(')', 1)[1].split()[0]  # after the command name, which may hold spaces
+    return _STATES.get(state, f'its process is in state {state}')
+
+
+def is_stopped(pid: int) -> bool:
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] in 'Tt'
+    except OSError:
+        return False
+
+
+class StallWatch:
+    """The supervisor's side: ``files`` maps a process name to (pid, heartbeat file).
+
+    A process is watched from its first beat (its start-up, the imports and the compiled
+    kernels' loading, comes before, and a start that never ends is caught by the nodes'
+    own start timeouts). ``stalled(now, limit)`` returns (name, seconds since its last beat)
+    of the process whose loop has not run for longer than ``limit``, the longest first."""
+
+    def __init__(self, files: dict[str, tuple[int, Path]]) -> None:
+        self.files = files
+
+    def ages(self, now: float, names=None) -> dict[str, float]:
+        out = {}
+        for name, (_pid, path) in self.files.items():
+            if names is not None and name not in names:
+                continue
+            t = last_beat(path)
+            if t is not None:
+                out[name] = max(0.0, now - t)  # a beat after `now` was read is a fresh one
+        return out
+
+    def stalled(self, now: float, limit: float, names=None) -> list[tuple[str, float]]:
+        late = [(n, age) for n, age in self.ages(now, names).items() if age > limit]
+        return sorted(late, key=lambda x: -x[1])
+
+    def describe(self, name: str, age: float) -> str:
+        pid = self.files[name][0]
+        return f'{name} has not run its loop for {age:.1f} s ({process_state(pid)})'
