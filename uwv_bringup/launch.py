@@ -123,6 +123,7 @@ class Options:
     seed: int | None = None
     realtime: bool = False
     bag: Path | None = None
+    bag_named: bool = False  # --bag given (else the default name, which a suffix may extend)
     timeout: float = 5.0
     command_timeout: float | None = None
     params: list[Path] = field(default_factory=list)
@@ -228,6 +229,7 @@ def parse_args(argv: list[str]) -> Options:
     else:
         raise UsageError(f"unknown scenario '{opts.scenario}'; "
                          'expected nominal, parametric, load_drop or a params file')
+    opts.bag_named = opts.bag is not None
     opts.bag = new_bag(opts.bag, f'{opts.scenario_name}_{label(opts.controller)}')
     return opts
 
@@ -238,6 +240,48 @@ def new_bag(given: Path | None, name: str) -> Path:
     if bag.exists():
         raise UsageError(f'{bag} exists already')
     return bag
+
+
+def claim_bag(bag: Path, named: bool):
+    """Make the bag folder this run's before anything starts: create ``<bag>.logs`` and hold a
+    lock on ``<bag>.logs/run.lock`` for the supervisor's life (its forked nodes inherit it).
+    Runs started in the same second with the default name (a seed sweep from the shell) get
+    ``_2``, ``_3``, ... instead of one bag and one logs folder for all (measured before: of
+    three, two failed on 'exists already' and all three wrote their logs into one folder).
+    A ``--bag`` in use by a run still starting, or that exists, is an error. Returns the
+    folder and the lock's open file."""
+    for n in range(1, 1000):
+        cand = bag if n == 1 else bag.with_name(f'{bag.name}_{n}')
+        logs = Path(str(cand) + '.logs')
+        if cand.exists():
+            if named:
+                raise UsageError(f'{cand} exists already')
+            continue
+        try:
+            logs.mkdir(parents=True, exist_ok=True)
+            fh = open(logs / 'run.lock', 'a+')
+        except OSError as exc:
+            raise UsageError(f'--bag: cannot create {logs} ({exc.strerror})') from None
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip()
+            fh.close()
+            if named:
+                raise UsageError(f'--bag: {cand} is in use by another run'
+                                 + (f' (supervisor pid {holder})' if holder else '')) from None
+            continue
+        if cand.exists():  # made between the look above and the lock
+            fh.close()
+            if named:
+                raise UsageError(f'{cand} exists already')
+            continue
+        fh.truncate(0)
+        fh.write(f'{os.getpid()}\n')
+        fh.flush()
+        return cand, fh
+    raise UsageError(f'--bag: no free name {bag.name}_<n> in {bag.parent}')
 
 
 def check_params_files(files: list[Path]) -> dict:
@@ -1143,12 +1187,12 @@ def main(argv: list[str] | None = None) -> int:
         else:
             domain = lock.acquire()
             env['ROS_DOMAIN_ID'] = str(domain)
+        opts.bag, _claim = claim_bag(opts.bag, opts.bag_named)  # held to the end of the process
     except UsageError as exc:
         _say(str(exc))
         return 2
     sup = Supervisor(opts, rec_nice)
     sup.shm_clean.domain = domain
-    sup.logs.mkdir(parents=True, exist_ok=True)
     partition = f'uwv_{uuid.uuid4().hex[:12]}'
     profile = sup.logs / 'fastdds_profile.xml'
     write_profile(profile, partition)  # the nodes' profile (uwv_ros.dds) in a partition of the run's

@@ -84,6 +84,7 @@ from .launch import (
     check_observer,
     check_params_files,
     child_of_this_process,
+    claim_bag,
     keep_output,
     new_bag,
     recorder_nice,
@@ -176,6 +177,7 @@ class VehicleOptions:
     scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
     params: list[Path] = field(default_factory=list)
     bag: Path | None = None
+    bag_named: bool = False  # --bag given (else the default name, which a suffix may extend)
     ready_timeout: float = 10.0
     writer_depth: int = WRITER_DEPTH
     stall_timeout: float = STALL_TIMEOUT
@@ -251,6 +253,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
         opts.controller = positional[0]
     check_controller(opts.controller)
     check_observer(opts.observer)
+    opts.bag_named = opts.bag is not None
     opts.bag = new_bag(opts.bag, f'vehicle_{label(opts.controller)}')
     return opts
 
@@ -646,11 +649,11 @@ def main(argv: list[str] | None = None) -> int:
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
         recorder_nice(False, RECORDER_NICE)
+        opts.bag, _claim = claim_bag(opts.bag, opts.bag_named)  # held to the end of the process
     except UsageError as exc:
         _say(str(exc))
         return 2
     sup = VehicleSupervisor(opts, env)
-    sup.logs.mkdir(parents=True, exist_ok=True)
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,

@@ -376,3 +376,50 @@ def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     else:
         assert rc == 1, run.stderr
         assert 'bag does not match the publishers' in run.stderr.strip().splitlines()[-1]
+
+
+def test_a_second_run_on_a_bag_still_starting_is_refused_and_the_first_keeps_its_logs(start_run):
+    """Before the claim, a second run given the same --bag while the first was starting (its
+    recorder had not yet made the bag) passed the 'exists already' check, and the two wrote
+    their pids, exit codes and supervisor logs into one folder."""
+    a = start_run('nominal', 'bs', '--duration', '3', bag='same')
+    time.sleep(0.2)  # a is starting: the bag is not made yet
+    b = start_run('nominal', 'bs', '--duration', '3', bag='same')
+    rc_b = b.wait(timeout=60)
+    assert rc_b == 2, b.stderr
+    last = b.stderr.strip().splitlines()[-1]
+    assert (f'--bag: {a.bag} is in use by another run (supervisor pid ' in last
+            or f'{a.bag} exists already' in last), b.stderr
+    assert a.wait() == 0, a.stderr
+    assert read_bag(a.bag).t.size == 300
+    log = (a.logs / 'supervisor.log').read_text()
+    assert log.count('DDS partition') == 1 and 'in use by another run' not in log, log
+
+
+def test_runs_started_at_once_with_the_default_name_get_a_bag_each(ros_env):
+    """A seed sweep from the shell: three runs at once, no --bag. The default name has a
+    resolution of one second, so runs started together got the same one, and two of three
+    failed on 'exists already' (measured before the claim); now they get _2, _3."""
+    import re
+    import shutil
+
+    procs = [subprocess.Popen(['bash', str(SCRIPT), 'nominal', 'abs', '--seed', str(seed), '--duration', '2'],
+                              env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              stdin=subprocess.DEVNULL) for seed in (1, 2, 3)]
+    outs = [p.communicate(timeout=180) for p in procs]
+    bags = []
+    for _out, err in outs:
+        m = re.search(r', bag (\S+)\n', err)
+        if m:
+            bags.append(Path(m.group(1)))
+    try:
+        for p, (_out, err) in zip(procs, outs):
+            assert p.returncode == 0, err
+        assert len(set(bags)) == 3 and all(b.parent == ROOT / 'bags' for b in bags), bags
+        for bag in bags:
+            assert read_bag(bag).t.size == 200
+            assert json.loads((Path(f'{bag}.logs') / 'run.json').read_text())['bag'] == str(bag)
+    finally:
+        for bag in bags:
+            shutil.rmtree(bag, ignore_errors=True)
+            shutil.rmtree(f'{bag}.logs', ignore_errors=True)
