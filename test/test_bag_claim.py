@@ -38,3 +38,12 @@ def test_a_named_bag_in_use_or_taken_is_an_error_and_free_logs_are_reused(tmp_pa
     bag.mkdir()
     with pytest.raises(UsageError, match='exists already'):
         claim_bag(bag, named=True)
+
+
+def test_run_paper_default_out_takes_the_next_suffix(tmp_path):
+    from uwv_bringup.paper import claim_default_out
+
+    base = tmp_path / 'bags' / 'paper_20261216T053514Z'
+    assert claim_default_out(base) == base and base.is_dir()
+    assert claim_default_out(base) == base.with_name(f'{base.name}_2')
+    assert claim_default_out(base) == base.with_name(f'{base.name}_3')

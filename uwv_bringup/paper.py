@@ -239,6 +239,23 @@ def room_problem(out: Path, extra: list[str]) -> str | None:
     return diskspace.room_problem(out, steps, f'the {n} cases', option='--out')
 
 
+def claim_default_out(base: Path) -> Path:
+    """The default --out, made: ``base``, or ``base_2``, ``base_3``, ... when a run_paper.sh
+    started in the same second (the name's resolution) has it (mkdir is the claim), so that
+    neither takes the other's cases."""
+    out, n = base, 1
+    while True:
+        try:
+            base.parent.mkdir(parents=True, exist_ok=True)
+            out.mkdir()
+            return out
+        except FileExistsError:
+            n += 1
+            out = base.with_name(f'{base.name}_{n}')
+        except OSError as exc:
+            raise UsageError(f'--out {out}: cannot create the folder ({exc.strerror})') from None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in ('-h', '--help'):
@@ -246,7 +263,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         out, extra, jobs = parse_args(argv)
-        created = [p for p in (out, *out.parents) if not p.exists()]  # leaf first
+        claimed = [] if '--out' in argv else [out := claim_default_out(out)]
+        created = claimed + [p for p in (out, *out.parents) if not p.exists()]  # leaf first
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
