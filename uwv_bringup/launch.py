@@ -663,21 +663,81 @@ class ForkedNode:
             os.kill(self.pid, sig)
 
 
-class Supervisor:
-    def __init__(self, opts: Options, recorder_nice_level: int) -> None:
-        self.opts = opts
-        self.bag = opts.bag
-        self.logs = Path(str(opts.bag) + '.logs')
-        self.procs: dict[str, subprocess.Popen] = {}
-        # process name -> the nodes it runs (one each, or the composed six)
-        self.members: dict[str, tuple[str, ...]] = {}
+class Processes:
+    """What both supervisors (this one and run_vehicle.sh's) keep of the processes they start:
+    name -> process, the nodes each runs, the exit codes, their heartbeats, the signal that
+    asks to stop."""
+
+    PROG = PROG  # the script whose lines these are
+
+    def __init__(self, bag: Path) -> None:
+        self.bag = bag
+        self.logs = Path(str(bag) + '.logs')
+        self.procs: dict[str, subprocess.Popen | ForkedNode] = {}
+        self.members: dict[str, tuple[str, ...]] = {}  # process name -> the nodes it runs
         self.codes: dict[str, int] = {}
         self.interrupted = 0
+        self.stalls = heartbeat.StallWatch({})  # filled by started()
+
+    def heartbeat_env(self, env: dict[str, str], proc: str) -> dict[str, str]:
+        """``env`` for the process ``proc``, with the file of its heartbeat (uwv_ros.heartbeat)."""
+        path = self.logs / f'{proc}.heartbeat'
+        path.unlink(missing_ok=True)
+        return dict(env, **{heartbeat.ENV: str(path)})
+
+    def started(self) -> None:
+        """Every process is started: write their pids, watch their heartbeats."""
+        (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+        self.stalls = heartbeat.StallWatch({n: (p.pid, self.logs / f'{n}.heartbeat') for n, p in self.procs.items()})
+
+    def proc_of(self, node: str) -> str:
+        return next(p for p, members in self.members.items() if node in members)
+
+    def poll(self) -> list[str]:
+        """Names of the processes that ended since the last call."""
+        ended = []
+        for name, p in self.procs.items():
+            if name not in self.codes and p.poll() is not None:
+                self.codes[name] = p.returncode
+                ended.append(name)
+        # of several seen at once, one killed by a signal first: the others most often ended
+        # because it was gone (the composed recorder's two halves, a pipe between them)
+        return sorted(ended, key=lambda n: self.codes[n] >= 0)
+
+    def alive(self) -> list[str]:
+        self.poll()
+        return [n for n in self.procs if n not in self.codes]
+
+    def on_signal(self, signum, _frame) -> None:
+        self.interrupted = signum
+
+    def write_codes(self) -> None:
+        try:
+            self.logs.mkdir(parents=True, exist_ok=True)
+            (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+        except OSError as exc:  # a full disk: the run's own message matters more than this file
+            _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})', self.PROG)
+
+    def failed_node_end(self, name: str, rc: int, what: str) -> int:
+        """The end of a run after the node (process) ``name`` ended with ``rc``, every other
+        one stopped: the exit codes, the FAILED line, the node's own error line last; the
+        script's exit code."""
+        self.write_codes()
+        _say(f'FAILED: {what}; bag up to that point in {self.bag}', self.PROG)
+        last = _error_line(self.members.get(name, name), _log_lines(self.logs / f'{name}.log'))
+        if last:
+            print(last, file=sys.stderr, flush=True)
+        return CODE_CONFIG if rc == CODE_CONFIG else 1
+
+
+class Supervisor(Processes):
+    def __init__(self, opts: Options, recorder_nice_level: int) -> None:
+        super().__init__(opts.bag)
+        self.opts = opts
         self.stopping = False
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
         self.after_run, self.stall_limit = end_limits()[2:]  # checked in main()
-        self.stalls = heartbeat.StallWatch({})  # filled by start()
         self._next_stall_check = 0.0
         self.disk = diskspace.DiskWatch(self.bag)
 
@@ -740,13 +800,10 @@ class Supervisor:
             ack_r, ack_w = os.pipe()
             grow_pipe(data_w)
         pipe_ends = tuple(fd for fd in (data_r, data_w, ack_r, ack_w) if fd >= 0)
-        beats = {}
         for proc, members in groups:
             self.members[proc] = members
             log_path = self.logs / f'{proc}.log'
-            beats[proc] = self.logs / f'{proc}.heartbeat'
-            beats[proc].unlink(missing_ok=True)
-            penv, fds = dict(env, **{heartbeat.ENV: str(beats[proc])}), ()
+            penv, fds = self.heartbeat_env(env, proc), ()
             if not members:  # the bag writer of the composed recorder
                 nice = self.recorder_nice
                 argv = [proc, str(data_r), str(ack_w), str(self.bag)]
@@ -784,30 +841,11 @@ class Supervisor:
                                                     preexec_fn=child_of_this_process())
         for fd in pipe_ends:
             os.close(fd)  # the children hold their ends; the writer sees the end of its pipe
-        (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
-        self.stalls = heartbeat.StallWatch({n: (p.pid, beats[n]) for n, p in self.procs.items()})
-
-    def proc_of(self, node: str) -> str:
-        return next(p for p, members in self.members.items() if node in members)
+        self.started()
 
     def node_lines(self, node: str) -> list[str]:
         """The log lines of the process that runs ``node``."""
         return _log_lines(self.logs / f'{self.proc_of(node)}.log')
-
-    def poll(self) -> list[str]:
-        """Names of the nodes that ended since the last call."""
-        ended = []
-        for name, p in self.procs.items():
-            if name not in self.codes and p.poll() is not None:
-                self.codes[name] = p.returncode
-                ended.append(name)
-        # of several seen at once, one killed by a signal first: the others most often ended
-        # because it was gone (the composed recorder's two halves, a pipe between them)
-        return sorted(ended, key=lambda n: self.codes[n] >= 0)
-
-    def alive(self) -> list[str]:
-        self.poll()
-        return [n for n in self.procs if n not in self.codes]
 
     def stop_all(self) -> None:
         """SIGTERM to every node still running, SIGKILL after STOP_GRACE seconds."""
@@ -831,9 +869,6 @@ class Supervisor:
             self.procs[name].send_signal(sig)
         except ProcessLookupError:
             pass
-
-    def on_signal(self, signum, _frame) -> None:
-        self.interrupted = signum
 
     def tail(self, name: str, n: int = 3) -> list[str]:
         lines = [ln for ln in _log_lines(self.logs / f'{name}.log') if ln.strip()]
@@ -972,12 +1007,7 @@ class Supervisor:
             print(f'  {name}: {line}', file=sys.stderr)
         self.print_stacks(stacks)
         self.stop_all()
-        self.write_codes()
-        _say(f'FAILED: {what}; bag up to that point in {self.bag}')
-        last = _error_line(self.members.get(name, name), _log_lines(self.logs / f'{name}.log'))
-        if last:
-            print(last, file=sys.stderr, flush=True)
-        return CODE_CONFIG if rc == CODE_CONFIG else 1
+        return self.failed_node_end(name, rc, what)
 
     def bag_problems(self) -> tuple[dict | None, list[str], dict[str, list[str]]]:
         """The simulator's summary, what the bag lacks against every node's own count of what
@@ -1016,13 +1046,6 @@ class Supervisor:
             _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
             code = 1
         return code
-
-    def write_codes(self) -> None:
-        try:
-            self.logs.mkdir(parents=True, exist_ok=True)
-            (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
-        except OSError as exc:  # a full disk: the run's own message matters more than this file
-            _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})')
 
 
 def flocked_inodes() -> set[int]:

@@ -64,7 +64,6 @@ from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module 
 from . import diskspace
 from .launch import (
     BASE_FILES,
-    CODE_CONFIG,
     COMPOSED,
     NODES,
     PARAMS,
@@ -72,9 +71,9 @@ from .launch import (
     STALL_NOTE,
     STOP_GRACE,
     STOP_SIGNALS,
+    Processes,
     ShmClean,
     UsageError,
-    _error_line,
     _json_after,
     _log_lines,
     _seconds,
@@ -342,24 +341,19 @@ class LoopWatch:
             f'{topic} {len(g)}x, longest {max(g):.1f} s' for topic, g in self.episodes.items())
 
 
-class VehicleSupervisor:
+class VehicleSupervisor(Processes):
+    PROG = PROG
     def __init__(self, opts: VehicleOptions, env: dict[str, str]) -> None:
+        super().__init__(opts.bag)
         self.opts = opts
         self.env = env
-        self.bag = opts.bag
-        self.logs = Path(str(opts.bag) + '.logs')
-        self.procs: dict[str, subprocess.Popen] = {}
-        # process name -> the nodes it runs: each node its own, or with --composed the loop's five in one
-        self.members: dict[str, tuple[str, ...]] = (
-            {COMPOSED: LOOP, RECORDER: (RECORDER,)} if opts.composed else {n: (n,) for n in VEHICLE_NODES})
-        self.codes: dict[str, int] = {}
-        self.interrupted = 0
+        # each node its own process, or with --composed the loop's five in one
+        self.members = {COMPOSED: LOOP, RECORDER: (RECORDER,)} if opts.composed else {n: (n,) for n in VEHICLE_NODES}
         self.watch: LoopWatch | None = None
         self.stdin_closed = False
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
         self.disk = diskspace.DiskWatch(self.bag)
-        self.stalls = heartbeat.StallWatch({})  # filled by start()
 
     def ros_args(self) -> list[str]:
         """Every node's arguments: the params files, the clock, the controller, the writer depth."""
@@ -393,9 +387,6 @@ class VehicleSupervisor:
         return [sys.executable, '-m', 'uwv_bringup.composed', ','.join(modules[n] for n in members),
                 json.dumps(own), *self.ros_args()]
 
-    def proc_of(self, node: str) -> str:
-        return next(p for p, members in self.members.items() if node in members)
-
     def node_logs(self) -> dict[str, list[str]]:
         """Each node of the loop -> the lines of its process's log (a composed log holds all five;
         each node's lines start with its name)."""
@@ -405,29 +396,18 @@ class VehicleSupervisor:
     def start(self) -> None:
         self.logs.mkdir(parents=True, exist_ok=True)
         nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
-        beats = {name: self.logs / f'{name}.heartbeat' for name in self.members}
         for name in self.members:
             cmd = self.argv(name)
             if nice.get(name):
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
-            beats[name].unlink(missing_ok=True)
             with open(self.logs / f'{name}.log', 'wb') as log:
-                env = dict(self.env, **{heartbeat.ENV: str(beats[name])})
+                env = self.heartbeat_env(self.env, name)
                 if name == RECORDER:
                     env['FASTDDS_BUILTIN_TRANSPORTS'] = RECORDER_TRANSPORT
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
                                                     stderr=subprocess.STDOUT, env=env, process_group=0,
                                                     preexec_fn=child_of_this_process())
-        (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
-        self.stalls = heartbeat.StallWatch({n: (p.pid, beats[n]) for n, p in self.procs.items()})
-
-    def poll(self) -> list[str]:
-        ended = []
-        for name, p in self.procs.items():
-            if name not in self.codes and p.poll() is not None:
-                self.codes[name] = p.returncode
-                ended.append(name)
-        return ended
+        self.started()
 
     def stop(self, names: tuple[str, ...]) -> None:
         """SIGINT to these nodes (each closes cleanly), SIGKILL after STOP_GRACE seconds."""
@@ -450,9 +430,6 @@ class VehicleSupervisor:
         self.stop(tuple(dict.fromkeys(self.proc_of(n) for n in MIDDLE)))
         time.sleep(DRAIN)
         self.stop((RECORDER,))
-
-    def on_signal(self, signum, _frame) -> None:
-        self.interrupted = signum
 
     def missing(self, watcher, ready: set[str]) -> str:
         """What keeps the loop from connecting, for the user."""
@@ -594,12 +571,7 @@ class VehicleSupervisor:
             what += f'; {full}'  # its own log, on that disk, may say nothing
         _say(f'{what}; stopping the other nodes')
         self.stop_in_order()
-        self.write_codes()
-        _say(f'FAILED: {what}; bag up to that point in {self.bag}')
-        last = _error_line(self.members.get(name, name), _log_lines(self.logs / f'{name}.log'))
-        if last:
-            print(last, file=sys.stderr, flush=True)
-        return CODE_CONFIG if rc == CODE_CONFIG else 1
+        return self.failed_node_end(name, rc, what)
 
     def finished(self) -> int:
         self.write_codes()
@@ -619,12 +591,6 @@ class VehicleSupervisor:
         _say(f'stopped; bag {self.bag} ({sum(written.values())} messages: every one the nodes published '
              'once the recorder was matched)')
         return 0
-
-    def write_codes(self) -> None:
-        try:
-            (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
-        except OSError as exc:  # a full disk: the run's own message matters more than this file
-            _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})')
 
 
 def main(argv: list[str] | None = None) -> int:

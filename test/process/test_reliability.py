@@ -350,16 +350,19 @@ def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, valu
     assert not (tmp_path / 'bag.logs' / 'pids').exists()
 
 
-@pytest.mark.alone  # the recorder (nice 19) must catch up on 3 s of samples within the supervisor's 25 s
+@pytest.mark.alone  # the recorder (nice 19) catches up on 3 s of samples, or the run names what it lacks
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
     of blocking) every publisher failed with 'cannot publish data'. With the run profile's
     20,000 samples the publishers go on; but 3 s of samples overflow the recorder's
     shared-memory port (512 descriptors), after which Fast DDS may stop delivering some
     writers' samples to it; the recorder then waits for them until the supervisor stops it,
-    25 s after the run, and closes its bag. Either way the run must not pass with a short bag:
-    exit 0 with every message, or exit 1 naming what the bag lacks (last)."""
-    run = start_run('nominal', 'bs', '--duration', '20')
+    25 s after the run, and closes its bag. (The end limits are shorter here, acknowledgements
+    3 s, drain 5 s, after the run 10 s: either outcome is a pass, and the overflow waited them
+    all, 45 s of the test's 56.) Either way the run must not pass with a short
+    bag: exit 0 with every message, or exit 1 naming what the bag lacks (last)."""
+    run = start_run('nominal', 'bs', '--duration', '20',
+                    env_extra={'UWV_ACK_TIMEOUT': '3', 'UWV_DRAIN_TIMEOUT': '5', 'UWV_AFTER_RUN': '10'})
     run.wait_running()
     time.sleep(0.5)
     recorder = run.pids()['uwv_recorder']
