@@ -711,6 +711,15 @@ class Processes:
     def on_signal(self, signum, _frame) -> None:
         self.interrupted = signum
 
+    def resume_if_stopped(self, name: str) -> None:
+        """SIGCONT to a stopped process, after the signal that asks it to end."""
+        p = self.procs[name]
+        if p.poll() is None and heartbeat.is_stopped(p.pid):
+            try:
+                os.kill(p.pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+
     def write_codes(self) -> None:
         try:
             self.logs.mkdir(parents=True, exist_ok=True)
@@ -848,10 +857,13 @@ class Supervisor(Processes):
         return _log_lines(self.logs / f'{self.proc_of(node)}.log')
 
     def stop_all(self) -> None:
-        """SIGTERM to every node still running, SIGKILL after STOP_GRACE seconds."""
+        """SIGTERM to every node still running, SIGKILL after STOP_GRACE seconds. A stopped
+        process (SIGSTOP, a debugger) is resumed after its SIGTERM, so that it acts on it (the
+        recorder closes its bag) instead of waiting for the SIGKILL."""
         self.stopping = True
         for name in self.alive():
             self._signal(name, signal.SIGTERM)
+            self.resume_if_stopped(name)
         end = time.monotonic() + STOP_GRACE
         while self.alive() and time.monotonic() < end:
             time.sleep(0.05)
@@ -975,11 +987,6 @@ class Supervisor(Processes):
         stack = self.stack(name)
         _say(f'{what}; stopping every node')
         self.print_stacks({name: stack})
-        self.stopping = True
-        for n in self.alive():
-            self._signal(n, signal.SIGTERM)
-            if heartbeat.is_stopped(self.procs[n].pid):
-                self._signal(n, signal.SIGCONT)  # so that it acts on its SIGTERM (the recorder closes its bag)
         self.stop_all()
         self.write_codes()
         _say(f'FAILED: {what}; bag up to that point in {self.bag}')

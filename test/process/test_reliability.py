@@ -9,6 +9,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -299,8 +300,9 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     """The recorder stopped (SIGSTOP) from early in the stepping to the end: the nodes give up
     on its acknowledgements and its drain (UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT, here 0.5 and
     1 s), the simulator leaves, and UWV_AFTER_RUN (2 s) later the supervisor names the
-    recorder and stops it (SIGKILL: a stopped process does not act on its SIGTERM). Exit 1,
-    and the last line says what the bag lacks: it was never closed."""
+    recorder and stops it: SIGTERM, then SIGCONT, so that the stopped process acts on it and
+    closes its bag with what it had (before, a stopped recorder was left to the SIGKILL and its
+    bag was never closed). Exit 1, and the last line says what the bag lacks, topic by topic."""
     run = start_run('nominal', 'bs', '--duration', '10',
                     env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2'})
     run.wait_running()
@@ -313,8 +315,10 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     assert 'FAILED: uwv_recorder did not finish within 2 s after the run ended' in run.stderr, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith('run_scenario: FAILED: bag does not match the publishers: '), run.stderr
-    assert 'the bag has no metadata.yaml (the recorder did not close it)' in last, last
-    assert run.exit_codes()['uwv_recorder'] == '-9'
+    got = re.search(r'/uwv/odom: (\d+) of 1000 messages in the bag \(published by uwv_estimator\)', last)
+    assert got and 0 < int(got.group(1)) < 1000, last
+    assert run.exit_codes()['uwv_recorder'] == '143'  # it acted on its SIGTERM
+    assert read_bag(run.bag).t.size == int(got.group(1))  # closed, indexed, readable
     sim = (run.logs / 'uwv_sim.log').read_text()
     assert 'not every sample acknowledged after 0.5 s' in sim and 'every node drained after 1 s' in sim, sim
 
@@ -336,7 +340,7 @@ def test_a_failsafe_is_named_last_even_when_the_stalled_node_is_also_late(start_
     assert 'FAILED: uwv_controller did not finish within 2 s after the run ended' in run.stderr, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith('run_scenario: FAILED: uwv_sim: failsafe: the thrusters were stopped for '), run.stderr
-    assert run.exit_codes()['uwv_sim'] == '6' and run.exit_codes()['uwv_controller'] == '-9'
+    assert run.exit_codes()['uwv_sim'] == '6' and run.exit_codes()['uwv_controller'] == '143'  # resumed to stop
 
 
 @pytest.mark.parametrize('name, value', [('UWV_AFTER_RUN', '0'), ('UWV_ACK_TIMEOUT', 'abc'),
@@ -403,7 +407,6 @@ def test_runs_started_at_once_with_the_default_name_get_a_bag_each(ros_env):
     """A seed sweep from the shell: three runs at once, no --bag. The default name has a
     resolution of one second, so runs started together got the same one, and two of three
     failed on 'exists already' (measured before the claim); now they get _2, _3."""
-    import re
     import shutil
 
     procs = [subprocess.Popen(['bash', str(SCRIPT), 'nominal', 'abs', '--seed', str(seed), '--duration', '2'],
