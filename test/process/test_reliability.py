@@ -108,10 +108,10 @@ def test_stalled_observer_ends_the_run_naming_the_silent_topic(start_run):
 def test_a_stalled_simulator_ends_the_run_instead_of_hanging_it(start_run, composed):
     """The simulator stopped (SIGSTOP) mid-run: its clock stops, and every other node waits for
     it, so before the heartbeats nothing ended the run (Ctrl-C did). Now the supervisor sees its
-    loop not run for UWV_STALL_LIMIT (2 s here), stops every node (the stopped one resumed, so
+    loop not run for UWV_STALL_LIMIT (3 s here), stops every node (the stopped one resumed, so
     that it stops cleanly) and fails naming it, with the bag closed and readable."""
     run = start_run('nominal', 'bs', '--duration', '60', *(['--composed'] if composed else []),
-                    env_extra={'UWV_STALL_LIMIT': '2'})
+                    env_extra={'UWV_STALL_LIMIT': '3'})
     run.wait_running()
     time.sleep(1.0)
     name = 'uwv_composed' if composed else 'uwv_sim'
@@ -119,7 +119,7 @@ def test_a_stalled_simulator_ends_the_run_instead_of_hanging_it(start_run, compo
     t0 = time.monotonic()
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
-    assert time.monotonic() - t0 < 2.0 + 0.25 + 4.0 + 3.0  # the limit, a beat, the stop grace, slack
+    assert time.monotonic() - t0 < 3.0 + 0.25 + 4.0 + 3.0  # the limit, a beat, the stop grace, slack
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith(f'run_scenario: FAILED: {name} has not run its loop for '), run.stderr
     assert last.endswith(f's (its process is stopped: SIGSTOP or a debugger); bag up to that point in {run.bag}')
@@ -390,7 +390,11 @@ def test_a_second_run_on_a_bag_still_starting_is_refused_and_the_first_keeps_its
     recorder had not yet made the bag) passed the 'exists already' check, and the two wrote
     their pids, exit codes and supervisor logs into one folder."""
     a = start_run('nominal', 'bs', '--duration', '3', bag='same')
-    time.sleep(0.2)  # a is starting: the bag is not made yet
+    lock = a.logs / 'run.lock'
+    end = time.monotonic() + 60
+    while not (lock.exists() and lock.read_text().strip()):  # a has claimed the folder: it is starting
+        assert time.monotonic() < end and a.proc.poll() is None, 'the first run never claimed its bag'
+        time.sleep(0.01)
     b = start_run('nominal', 'bs', '--duration', '3', bag='same')
     rc_b = b.wait(timeout=60)
     assert rc_b == 2, b.stderr
