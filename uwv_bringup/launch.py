@@ -82,6 +82,9 @@ AFTER_RUN = 25.0  # [s] how long the other nodes may take to finish once the sim
 STALL_LIMIT = 10.0
 STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the rest is in its log)
 STALL_NOTE = 1.0  # [s] a loop not run this long is named beside another failure (its likely cause)
+# [s] run_vehicle.sh: the loop of a node whose topic went silent (--stall-timeout, 0.5 s) not run
+# this long, three beats, is named with it (a busy loop beats every 0.1 s)
+SILENCE_NOTE = 0.3
 DOMAIN_RANGE = (100, 200)
 LOCK_DIR = Path(os.environ.get('UWV_LOCK_DIR', '/tmp'))
 
@@ -727,6 +730,33 @@ class Processes:
         except OSError as exc:  # a full disk: the run's own message matters more than this file
             _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})', self.PROG)
 
+    def stack(self, name: str) -> list[str]:
+        """Where the loop of a live process hangs: its Python stacks, innermost first (the
+        faulthandler of uwv_ros.heartbeat writes them to its log on DUMP_SIGNAL); nothing for a
+        stopped process, which cannot answer."""
+        if heartbeat.is_stopped(self.procs[name].pid):
+            return []
+        log = self.logs / f'{name}.log'
+        before = len(_log_lines(log))
+        try:
+            self.procs[name].send_signal(heartbeat.DUMP_SIGNAL)
+        except ProcessLookupError:
+            return []
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            time.sleep(0.1)
+            dump = [ln for ln in _log_lines(log)[before:] if ln.strip()]
+            if any(ln.lstrip().startswith('File ') for ln in dump):
+                time.sleep(0.1)  # the rest of the dump
+                return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
+        return []
+
+    @staticmethod
+    def print_stacks(stacks: dict[str, list[str]]) -> None:
+        for name, lines in stacks.items():
+            for line in lines:
+                print(f'  {name}: {line}', file=sys.stderr)
+
     def failed_node_end(self, name: str, rc: int, what: str) -> int:
         """The end of a run after the node (process) ``name`` ended with ``rc``, every other
         one stopped: the exit codes, the FAILED line, the node's own error line last; the
@@ -954,30 +984,6 @@ class Supervisor(Processes):
         late = self.stalls.stalled(time.monotonic(), STALL_NOTE, names=names)
         return (''.join(f'; {self.stalls.describe(n, age)}' for n, age in late),
                 {n: self.stack(n) for n, _age in late})
-
-    def stack(self, name: str) -> list[str]:
-        """Where the loop of a live process hangs: its Python stacks, innermost first (the
-        faulthandler of uwv_ros.heartbeat writes them to its log on DUMP_SIGNAL); nothing for a
-        stopped process, which cannot answer."""
-        if heartbeat.is_stopped(self.procs[name].pid):
-            return []
-        log = self.logs / f'{name}.log'
-        before = len(_log_lines(log))
-        self._signal(name, heartbeat.DUMP_SIGNAL)
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            time.sleep(0.1)
-            dump = [ln for ln in _log_lines(log)[before:] if ln.strip()]
-            if any(ln.lstrip().startswith('File ') for ln in dump):
-                time.sleep(0.1)  # the rest of the dump
-                return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
-        return []
-
-    @staticmethod
-    def print_stacks(stacks: dict[str, list[str]]) -> None:
-        for name, lines in stacks.items():
-            for line in lines:
-                print(f'  {name}: {line}', file=sys.stderr)
 
     def node_stalled(self, name: str, age: float) -> int:
         """A process whose loop stopped running while the run goes on: nothing would end the run

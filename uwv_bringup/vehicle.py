@@ -68,7 +68,7 @@ from .launch import (
     NODES,
     PARAMS,
     RECORDER,
-    STALL_NOTE,
+    SILENCE_NOTE,
     STOP_GRACE,
     STOP_SIGNALS,
     Processes,
@@ -354,6 +354,7 @@ class VehicleSupervisor(Processes):
         self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
         self.disk = diskspace.DiskWatch(self.bag)
+        self.stacks: dict[str, list[str]] = {}  # process -> its stacks, for the silence lines
 
     def ros_args(self) -> list[str]:
         """Every node's arguments: the params files, the clock, the controller, the writer depth."""
@@ -523,6 +524,8 @@ class VehicleSupervisor(Processes):
                 elif running:
                     for line in self.watch.check(now):
                         _say(line)
+                    self.print_stacks(self.stacks)
+                    self.stacks.clear()
         finally:
             executor.shutdown(timeout_sec=1.0)
             watcher.destroy_node()
@@ -555,13 +558,14 @@ class VehicleSupervisor(Processes):
 
     def loop_state(self, who: str) -> str:
         """' (<process> has not run its loop for ...: its process is stopped ...)' when the process
-        of the node ``who`` is stopped, or has not beaten for STALL_NOTE (hung, not slow)."""
+        of the node ``who`` is stopped, or has not beaten for SILENCE_NOTE (hung, not slow)."""
         if who not in {n for members in self.members.values() for n in members}:
             return ''  # a driver, not ours
         proc = self.proc_of(who)
         age = self.stalls.ages(time.monotonic(), names=[proc]).get(proc)
-        if age is None or not (heartbeat.is_stopped(self.procs[proc].pid) or age > STALL_NOTE):
+        if age is None or not (heartbeat.is_stopped(self.procs[proc].pid) or age > SILENCE_NOTE):
             return ''
+        self.stacks[proc] = self.stack(proc)  # where a live one hangs, printed after the line
         return f' ({self.stalls.describe(proc, age)})'
 
     def node_failed(self, name: str, rc: int) -> int:

@@ -6,7 +6,8 @@ nothing and says nothing. In lockstep the simulator names the silent topic after
 ``timeout``, but a stalled *simulator* stops the run's clock, and every other node then waits
 for it for ever. So every process of a run writes, from a timer of its own executor (the
 thread that runs the callbacks), the time of the system's monotonic clock into a small file,
-every ``PERIOD`` seconds; the supervisor reads it and knows how long each loop has not run.
+every ``PERIOD`` seconds (10 callbacks a second, against thousands of deliveries); the
+supervisor reads it and knows how long each loop has not run.
 
 The file is 8 bytes, a little-endian double, rewritten in place (one ``pwrite``, about 2 us).
 ``CLOCK_MONOTONIC`` is one clock for every process of the host, and a change of the wall
@@ -25,7 +26,7 @@ import time
 from pathlib import Path
 
 ENV = 'UWV_HEARTBEAT'  # the file of this process's heartbeat (set by the supervisor)
-PERIOD = 0.25  # [s] wall clock between beats
+PERIOD = 0.1  # [s] wall clock between beats
 DUMP_SIGNAL = signal.SIGUSR1  # the Python stack of every thread to the process's log (faulthandler)
 _FORMAT = '<d'
 

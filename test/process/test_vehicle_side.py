@@ -245,11 +245,11 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
     raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
 
 
-def _start_vehicle(ros_env, tmp_path: Path, *args: str,
-                   stdin=subprocess.DEVNULL) -> tuple[subprocess.Popen, Path, Path]:
+def _start_vehicle(ros_env, tmp_path: Path, *args: str, stdin=subprocess.DEVNULL,
+                   controller: str = 'abs') -> tuple[subprocess.Popen, Path, Path]:
     bag, err = tmp_path / 'bag', tmp_path / 'run_vehicle.err'
     with open(err, 'w') as fh, open(tmp_path / 'run_vehicle.out', 'w') as out:
-        proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(bag), *args], env=ros_env,
+        proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), controller, '--bag', str(bag), *args], env=ros_env,
                                 stdin=stdin, stdout=out, stderr=fh, text=True)
     return proc, bag, err
 
@@ -607,6 +607,47 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
         else:
             assert delays.max() > 1000.0, f'the loop did not wait for the recorder (max delay {delays.max():.0f} ms)'
         assert all(not alive(pid) for pid in _pids(bag).values())
+    finally:
+        _stop(proc, bag, driver)
+
+
+@ALONE
+def test_run_vehicle_shows_where_a_law_in_a_dead_loop_hangs(ros_env, tmp_path):
+    """A plugin law whose 151st step never returns, on the vehicle: the silence line names the
+    controller with its inputs live, says from its heartbeat that its loop does not run and
+    that its process is busy (a dead loop, not a stop), and shows its Python stack, innermost
+    first: the plugin's step. Ctrl-C still stops everything."""
+    import shutil
+
+    from test.process.test_reliability import HANGING_PID
+
+    folder = tmp_path / 'plugins'
+    folder.mkdir()
+    shutil.copy(ROOT / 'examples' / 'pid_controller.py', folder / 'my_pid.py')
+    (folder / 'hang_pid.py').write_text(HANGING_PID)
+    env = dict(ros_env, PYTHONPATH=str(folder))
+    proc, bag, err = _start_vehicle(env, tmp_path, controller='hang_pid:HangingPid')
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')),
+                                   str(tmp_path / 'driver.json'), '--wall', '--steps', '400',
+                                   '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        text = _wait_for_text(err, 'no /uwv/wrench_cmd for', proc, 90)
+        time.sleep(1.5)  # the stack, after the line
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+        text = err.read_text()
+        lines = [ln.removeprefix('run_vehicle: ') for ln in text.splitlines()]
+        [silence] = [i for i, ln in enumerate(lines) if ln.startswith('no /uwv/wrench_cmd for')]
+        line = lines[silence]
+        assert 'uwv_controller stopped publishing it, with its inputs' in line, text
+        assert 'uwv_controller has not run its loop for' in line, text
+        assert 'its process is running: a callback that does not return, a dead loop?' in line, text
+        stack = [ln for ln in lines[silence + 1:] if ln.startswith('  uwv_controller: ') and 'File "' in ln]
+        assert stack and 'hang_pid.py", line ' in stack[0] and stack[0].endswith(' in step'), text
+        assert not any(alive(p) for p in _pids(bag).values())
     finally:
         _stop(proc, bag, driver)
 
