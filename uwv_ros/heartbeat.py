@@ -50,7 +50,7 @@ class Heartbeat:
         faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
         return cls(path)
 
-    def beat(self, _=None) -> None:
+    def beat(self) -> None:
         os.pwrite(self.fd, struct.pack(_FORMAT, time.monotonic()), 0)
 
 
@@ -76,21 +76,25 @@ _STATES = {
 }
 
 
-def process_state(pid: int) -> str:
-    """What ``/proc/<pid>/stat`` says of the process's main thread, in words."""
+def _state(pid: int) -> str | None:
+    """The state letter of the process's main thread in ``/proc/<pid>/stat``, or None (gone)."""
     try:
         stat = Path(f'/proc/{pid}/stat').read_text()
     except OSError:
+        return None
+    return stat.rsplit(')', 1)[1].split()[0]  # after the command name, which may hold spaces
+
+
+def process_state(pid: int) -> str:
+    """What ``/proc/<pid>/stat`` says of the process's main thread, in words."""
+    state = _state(pid)
+    if state is None:
         return 'its process is gone'
-    state = stat.rsplit(')', 1)[1].split()[0]  # after the command name, which may hold spaces
     return _STATES.get(state, f'its process is in state {state}')
 
 
 def is_stopped(pid: int) -> bool:
-    try:
-        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] in 'Tt'
-    except OSError:
-        return False
+    return _state(pid) in ('T', 't')
 
 
 class StallWatch:
