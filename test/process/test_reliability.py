@@ -318,7 +318,9 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     got = re.search(r'/uwv/odom: (\d+) of 1000 messages in the bag \(published by uwv_estimator\)', last)
     assert got and 0 < int(got.group(1)) < 1000, last
     assert run.exit_codes()['uwv_recorder'] == '143'  # it acted on its SIGTERM
-    assert read_bag(run.bag).t.size == int(got.group(1))  # closed, indexed, readable
+    # closed, indexed, readable; its steps (from the simulator's topics) and the odometry the
+    # recorder got before it stopped may differ by the step in flight
+    assert abs(read_bag(run.bag).t.size - int(got.group(1))) <= 1
     sim = (run.logs / 'uwv_sim.log').read_text()
     assert 'not every sample acknowledged after 0.5 s' in sim and 'every node drained after 1 s' in sim, sim
 
