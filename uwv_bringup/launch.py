@@ -80,8 +80,15 @@ AFTER_RUN = 25.0  # [s] how long the other nodes may take to finish once the sim
 # (UWV_STALL_LIMIT). Above the 5 s a publish may block waiting for a slow reader (uwv_ros.dds),
 # and above the lockstep command timeout (5 s), so that the simulator names a silent topic first.
 STALL_LIMIT = 10.0
+# [s] a process whose loop has not run once this long after its start stops the run
+# (UWV_START_LIMIT): a plugin's constructor that never returns. Measured, a start takes under
+# 1.2 s here forked and 3-6 s with UWV_START=exec (the kernels are compiled beforehand by the
+# scripts, _env.sh); without this the run waited for the simulator's start_timeout, 120 s,
+# which named every node that waited for the hung one.
+START_LIMIT = 30.0
 STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the rest is in its log)
 STALL_NOTE = 1.0  # [s] a loop not run this long is named beside another failure (its likely cause)
+START_NOTE = 10.0  # [s] a process not at its loop this long after its start: named beside a failure
 # [s] run_vehicle.sh: the loop of a node whose topic went silent (--stall-timeout, 0.5 s) not run
 # this long, three beats, is named with it (a busy loop beats every 0.1 s)
 SILENCE_NOTE = 0.3
@@ -733,8 +740,10 @@ class Processes:
     def stack(self, name: str) -> list[str]:
         """Where the loop of a live process hangs: its Python stacks, innermost first (the
         faulthandler of uwv_ros.heartbeat writes them to its log on DUMP_SIGNAL); nothing for a
-        stopped process, which cannot answer."""
-        if heartbeat.is_stopped(self.procs[name].pid):
+        stopped process, which cannot answer, nor for one that has no handler yet (still in its
+        imports), which the signal would end."""
+        pid = self.procs[name].pid
+        if heartbeat.is_stopped(pid) or not heartbeat.catches(pid):
             return []
         log = self.logs / f'{name}.log'
         before = len(_log_lines(log))
@@ -776,7 +785,7 @@ class Supervisor(Processes):
         self.stopping = False
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log')  # its domain: set in main()
         self.recorder_nice = recorder_nice_level  # recorder_nice(), checked in main()
-        self.after_run, self.stall_limit = end_limits()[2:]  # checked in main()
+        self.after_run, self.stall_limit, self.start_limit = end_limits()[2:]  # checked in main()
         self._next_stall_check = 0.0
         self.disk = diskspace.DiskWatch(self.bag)
 
@@ -963,8 +972,9 @@ class Supervisor(Processes):
                 return 1
             time.sleep(0.05)
 
-    def stalled(self) -> tuple[str, float] | None:
-        """The process whose loop has not run for the stall limit (checked every beat period)."""
+    def stalled(self) -> tuple[str, str] | None:
+        """(name, what) of a process whose loop has not run for the stall limit, or not once
+        for the start limit after its start (checked every beat period)."""
         now = time.monotonic()
         if now < self._next_stall_check:
             return None
@@ -972,24 +982,29 @@ class Supervisor(Processes):
         # not self.alive(): its poll would take the exit of a node that just ended from the
         # supervise loop, which then never names it
         running = [n for n in self.procs if n not in self.codes]
-        late = self.stalls.stalled(now, self.stall_limit, names=running)
-        return late[0] if late else None
+        if late := self.stalls.stalled(now, self.stall_limit, names=running):
+            return late[0][0], self.stalls.describe(*late[0])
+        if late := self.stalls.unstarted(now, self.start_limit, names=running):
+            return late[0][0], self.stalls.describe_unstarted(*late[0])
+        return None
 
     def stall_notes(self, but: str) -> tuple[str, dict[str, list[str]]]:
         """'; <process> has not run its loop for ...' for every other live process whose loop
-        has not run for STALL_NOTE, and where each hangs: named beside a failure, such a process
-        is most often its cause (in lockstep, a stopped observer makes the simulator time out
-        on the silent command)."""
+        has not run for STALL_NOTE (or not once, START_NOTE after its start), and where each
+        hangs: named beside a failure, such a process is most often its cause (in lockstep, a
+        stopped observer makes the simulator time out on the silent command)."""
         names = [n for n in self.alive() if n != but]
-        late = self.stalls.stalled(time.monotonic(), STALL_NOTE, names=names)
-        return (''.join(f'; {self.stalls.describe(n, age)}' for n, age in late),
-                {n: self.stack(n) for n, _age in late})
+        now = time.monotonic()
+        late = [(n, self.stalls.describe(n, age)) for n, age in self.stalls.stalled(now, STALL_NOTE, names=names)]
+        late += [(n, self.stalls.describe_unstarted(n, age))
+                 for n, age in self.stalls.unstarted(now, START_NOTE, names=names)]
+        return ''.join(f'; {what}' for _n, what in late), {n: self.stack(n) for n, _what in late}
 
-    def node_stalled(self, name: str, age: float) -> int:
-        """A process whose loop stopped running while the run goes on: nothing would end the run
-        (a stalled simulator stops its clock, and every other node waits for it). Show where it
-        hangs, stop every node, fail."""
-        what = self.stalls.describe(name, age)
+    def node_stalled(self, name: str, what: str) -> int:
+        """A process whose loop stopped running while the run goes on, or never started: nothing
+        would end the run (a stalled simulator stops its clock, and every other node waits for
+        it), or not before the simulator's start timeout. Show where it hangs, stop every node,
+        fail."""
         stack = self.stack(name)
         _say(f'{what}; stopping every node')
         self.print_stacks({name: stack})
@@ -1185,17 +1200,18 @@ class ShmClean:
                 pass
 
 
-def end_limits() -> tuple[float, float, float, float]:
+def end_limits() -> tuple[float, float, float, float, float]:
     """The run's time limits, in seconds: every sample acknowledged, every node drained
-    (both the nodes', uwv_ros.node), every node finished once the simulator is done, and a
-    process's loop not run (the supervisor's); UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT,
-    UWV_AFTER_RUN and UWV_STALL_LIMIT set them."""
+    (both the nodes', uwv_ros.node), every node finished once the simulator is done, a
+    process's loop not run, and not yet run once after its start (the supervisor's);
+    UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT, UWV_AFTER_RUN, UWV_STALL_LIMIT and UWV_START_LIMIT set
+    them."""
     from uwv_dynamics.errors import ConfigError
     from uwv_ros import node
 
     try:
         return (*node.end_limits(), node.env_seconds('UWV_AFTER_RUN', AFTER_RUN),
-                node.env_seconds('UWV_STALL_LIMIT', STALL_LIMIT))
+                node.env_seconds('UWV_STALL_LIMIT', STALL_LIMIT), node.env_seconds('UWV_START_LIMIT', START_LIMIT))
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
 
@@ -1205,7 +1221,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         rec_nice = recorder_nice(opts.composed)
-        end_limits()  # a bad UWV_ACK_TIMEOUT, ..., UWV_STALL_LIMIT: one line, nothing started
+        end_limits()  # a bad UWV_ACK_TIMEOUT, ..., UWV_START_LIMIT: one line, nothing started
         scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         run = run_steps(opts, scenario)
         if run is not None and (problem := diskspace.room_problem(opts.bag, run[1], f'a {run[0]:g} s run')):

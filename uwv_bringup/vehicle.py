@@ -17,7 +17,8 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
   executor, the same node code), and the recorder keeps a process of its own.
 * It says when the loop is connected (the five nodes of the loop have announced on
   ``/uwv/ready`` that their endpoints are matched), and, if that has not happened after
-  ``--ready-timeout``, what is missing: which nodes wait, which driver topics have no
+  ``--ready-timeout``, what is missing: which nodes wait (a process that has not reached its
+  loop, a constructor that never returns, with its Python stack), which driver topics have no
   publisher, whether anything takes ``/uwv/thrusters/cmd``. It keeps waiting (drivers may come
   later).
 * ``--start``: the trajectory starts once the loop is connected (``connected``, the default),
@@ -439,6 +440,12 @@ class VehicleSupervisor(Processes):
         waiting = [n for n in LOOP if n not in ready]
         if waiting:
             parts.append(f'not announced: {", ".join(waiting)}')
+            # a process that has not reached its loop yet (a constructor that never returns),
+            # with where it is; the operator decides (Ctrl-C), as for a silent node
+            procs = sorted({self.proc_of(n) for n in waiting})
+            for proc, age in self.stalls.unstarted(time.monotonic(), 0.0, names=procs):
+                parts.append(self.stalls.describe_unstarted(proc, age))
+                self.stacks[proc] = self.stack(proc)
         topics = ['/uwv/sensors/imu', '/uwv/sensors/depth'] + (['/clock'] if self.opts.clock == 'drivers' else [])
         silent = [t for t in topics if watcher.count_publishers(t) == 0]
         if silent:
@@ -509,6 +516,8 @@ class VehicleSupervisor(Processes):
                         self.watch = self.start_watch(watcher, graph, now)
                 elif not connected and now > next_report:
                     _say(f'not connected after {now - started:.0f} s: {self.missing(watcher, ready)}')
+                    self.print_stacks(self.stacks)
+                    self.stacks.clear()
                     next_report += max(self.opts.ready_timeout, 10.0)
                 elif connected and not running:
                     if self.opts.start == 'enter' and self.enter_pressed():

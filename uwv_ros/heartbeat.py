@@ -42,16 +42,24 @@ class Heartbeat:
     @classmethod
     def from_env(cls) -> Heartbeat | None:
         """The heartbeat the supervisor asked for (``UWV_HEARTBEAT``), or None. A process
-        with one also dumps its Python stacks on DUMP_SIGNAL, so that the supervisor can show
-        where a stalled loop hangs."""
-        path = os.environ.get(ENV)
-        if not path:
+        with one also dumps its Python stacks on DUMP_SIGNAL (see :func:`enable_dumps`)."""
+        if not enable_dumps():
             return None
-        faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
-        return cls(path)
+        return cls(os.environ[ENV])
 
     def beat(self) -> None:
         os.pwrite(self.fd, struct.pack(_FORMAT, time.monotonic()), 0)
+
+
+def enable_dumps() -> bool:
+    """Under a supervisor (``UWV_HEARTBEAT`` set), dump the Python stack of every thread to
+    stderr, the process's log, on DUMP_SIGNAL, so that the supervisor can show where a loop
+    hangs, or a start that never reaches its loop (a process calls this first thing, before
+    it builds its nodes). True if so."""
+    if not os.environ.get(ENV):
+        return False
+    faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
+    return True
 
 
 def last_beat(path: str | os.PathLike) -> float | None:
@@ -97,16 +105,34 @@ def is_stopped(pid: int) -> bool:
     return _state(pid) in ('T', 't')
 
 
+def catches(pid: int, sig: int = DUMP_SIGNAL) -> bool:
+    """Whether the process has a handler for ``sig`` (``SigCgt`` of ``/proc/<pid>/status``).
+    A process still in its imports has none for DUMP_SIGNAL yet, and SIGUSR1's default action
+    ends the process: ask it for its stacks only when this is true."""
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+    for line in status.splitlines():
+        if line.startswith('SigCgt:'):
+            return bool(int(line.split()[1], 16) >> (int(sig) - 1) & 1)
+    return False
+
+
 class StallWatch:
-    """The supervisor's side: ``files`` maps a process name to (pid, heartbeat file).
+    """The supervisor's side: ``files`` maps a process name to (pid, heartbeat file), every
+    process started by ``t0`` (monotonic; default: now).
 
-    A process is watched from its first beat (its start-up, the imports and the compiled
-    kernels' loading, comes before, and a start that never ends is caught by the nodes'
-    own start timeouts). ``stalled(now, limit)`` returns (name, seconds since its last beat)
-    of the process whose loop has not run for longer than ``limit``, the longest first."""
+    A process's first beat comes when its loop first runs, after its start-up (the imports,
+    the kernels' loading, the nodes built). Before it, ``unstarted(now, limit)`` returns (name,
+    seconds since ``t0``) of the processes whose loop has not run once after ``limit``: a start
+    that never ends (a plugin's constructor that never returns). After it, ``stalled(now,
+    limit)`` returns (name, seconds since its last beat) of the processes whose loop has not run
+    for longer than ``limit``. Both: the longest first."""
 
-    def __init__(self, files: dict[str, tuple[int, Path]]) -> None:
+    def __init__(self, files: dict[str, tuple[int, Path]], t0: float | None = None) -> None:
         self.files = files
+        self.t0 = time.monotonic() if t0 is None else t0
 
     def ages(self, now: float, names=None) -> dict[str, float]:
         out = {}
@@ -122,6 +148,17 @@ class StallWatch:
         late = [(n, age) for n, age in self.ages(now, names).items() if age > limit]
         return sorted(late, key=lambda x: -x[1])
 
+    def unstarted(self, now: float, limit: float, names=None) -> list[tuple[str, float]]:
+        if now - self.t0 <= limit:
+            return []
+        waiting = [n for n in (self.files if names is None else names)
+                   if n in self.files and last_beat(self.files[n][1]) is None]
+        return [(n, now - self.t0) for n in waiting]
+
     def describe(self, name: str, age: float) -> str:
         pid = self.files[name][0]
         return f'{name} has not run its loop for {age:.1f} s ({process_state(pid)})'
+
+    def describe_unstarted(self, name: str, age: float) -> str:
+        pid = self.files[name][0]
+        return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid)})'

@@ -47,7 +47,7 @@ from uwv_wire.cdr import MessageError, clock_ns
 
 from . import dds, graph
 from .heartbeat import PERIOD as BEAT_PERIOD
-from .heartbeat import Heartbeat
+from .heartbeat import Heartbeat, enable_dumps
 from .params import declare, declare_writer_depth
 
 EARLY = 'published before every reader was matched'  # the line of GraphPublisher.early counts at exit
@@ -504,6 +504,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
     DDS removes its shared-memory segments), under a SHUTDOWN_WAIT watchdog that ends the
     process anyway if that shutdown hangs, as the events executor rarely does.
     """
+    enable_dumps()  # under a supervisor: its stacks on request, a start that hangs included
     dds.use_default_profile()  # before the participant exists: Fast DDS reads it then
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     NODE_ARGS.update(node_args or {})

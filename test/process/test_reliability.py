@@ -145,6 +145,21 @@ class HangingPid(PidController):
 '''
 
 
+HANGING_INIT = '''
+import time
+
+from my_pid import PidController
+
+
+class HangingInit(PidController):
+    """The example PID with a bug in its constructor: it waits for something that never comes."""
+
+    def __init__(self, *args, **kwargs):
+        while True:
+            time.sleep(0.05)
+'''
+
+
 @pytest.fixture
 def hanging_plugin(tmp_path):
     import shutil
@@ -153,6 +168,7 @@ def hanging_plugin(tmp_path):
     folder.mkdir()
     shutil.copy(ROOT / 'examples' / 'pid_controller.py', folder / 'my_pid.py')
     (folder / 'hang_pid.py').write_text(HANGING_PID)
+    (folder / 'hang_init.py').write_text(HANGING_INIT)
     return {'PYTHONPATH': str(folder)}
 
 
@@ -173,6 +189,31 @@ def test_a_plugin_law_in_a_dead_loop_is_named_with_where_it_hangs(start_run, han
     assert stack and 'hang_pid.py", line ' in stack[0] and stack[0].endswith(' in step'), run.stderr
     assert 'no /uwv/thrusters/cmd stamped ' in run.stderr.strip().splitlines()[-1]
     assert not any(alive(p) for p in run.pids().values())
+
+
+@pytest.mark.parametrize('composed', [False, True])
+def test_a_constructor_that_never_returns_stops_the_run_at_the_start_limit(start_run, hanging_plugin, composed):
+    """A plugin law whose constructor never returns: its process never reaches its loop, and
+    every other node waits for it. At UWV_START_LIMIT (3 s here; 30 s by default) the
+    supervisor stops the run naming that process alone, in its state, with where it hangs
+    (the plugin's __init__), instead of the simulator's start timeout 120 s later naming the
+    five nodes that waited. The hung process ignores SIGTERM (its loop would act on it), so it
+    is killed after the stop grace."""
+    proc = 'uwv_composed' if composed else 'uwv_controller'
+    t0 = time.monotonic()
+    run = start_run('nominal', 'hang_init:HangingInit', '--duration', '5', *(('--composed',) * composed),
+                    env_extra=dict(hanging_plugin, UWV_START_LIMIT='3'))
+    rc = run.wait(timeout=120)
+    assert rc == 1, run.stderr
+    assert time.monotonic() - t0 < 3.0 + 4.0 + 8.0  # the limit, the stop grace, the start and slack
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith(f'run_scenario: FAILED: {proc} has not reached its loop '), run.stderr
+    assert ' s after its start (its process is waiting in a call that does not return, a deadlock?); bag up to' in last
+    stack = _stack_lines(run.stderr, proc)
+    assert stack and 'hang_init.py", line ' in stack[0] and stack[0].endswith(' in __init__'), run.stderr
+    assert 'not ready' not in run.stderr  # the simulator's start timeout never came
+    codes = run.exit_codes()
+    assert codes[proc] == '-9' and not any(alive(p) for p in run.pids().values()), codes
 
 
 @pytest.mark.alone  # realtime: paced by the wall clock
@@ -346,7 +387,8 @@ def test_a_failsafe_is_named_last_even_when_the_stalled_node_is_also_late(start_
 
 
 @pytest.mark.parametrize('name, value', [('UWV_AFTER_RUN', '0'), ('UWV_ACK_TIMEOUT', 'abc'),
-                                         ('UWV_DRAIN_TIMEOUT', '-1'), ('UWV_STALL_LIMIT', 'nan')])
+                                         ('UWV_DRAIN_TIMEOUT', '-1'), ('UWV_STALL_LIMIT', 'nan'),
+                                         ('UWV_START_LIMIT', '0')])
 def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, value):
     out = subprocess.run(['bash', str(SCRIPT), '--duration', '1', '--bag', str(tmp_path / 'bag')],
                          env=dict(ros_env, **{name: value}), capture_output=True, text=True, timeout=60,

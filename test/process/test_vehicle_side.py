@@ -652,6 +652,41 @@ def test_run_vehicle_shows_where_a_law_in_a_dead_loop_hangs(ros_env, tmp_path):
         _stop(proc, bag, driver)
 
 
+def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hangs(ros_env, tmp_path):
+    """A plugin law whose constructor never returns, on the vehicle: the loop never connects,
+    and the "not connected" line names, beside the nodes that have not announced, the
+    controller's process as not at its loop, in its state, with its Python stack after the
+    line (the plugin's __init__). The run waits (the operator's call); Ctrl-C ends it, exit
+    130, the hung process killed after the stop grace."""
+    import shutil
+
+    from test.process.test_reliability import HANGING_INIT
+
+    folder = tmp_path / 'plugins'
+    folder.mkdir()
+    shutil.copy(ROOT / 'examples' / 'pid_controller.py', folder / 'my_pid.py')
+    (folder / 'hang_init.py').write_text(HANGING_INIT)
+    env = dict(ros_env, PYTHONPATH=str(folder))
+    proc, bag, err = _start_vehicle(env, tmp_path, '--ready-timeout', '2', controller='hang_init:HangingInit')
+    try:
+        _wait_for_text(err, 'uwv_controller: ', proc, 60)  # the stack, printed after the line
+        time.sleep(0.5)  # the rest of it
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+        text = err.read_text()
+        lines = [ln.removeprefix('run_vehicle: ') for ln in text.splitlines()]
+        [first] = [i for i, ln in enumerate(lines) if ln.startswith('not connected after ')][:1]
+        line = lines[first]
+        assert 'not announced: ' in line and 'uwv_controller' in line.split('not announced: ')[1].split(';')[0], text
+        state = 'its process is waiting in a call that does not return, a deadlock?'
+        assert '; uwv_controller has not reached its loop ' in line and f's after its start ({state})' in line, text
+        stack = [ln for ln in lines[first + 1:] if ln.startswith('  uwv_controller: ') and 'File "' in ln]
+        assert stack and 'hang_init.py", line ' in stack[0] and stack[0].endswith(' in __init__'), text
+        assert not any(alive(p) for p in _pids(bag).values())
+    finally:
+        _stop(proc, bag)
+
+
 @ALONE
 def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
     """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s

@@ -14,7 +14,17 @@ import time
 
 import pytest
 
-from uwv_ros.heartbeat import ENV, PERIOD, Heartbeat, StallWatch, is_stopped, last_beat, process_state
+from uwv_ros.heartbeat import (
+    DUMP_SIGNAL,
+    ENV,
+    PERIOD,
+    Heartbeat,
+    StallWatch,
+    catches,
+    is_stopped,
+    last_beat,
+    process_state,
+)
 
 CHILD = textwrap.dedent("""
     import sys, threading, time
@@ -109,3 +119,38 @@ def test_no_file_or_no_beat_yet_is_no_beat(tmp_path):
     t = last_beat(hb.path)
     assert t is not None and 0.0 <= time.monotonic() - t < 1.0
     assert process_state(2 ** 22 + 12345) == 'its process is gone'
+
+
+def test_a_process_that_never_beat_is_unstarted_once_the_limit_has_passed(tmp_path):
+    """Before its first beat a process is not watched for a stall, only for its start: named
+    once the start limit has passed since the watch began, with its age since then; one that
+    has beaten once is started for good."""
+    t0 = time.monotonic()
+    hb = Heartbeat(tmp_path / 'b')
+    watch = StallWatch({'a': (os.getpid(), tmp_path / 'a'), 'b': (os.getpid(), hb.path)}, t0=t0)
+    assert watch.unstarted(t0 + 4.9, 5.0) == []
+    [(name, age)] = watch.unstarted(t0 + 5.5, 5.0)
+    assert name == 'a' and age == pytest.approx(5.5)
+    assert watch.unstarted(t0 + 5.5, 5.0, names=['b']) == []
+    what = watch.describe_unstarted(name, age)
+    assert what.startswith('a has not reached its loop 5.5 s after its start (its process is running')
+    assert watch.stalled(t0 + 5.5, 1.0, names=['a']) == []  # no beat: no stall
+
+
+def test_the_stack_is_asked_for_only_of_a_process_that_catches_the_signal(tmp_path):
+    """SIGUSR1's default action ends a process: a process still in its imports, with no handler
+    yet, must not be asked for its stack. ``catches`` reads the handler mask from /proc."""
+    code = 'import sys, time; print("up", flush=True); time.sleep(60)'
+    plain = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    first = 'from uwv_ros.heartbeat import enable_dumps; enable_dumps(); '
+    dumps = subprocess.Popen([sys.executable, '-c', first + code], stdout=subprocess.PIPE, text=True,
+                             env=dict(os.environ, **{ENV: str(tmp_path / 'hb')}))
+    try:
+        for p in (plain, dumps):
+            assert p.stdout.readline() == 'up\n'
+        assert not catches(plain.pid) and catches(dumps.pid, DUMP_SIGNAL)
+        assert not catches(2 ** 22 + 12345)  # gone
+    finally:
+        for p in (plain, dumps):
+            p.kill()
+            p.wait()
