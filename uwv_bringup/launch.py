@@ -180,6 +180,12 @@ def check_observer(name: str) -> None:
         raise UsageError(str(exc)) from None
 
 
+def _seed(option: str, text: str) -> int:
+    if not re.fullmatch(r'\d+', text):
+        raise UsageError(f'{option}: expected an integer >= 0, got {text!r}')
+    return int(text)
+
+
 def parse_args(argv: list[str]) -> Options:
     opts = Options()
     positional: list[str] = []
@@ -198,9 +204,7 @@ def parse_args(argv: list[str]) -> Options:
             if arg == '--duration':
                 opts.duration = _seconds(arg, value)
             elif arg == '--seed':
-                if not re.fullmatch(r'\d+', value):
-                    raise UsageError(f'--seed: expected an integer >= 0, got {value!r}')
-                opts.seed = int(value)
+                opts.seed = _seed(arg, value)
             elif arg == '--bag':
                 opts.bag = Path(value).absolute()
             elif arg == '--timeout':

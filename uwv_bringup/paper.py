@@ -12,7 +12,8 @@ once as the machine has cores, since lockstep bags are bit-identical in every mo
 cases run at once. This process imports everything once (the supervisor's warm-up, and the
 analysis that prints each case's metrics), then *forks* one supervisor per case: a case does
 not pay the interpreter's start and the imports again (about 1.4 s of CPU each). One progress
-line per case, in the order they finish; a failed case's messages are in
+line per case, in the order they finish; a failed case's line ends with its cause (its
+supervisor's last line), and all its messages are in
 DIR/<scenario>_<controller>.stderr. Ctrl-C (SIGINT or SIGTERM) stops every running case: each
 supervisor stops its nodes and closes its bag, and the script exits 130. ``--observer O`` runs
 every case with another disturbance observer than the paper's AGSTA-ESO (a plugin; checked
@@ -62,8 +63,15 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
                 if not re.fullmatch(r'[1-9][0-9]*', value):
                     raise UsageError(f"--jobs: expected an integer >= 1, got '{value}'")
                 jobs = int(value)
-            else:  # checked by each case's supervisor, as run_scenario.sh checks them
-                if arg == '--observer':  # a plugin that does not import: one line now, not 12 failed cases
+            else:  # checked here, with the supervisor's own checks: one line now, not 12 failed cases
+                if arg in ('--seed', '--duration'):
+                    from uwv_bringup import launch
+
+                    try:
+                        (launch._seed if arg == '--seed' else launch._seconds)(arg, value)
+                    except launch.UsageError as exc:
+                        raise UsageError(str(exc)) from None
+                if arg == '--observer':  # a plugin that does not import
                     from uwv_dynamics.errors import ConfigError
                     from uwv_observer.registry import observer_class
 
@@ -89,6 +97,9 @@ def _metrics_line(stdout: str) -> str:
     z = re.search(r'RMSE_z\s+(\S+)', stdout)
     psi = re.search(r'RMSE_psi\s+(\S+)', stdout)
     return f'RMSE_z {z.group(1) if z else "?"} m  RMSE_psi {psi.group(1) if psi else "?"} deg'
+
+
+CAUSE_WIDTH = 160  # characters of a failed case's cause on its progress line (the rest: its .stderr)
 
 
 class Case:
@@ -149,10 +160,22 @@ class Case:
         self.output += chunk
         return bool(chunk)
 
+    def cause(self, width: int = CAUSE_WIDTH) -> str:
+        """The case's last line (the supervisor puts the cause last), without its prefix."""
+        try:
+            lines = [ln.strip() for ln in Path(f'{self.bag}.stderr').read_text(errors='replace').splitlines()]
+        except OSError as exc:
+            return f'no {self.bag}.stderr ({exc.strerror})'
+        last = next((ln for ln in reversed(lines) if ln), 'nothing said')
+        for prefix in ('run_scenario: ', 'FAILED: '):
+            last = last.removeprefix(prefix)
+        last = last.removesuffix(f'; bag up to that point in {self.bag}')  # the line names the case
+        return last if len(last) <= width else last[:width - 3] + '...'
+
     def line(self, code: int) -> str:
         head = f'[{self.index:2d}/12] {self.scenario:<10s} {self.controller:<5s}'
         if code != 0:
-            return f'{head} FAILED (see {self.bag}.stderr)'
+            return f'{head} FAILED: {self.cause()} (see {self.bag}.stderr)'
         Path(f'{self.bag}.stderr').unlink(missing_ok=True)
         return f'{head} {time.monotonic() - self.t0:5.1f} s  {_metrics_line(self.output.decode(errors="replace"))}'
 

@@ -41,20 +41,45 @@ def test_twelve_short_cases_with_the_defaults(ros_env, tmp_path):
         assert pids == ['uwv_composed', 'uwv_recorder']  # composed by default (the recorder's bag writer last)
 
 
-def test_every_case_failing_is_counted_and_the_script_fails(ros_env, tmp_path):
+BROKEN_ESO = '''
+from linear_eso import LinearEso
+
+
+class BrokenEso(LinearEso):
+    """The example observer with a bug: its constructor fails in every case."""
+
+    NAME = 'broken_eso'
+
+    def __init__(self, *args, **kwargs):
+        raise RuntimeError('the sonar is not connected')
+'''
+
+
+def test_every_case_failing_is_counted_with_its_cause_and_the_script_fails(ros_env, tmp_path):
+    """An observer plugin that imports (checked before any case) but fails when built: every
+    case fails on its own, and each progress line ends with the case's cause, the node's
+    own error, so that the user need not open twelve files."""
+    (tmp_path / 'broken_eso.py').write_text(BROKEN_ESO)
+    env = dict(ros_env, PYTHONPATH=os.pathsep.join((str(tmp_path), str(ROOT / 'examples'))))
     t0 = time.monotonic()
-    res = _run(ros_env, '--out', str(tmp_path / 'paper'), '--seed', 'abc', '--jobs', '3', timeout=120)
-    assert res.returncode == 1
-    assert res.stdout.count('FAILED (see ') == 12
+    res = _run(env, '--out', str(tmp_path / 'paper'), '--observer', 'broken_eso:BrokenEso', '--duration', '1',
+               '--jobs', '3', timeout=180)
+    assert res.returncode == 1, res.stdout + res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith('[')]
+    assert len(lines) == 12, res.stdout
+    for ln in lines:
+        assert re.search(r'FAILED: .*RuntimeError: the sonar is not connected \(see .*\.stderr\)$', ln), ln
     assert '12 failed' in res.stdout
-    assert time.monotonic() - t0 < 60.0
+    assert time.monotonic() - t0 < 120.0
     err = (tmp_path / 'paper' / 'nominal_bs.stderr').read_text()
-    assert "--seed: expected an integer >= 0, got 'abc'" in err
+    assert 'the sonar is not connected' in err
 
 
 @pytest.mark.parametrize('args, text', [
     (['--jobs', '0'], "--jobs: expected an integer >= 1, got '0'"),
     (['--duration'], '--duration: expected a value'),
+    (['--seed', 'abc'], "--seed: expected an integer >= 0, got 'abc'"),
+    (['--duration', '0'], '--duration: expected'),
     (['--frobnicate'], 'unknown argument --frobnicate'),
     (['--observer', 'kalman'], "observer: unknown observer 'kalman'"),
     (['--out', '/proc/uwv/paper'], '--out /proc/uwv/paper: cannot create the folder'),
