@@ -972,7 +972,7 @@ class Supervisor(Processes):
                 if self.codes.get(self.proc_of(SIM)) == CODE_FAILSAFE:
                     # the cause last, as at a normal end: a node stalled in realtime can also be
                     # late to finish (its shared-memory port overflowed; seen once in CI)
-                    _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
+                    _say(self.failsafe_line(lines))
                 return 1
             time.sleep(0.05)
 
@@ -986,11 +986,24 @@ class Supervisor(Processes):
         # not self.alive(): its poll would take the exit of a node that just ended from the
         # supervise loop, which then never names it
         running = [n for n in self.procs if n not in self.codes]
+        self.stalls.track_pauses(now, STALL_NOTE, names=running)
         if late := self.stalls.stalled(now, self.stall_limit, names=running):
             return late[0][0], self.stalls.describe(*late[0])
         if late := self.stalls.unstarted(now, self.start_limit, names=running):
             return late[0][0], self.stalls.describe_unstarted(*late[0])
         return None
+
+    def pause_lines(self) -> list[str]:
+        """A line for every pause of a process's loop longer than STALL_NOTE that the run lived
+        through (in lockstep it waits for the paused node; in realtime the failsafe stops the
+        thrusters meanwhile), from the heartbeats."""
+        return [f"{name}'s loop did not run for {length:.1f} s, from {start:.1f} s after the start (its heartbeat)"
+                for name, start, length in self.stalls.pauses(time.monotonic())]
+
+    def failsafe_line(self, lines: dict[str, list[str]]) -> str:
+        """The failsafe's FAILED line, with the pauses that may explain it."""
+        pauses = [f'{name} {length:.1f} s' for name, _start, length in self.stalls.pauses(time.monotonic())]
+        return f'FAILED: {_error_line(SIM, lines[SIM])}' + (f'; loops that paused: {", ".join(pauses)}' * bool(pauses))
 
     def stall_notes(self, but: str) -> tuple[str, dict[str, list[str]]]:
         """'; <process> has not run its loop for ...' for every other live process whose loop
@@ -1068,6 +1081,9 @@ class Supervisor(Processes):
         from uwv_analysis.bagio import main as print_metrics
 
         print_metrics([str(self.bag)])
+        sys.stdout.flush()
+        for line in self.pause_lines():
+            _say(line)
         if problems:
             _say(f'FAILED: the bag {self.bag} does not hold what was published:')
             for p in problems:
@@ -1075,7 +1091,7 @@ class Supervisor(Processes):
             _say('FAILED: bag does not match the publishers: ' + '; '.join(problems))
             code = 1
         if self.codes.get(self.proc_of(SIM)) == CODE_FAILSAFE:
-            _say(f'FAILED: {_error_line(SIM, lines[SIM])}')
+            _say(self.failsafe_line(lines))
             code = 1
         return code
 

@@ -133,6 +133,30 @@ class StallWatch:
     def __init__(self, files: dict[str, tuple[int, Path]], t0: float | None = None) -> None:
         self.files = files
         self.t0 = time.monotonic() if t0 is None else t0
+        self.paused: list[tuple[str, float, float]] = []  # (name, start after t0, length) of ended pauses
+        self._open: dict[str, float] = {}  # name -> the last beat before a pause still going on
+
+    def track_pauses(self, now: float, threshold: float, names=None) -> None:
+        """Note every pause of a loop longer than ``threshold``, from its last beat before to
+        its first beat after (call it every beat period): what a run lived through, or what
+        explains a failsafe, for its end."""
+        for name in self.files if names is None else names:
+            t = last_beat(self.files[name][1])
+            if t is None:
+                continue
+            since = self._open.get(name)
+            if since is not None:
+                if t > since:  # it beats again
+                    self.paused.append((name, since - self.t0, t - since))
+                    del self._open[name]
+            elif now - t > threshold:
+                self._open[name] = t
+
+    def pauses(self, now: float) -> list[tuple[str, float, float]]:
+        """(name, start after t0, length) of every pause noted, those still going on to ``now``,
+        in the order they began."""
+        going = [(n, since - self.t0, now - since) for n, since in self._open.items()]
+        return sorted(self.paused + going, key=lambda x: x[1])
 
     def ages(self, now: float, names=None) -> dict[str, float]:
         out = {}

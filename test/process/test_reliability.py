@@ -297,6 +297,12 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     # the 1.5 s stop less the 0.25 s timeout, plus the time the controller takes to catch up
     # after SIGCONT (load-dependent)
     assert 1.0 < stopped_for < 8.0
+    # the cause, from the heartbeats: the controller's loop paused for the 1.5 s stop (beats
+    # every 0.1 s, checked every 0.1 s: the pause is seen to within 0.2 s, plus the load's slack)
+    assert '; loops that paused: uwv_controller ' in last, last
+    head = "run_scenario: uwv_controller's loop did not run for "
+    [pause] = [ln for ln in run.stderr.splitlines() if ln.startswith(head)]
+    assert 1.3 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.5, pause
     b = read_bag(run.bag)
     f = b.series['f_thrust']
     zero = np.all(f == 0.0, axis=1)

@@ -154,3 +154,30 @@ def test_the_stack_is_asked_for_only_of_a_process_that_catches_the_signal(tmp_pa
         for p in (plain, dumps):
             p.kill()
             p.wait()
+
+
+def test_a_pause_of_a_loop_is_noted_from_its_last_beat_before_to_its_first_after(child):
+    """A loop stopped for 1.5 s and resumed: one pause of about 1.5 s (to within two beat
+    periods: one between beats, one between looks), none before the stop or after it; a pause
+    still going on is given up to now."""
+    p, path = child('loop')
+    time.sleep(3 * PERIOD)
+    watch = StallWatch({'node': (p.pid, path)})
+
+    def look_for(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            watch.track_pauses(time.monotonic(), 0.5)
+            time.sleep(PERIOD)
+
+    look_for(0.5)
+    assert watch.pauses(time.monotonic()) == []
+    os.kill(p.pid, signal.SIGSTOP)
+    t_stop = time.monotonic() - watch.t0
+    look_for(1.5)
+    [(name, start, length)] = watch.pauses(time.monotonic())  # still going on
+    assert name == 'node' and length >= 1.4
+    os.kill(p.pid, signal.SIGCONT)
+    look_for(1.0)
+    [(name, start, length)] = watch.pauses(time.monotonic())
+    assert start == pytest.approx(t_stop, abs=2 * PERIOD) and length == pytest.approx(1.5, abs=3 * PERIOD)
