@@ -281,8 +281,10 @@ def _write(out: Path | None, text: str) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog='uwv-sensitivity', description=__doc__.split('\n\n')[0])
-    p.add_argument('--seed', type=int, default=1)
-    p.add_argument('--out', type=Path, default=None)
+    p.add_argument('--seed', type=int, default=1, help='the noise seed of every run (default 1)')
+    p.add_argument('--out', type=Path, default=None,
+                   help='also write the table (FILE.md) or, with --search, the best plant as a params file '
+                        '(FILE.yaml)')
     p.add_argument('--search', choices=('cells', 'misfit'), default=None,
                    help='a joint coordinate search instead of the one-at-a-time table')
     p.add_argument('--workers', type=int, default=None, help='Dask worker processes (default: the cores)')

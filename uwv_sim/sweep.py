@@ -513,11 +513,13 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog='uwv-sweep', description=__doc__.split('\n\n')[0])
-    p.add_argument('spec', type=Path)
-    p.add_argument('--out', type=Path, required=True)
+    p.add_argument('spec', type=Path, help='the sweep spec (YAML: scenarios, controllers, observers, seeds, draws, '
+                   'vary); see params/sweeps/')
+    p.add_argument('--out', type=Path, required=True,
+                   help='results folder: results.jsonl, results.parquet, summary.md, figures/ (rerun: resumes)')
     p.add_argument('--workers', type=int, default=None, help='local worker processes (default: the cores)')
     p.add_argument('--scheduler', default=None, help='an existing Dask scheduler, tcp://HOST:PORT')
-    p.add_argument('--no-progress', action='store_true')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar (tqdm) on stderr')
     args = p.parse_args(argv)
     try:
         try:

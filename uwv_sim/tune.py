@@ -126,10 +126,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .batch import output_problem, parse_seeds
 
     p = argparse.ArgumentParser(prog='uwv-tune', description=__doc__.split('\n\n')[0])
-    p.add_argument('--law', choices=tuple(GRIDS), required=True)
-    p.add_argument('--dof', choices=tuple(DOF), default='psi')
-    p.add_argument('--seeds', default='1-3')
-    p.add_argument('--params-dir', type=Path, default=PARAMS_DIR)
+    p.add_argument('--law', choices=tuple(GRIDS), required=True, help='the law whose gains are tuned (its adaptive '
+                   'partner takes the same)')
+    p.add_argument('--dof', choices=tuple(DOF), default='psi', help='the degree of freedom (default psi)')
+    p.add_argument('--seeds', default='1-3', help='noise seeds A-B or a list 1,4,7; the objective is their median '
+                   '(default 1-3)')
+    p.add_argument('--params-dir', type=Path, default=PARAMS_DIR, help='folder with vehicle.yaml, gains.yaml, ... '
+                   '(default: params/)')
     p.add_argument('--json', type=Path, default=None, help='write every grid point here')
     p.add_argument('--workers', type=int, default=None,
                    help='Dask worker processes (default: the cores for 24 runs or more, else 1, this process)')
