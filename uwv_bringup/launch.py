@@ -764,6 +764,13 @@ class Processes:
                 return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
         return []
 
+    def pause_lines(self) -> list[str]:
+        """A line for every pause of a process's loop longer than STALL_NOTE that the run lived
+        through (noted by ``self.stalls.track_pauses``; in lockstep the run waits for the paused
+        node, in realtime the failsafe stops the thrusters meanwhile), from the heartbeats."""
+        return [f"{name}'s loop did not run for {length:.1f} s, from {start:.1f} s after the start (its heartbeat)"
+                for name, start, length in self.stalls.pauses(time.monotonic())]
+
     @staticmethod
     def print_stacks(stacks: dict[str, list[str]]) -> None:
         for name, lines in stacks.items():
@@ -992,13 +999,6 @@ class Supervisor(Processes):
         if late := self.stalls.unstarted(now, self.start_limit, names=running):
             return late[0][0], self.stalls.describe_unstarted(*late[0])
         return None
-
-    def pause_lines(self) -> list[str]:
-        """A line for every pause of a process's loop longer than STALL_NOTE that the run lived
-        through (in lockstep it waits for the paused node; in realtime the failsafe stops the
-        thrusters meanwhile), from the heartbeats."""
-        return [f"{name}'s loop did not run for {length:.1f} s, from {start:.1f} s after the start (its heartbeat)"
-                for name, start, length in self.stalls.pauses(time.monotonic())]
 
     def failsafe_line(self, lines: dict[str, list[str]]) -> str:
         """The failsafe's FAILED line, with the pauses that may explain it."""

@@ -70,6 +70,7 @@ from .launch import (
     PARAMS,
     RECORDER,
     SILENCE_NOTE,
+    STALL_NOTE,
     STOP_GRACE,
     STOP_SIGNALS,
     Processes,
@@ -501,6 +502,9 @@ class VehicleSupervisor(Processes):
                     return 1
                 for name in self.poll():
                     return self.node_failed(name, self.codes[name])
+                # every pause of a loop of STALL_NOTE or more, from the heartbeats: a line each at the end
+                running_procs = [n for n in self.procs if n not in self.codes]
+                self.stalls.track_pauses(time.monotonic(), STALL_NOTE, names=running_procs)
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
                 while (now := time.monotonic()) < end:
                     executor.spin_once(timeout_sec=end - now)
@@ -590,6 +594,8 @@ class VehicleSupervisor(Processes):
     def finished(self) -> int:
         self.write_codes()
         if self.watch is not None and (line := self.watch.summary(time.monotonic())):
+            _say(line)
+        for line in self.pause_lines():
             _say(line)
         problems = vehicle_bag_problems(self.bag, self.node_logs())
         written = bag_counts(self.bag) or {}

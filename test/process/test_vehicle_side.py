@@ -738,6 +738,9 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert 'commands stopped: the newest /uwv/disturbance_estimate is' in log, log
         assert 'commands resumed at t = ' in log, log
         assert 'silences in the loop: ' in text, text
+        # and at the end, from the heartbeats, the observer's pause (1.5 s, to within two beats)
+        [pause] = [ln for ln in lines if ln.startswith("uwv_observer's loop did not run for ")]
+        assert 1.3 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.5, pause
         assert code == 0, text
         with AnyReader([bag]) as reader:
             cmd = np.array(sorted(t for c, t, _raw in reader.messages() if c.topic == '/uwv/wrench_cmd')) * 1e-9
