@@ -14,7 +14,12 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ['client', 'map_ordered', 'default_workers']
+__all__ = ['client', 'map_ordered', 'default_workers', 'call_in_child', 'ChildFailed']
+
+
+class ChildFailed(Exception):
+    """:func:`call_in_child` got no result: the call ran out of time (it was killed), or its
+    process died (a crash in compiled code, the OOM killer). The message says which."""
 
 
 def default_workers(runs: int) -> int:
@@ -70,3 +75,68 @@ def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1
             if progress:
                 progress(results[index[fut.key]])
     return results
+
+
+def call_in_child(fn: Callable[..., Any], args: tuple, timeout: float) -> Any:
+    """``fn(*args)`` in a forked child of this process, killed (SIGKILL) if it has not returned
+    within ``timeout`` wall seconds: a case that never ends (a plugin's loop that never exits)
+    or that crashes its process costs that case only, not the Dask worker that runs it. The
+    result comes back pickled through a pipe; an exception in ``fn`` is raised here. The child
+    has a copy of this process (the loaded kernels included: a fork costs a few ms against a
+    case's 0.5-1 s) and leaves by ``os._exit``, without this process's clean-up."""
+    import pickle
+    import select
+    import signal
+    import time
+
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: compute, send, leave
+        code = 0
+        try:
+            os.close(read_end)
+            try:
+                payload = pickle.dumps((True, fn(*args)))
+            except BaseException as exc:  # noqa: BLE001 - raised again in the parent
+                try:
+                    payload = pickle.dumps((False, exc))
+                except Exception:  # noqa: BLE001 - an exception that does not pickle: its words
+                    payload = pickle.dumps((False, RuntimeError(f'{type(exc).__name__}: {exc}')))
+            view = memoryview(payload)
+            while view:
+                view = view[os.write(write_end, view):]
+        except BaseException:  # noqa: BLE001 - the parent sees the end of its pipe without a result
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(write_end)
+    chunks: list[bytes] = []
+    deadline = time.monotonic() + timeout
+    timed_out = False
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                timed_out = True
+                break
+            if not select.select([read_end], [], [], left)[0]:
+                continue
+            chunk = os.read(read_end, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(read_end)
+        if timed_out:
+            os.kill(pid, signal.SIGKILL)
+        _pid, status = os.waitpid(pid, 0)
+    if timed_out:
+        raise ChildFailed(f'timeout: no result after {timeout:g} s (its process was killed)')
+    if not chunks:
+        code = os.waitstatus_to_exitcode(status)
+        why = f'killed by signal {-code}' if code < 0 else f'exit code {code}'
+        raise ChildFailed(f'its process died ({why}) before it returned')
+    ok, value = pickle.loads(b''.join(chunks))
+    if not ok:
+        raise value
+    return value

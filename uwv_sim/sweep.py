@@ -15,6 +15,8 @@ The spec (YAML)::
     seeds: [1, 2, 3]                              # or {from: 1, to: 100}
     duration: 60.0                                # optional override [s]
     draws: 50                                     # parameter draws per seed (default 1)
+    case_timeout: 120                             # optional [s]: each case in a child process, killed at
+                                                  # this limit (a row "timeout: ..."); default none
     vary:                                         # any params key, dotted; list items as key[i]
       plant.net_buoyancy_scale: {uniform: [0.5, 2.5]}
       plant.damping_linear_scale[5]: {normal: [1.0, 0.2]}
@@ -93,6 +95,7 @@ class SweepSpec:
     vary: tuple[Vary, ...]
     raw: Mapping[str, Any]
     observers: tuple[str, ...] = (DEFAULT_OBSERVER,)
+    case_timeout: float | None = None  # [s] wall clock per case (each in a child process), or none
 
 
 def _names(d: Mapping, key: str) -> tuple[str, ...]:
@@ -111,7 +114,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
 
     if not isinstance(doc, Mapping):
         raise ConfigError(f'spec: expected a mapping, got {type(doc).__name__}')
-    known = {'scenarios', 'controllers', 'observers', 'seeds', 'duration', 'draws', 'vary'}
+    known = {'scenarios', 'controllers', 'observers', 'seeds', 'duration', 'draws', 'vary', 'case_timeout'}
     for k in doc:
         if k not in known:
             raise ConfigError(f'{k}: unknown key; expected {", ".join(sorted(known))}')
@@ -143,6 +146,11 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
         if isinstance(duration, str):  # a YAML string is not a number, even if it reads as one
             raise ConfigError(f'duration: expected a number of seconds > 0, got {duration!r}')
         as_seconds(duration, 'duration')
+    case_timeout = doc.get('case_timeout')
+    if case_timeout is not None:
+        if isinstance(case_timeout, (str, bool)):
+            raise ConfigError(f'case_timeout: expected a number of seconds > 0, got {case_timeout!r}')
+        case_timeout = as_seconds(case_timeout, 'case_timeout')
     draws = doc.get('draws', 1)
     if not (isinstance(draws, int) and draws >= 1):
         raise ConfigError(f'draws: expected an integer >= 1, got {draws!r}')
@@ -172,7 +180,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
         vary.append(Vary(str(key), tuple(m.group(1).split('.')), None if m.group(2) is None else int(m.group(2)),
                          kind, args))
     spec = SweepSpec(scenarios, controllers, seeds, None if duration is None else float(duration), draws,
-                     tuple(vary), dict(doc), observers)
+                     tuple(vary), dict(doc), observers, None if case_timeout is None else float(case_timeout))
     # every varied key must exist for every scenario (a typo is an error now, not 1000 failed
     # cases): the structure first, then a case loaded with each key at the middle of its range
     from uwv_sim.scenarios import load_case
@@ -283,10 +291,37 @@ def cases(spec: SweepSpec) -> list[dict]:
     return out
 
 
-def run_one(case: Mapping[str, Any], spec_doc: Mapping[str, Any]) -> dict:
-    """One case in this process (a Dask task): its row. A failure is a row with its message."""
+def _metrics_of(loaded) -> dict:
     from uwv_sim.runner import run_case
+
+    m = run_case(loaded).metrics()
+    return {k: float(m.get(k, math.nan)) for k in METRICS}
+
+
+_WARM: list[bool] = []  # this worker process has loaded every kernel (before its first fork)
+
+
+def _in_child(loaded, timeout: float) -> dict:
+    """_metrics_of in a forked child (parallel.call_in_child). The kernels are loaded in this
+    process first, once, so that no child loads them again for itself (measured: every child
+    loading them took a 48-case sweep from 15-17 s to 27-31 s)."""
+    from .parallel import call_in_child
+
+    if not _WARM:
+        from .warmup import warm_up
+
+        warm_up()
+        _WARM.append(True)
+    return call_in_child(_metrics_of, (loaded,), timeout)
+
+
+def run_one(case: Mapping[str, Any], spec_doc: Mapping[str, Any]) -> dict:
+    """One case in this process (a Dask task): its row. A failure is a row with its message.
+    With the spec's ``case_timeout`` the case runs in a forked child killed at that limit (a
+    row ``timeout: ...``), so that a case that never ends cannot hold a worker for ever."""
     from uwv_sim.scenarios import load_case
+
+    from .parallel import ChildFailed
 
     spec = load_spec(spec_doc, check_cases=False)
     t0 = time.perf_counter()
@@ -295,15 +330,17 @@ def run_one(case: Mapping[str, Any], spec_doc: Mapping[str, Any]) -> dict:
            **{k: v for k, v in case['values'].items()}}
     try:
         ov = overrides_for(spec, case['scenario'], case['values'])
-        c = load_case(case['scenario'], case['controller'], duration=spec.duration, seed=case['seed'],
-                      overrides=ov or None, observer=case['observer'])
-        m = run_case(c).metrics()
-        row.update({k: float(m.get(k, math.nan)) for k in METRICS})
+        loaded = load_case(case['scenario'], case['controller'], duration=spec.duration, seed=case['seed'],
+                           overrides=ov or None, observer=case['observer'])
+        if spec.case_timeout is None:
+            row.update(_metrics_of(loaded))
+        else:
+            row.update(_in_child(loaded, spec.case_timeout))
         bad = [k for k in ('rmse_z_m', 'rmse_psi_deg') if not math.isfinite(row[k])]
         row['status'] = 'ok' if not bad else f'non-finite {bad[0]}'
-    except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
+    except (Exception, ChildFailed) as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
         row.update({k: math.nan for k in METRICS})
-        row['status'] = str(exc) if isinstance(exc, UWVError) else f'{type(exc).__name__}: {exc}'
+        row['status'] = str(exc) if isinstance(exc, (UWVError, ChildFailed)) else f'{type(exc).__name__}: {exc}'
     row['wall_s'] = time.perf_counter() - t0
     return row
 

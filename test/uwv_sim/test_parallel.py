@@ -1,10 +1,14 @@
 """uwv_sim.parallel: the runs of a command spread over Dask worker processes."""
 
+import os
+import signal
 import time
 
+import numpy as np
 import pytest
 
-from uwv_sim.parallel import default_workers, map_ordered
+from uwv_dynamics.errors import ConfigError
+from uwv_sim.parallel import ChildFailed, call_in_child, default_workers, map_ordered
 
 
 def _nap(seconds: float, tag: str) -> str:
@@ -36,3 +40,32 @@ def test_an_error_in_a_task_is_raised_to_the_caller():
 def test_a_handful_of_runs_stays_in_this_process():
     assert default_workers(12) == 1
     assert default_workers(120) >= 1
+
+
+def _spin_for_ever() -> None:
+    while True:
+        pass
+
+
+def _killed() -> None:  # as by the OOM killer
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _fail() -> None:
+    raise ConfigError('controller.kp: expected a number >= 0, got -1')
+
+
+def test_a_call_in_a_child_returns_its_result_or_raises_its_error_here():
+    a = np.arange(1e5)
+    assert np.array_equal(call_in_child(np.cumsum, (a,), 10.0), np.cumsum(a))  # a large result, whole
+    with pytest.raises(ConfigError, match='controller.kp: expected a number >= 0'):
+        call_in_child(_fail, (), 10.0)
+
+
+def test_a_call_in_a_child_that_never_returns_is_killed_at_its_limit():
+    t0 = time.monotonic()
+    with pytest.raises(ChildFailed, match=r'^timeout: no result after 0.5 s \(its process was killed\)$'):
+        call_in_child(_spin_for_ever, (), 0.5)
+    assert time.monotonic() - t0 < 3.0
+    with pytest.raises(ChildFailed, match=r'^its process died \(killed by signal 9\) before it returned$'):
+        call_in_child(_killed, (), 10.0)  # the death of the child, not of this process

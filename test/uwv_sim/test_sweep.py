@@ -119,6 +119,8 @@ def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
     ({'vary': {'plant.damping_linaer_scale[5]': {'normal': [1.0, 0.1]}}}, r'^vary\.plant\.damping_linaer_scale'),
     ({'vary': {'thrusters.time_constant': {'values': []}}}, r'^vary\.thrusters\.time_constant\.values'),
     ({'durration': 3.0}, r'^durration: unknown key'),
+    ({'case_timeout': 0}, r'^case_timeout: expected a number of seconds > 0'),
+    ({'case_timeout': '60'}, r'^case_timeout: expected a number of seconds > 0'),
     ({'vary': {'plant.net_bouyancy_scale': {'uniform': [0.5, 1.5]}}}, r'^vary: plant\.net_bouyancy_scale'),
 ])
 def test_a_bad_spec_names_the_key_before_anything_runs(tmp_path, bad, match):
@@ -254,3 +256,48 @@ def test_a_full_disk_is_one_line_naming_what_is_kept(tmp_path, capsys):
         assert err[-1].endswith(f'{disk / "sw" / "results.jsonl"}, and the same command goes on from them')
     finally:
         subprocess.run(['umount', '-l', str(disk)], capture_output=True)
+
+
+DEEP_HANG = '''
+from my_pid import PidController
+
+
+class DeepHang(PidController):
+    """The example PID with a bug: its step never returns once the vehicle is deeper than 0.25 m."""
+
+    def step(self, eta, *args):
+        while eta[2] > 0.25:
+            pass
+        return super().step(eta, *args)
+'''
+
+
+def test_a_case_that_never_ends_is_a_timeout_row_and_the_sweep_finishes(tmp_path, monkeypatch):
+    """A plugin law that hangs in one draw (the vehicle starting at 0.5 m): without a limit the
+    sweep waits for that case for ever. With ``case_timeout`` each case runs in a child of its
+    worker, killed at the limit: the case is a row ``timeout: ...``, the other draw is whole and
+    equals its run in this process to the bit, and the sweep ends."""
+    import shutil
+
+    from uwv_sim import load_case, run_case
+
+    plugins = tmp_path / 'plugins'
+    plugins.mkdir()
+    shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
+    (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    monkeypatch.setenv('PYTHONPATH', str(plugins) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    monkeypatch.syspath_prepend(str(plugins))
+    spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
+            'draws': 2, 'case_timeout': 3, 'vary': {'scenario.initial_eta[2]': {'values': [0.0, 0.5]}}}
+    t0 = time.monotonic()
+    rows = run_sweep(spec, tmp_path / 's', workers=2, progress=False)
+    assert time.monotonic() - t0 < 40.0
+    by_draw = {r['scenario.initial_eta[2]']: r for r in rows}
+    assert by_draw[0.5]['status'] == 'timeout: no result after 3 s (its process was killed)'
+    assert np.isnan(by_draw[0.5]['rmse_z_m']) and by_draw[0.5]['wall_s'] >= 3.0
+    ok = by_draw[0.0]
+    assert ok['status'] == 'ok', ok
+    ref = run_case(load_case('nominal', 'deep_hang:DeepHang', duration=2.0, seed=1,
+                             overrides={'scenario': {'initial_eta': [0.0] * 6}})).metrics()
+    for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'rmse_z_true_m'):
+        assert ok[k] == ref[k], k
