@@ -44,6 +44,7 @@ from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER  # light: no numba, no numpy
 from uwv_ros import heartbeat  # stdlib only
 from uwv_ros.dds import write_profile  # light: no rclpy
+from uwv_ros.heartbeat import die_with_parent  # noqa: F401 - used here and by paper.py
 
 from . import diskspace
 
@@ -555,36 +556,6 @@ def recorder_nice(composed: bool, default: int | None = None) -> int:
     if not re.fullmatch(r'\d+', given) or int(given) > 19:
         raise UsageError(f'UWV_RECORDER_NICE: expected an integer in [0, 19], got {given!r}')
     return int(given)
-
-
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
-
-
-def _libc_prctl():
-    """libc's prctl, or None off Linux (looked up before a fork, not in the child)."""
-    if not sys.platform.startswith('linux'):
-        return None
-    import ctypes
-
-    try:
-        return ctypes.CDLL(None, use_errno=True).prctl
-    except (OSError, AttributeError):
-        return None
-
-
-_PRCTL = _libc_prctl()
-
-
-def die_with_parent(parent: int, sig: int = signal.SIGTERM) -> None:
-    """In a child just forked from ``parent``: have the kernel send ``sig`` to it when the
-    parent dies. A supervisor killed by SIGKILL or the OOM killer gets no chance to stop its
-    nodes, which would go on running (measured: all seven, in a realtime run) with nobody to
-    check their bag; with this they stop as on Ctrl-C, and the recorder closes the bag. The
-    setting survives the exec of ``nice`` and python. Async-signal-safe: no import, no lock."""
-    if _PRCTL is not None:
-        _PRCTL(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
-    if os.getppid() != parent:  # the parent died before the prctl took effect
-        os.kill(os.getpid(), sig)
 
 
 def child_of_this_process():

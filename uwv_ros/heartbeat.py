@@ -186,3 +186,33 @@ class StallWatch:
     def describe_unstarted(self, name: str, age: float) -> str:
         pid = self.files[name][0]
         return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid)})'
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _libc_prctl():
+    """libc's prctl, or None off Linux (looked up before a fork, not in the child)."""
+    if not sys.platform.startswith('linux'):
+        return None
+    import ctypes
+
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _libc_prctl()
+
+
+def die_with_parent(parent: int, sig: int = signal.SIGTERM) -> None:
+    """In a child just forked from ``parent``: have the kernel send ``sig`` to it when the
+    parent dies. A supervisor killed by SIGKILL or the OOM killer gets no chance to stop its
+    nodes, which would go on running (measured: all seven, in a realtime run) with nobody to
+    check their bag; with this they stop as on Ctrl-C, and the recorder closes the bag. The
+    setting survives the exec of ``nice`` and python. Async-signal-safe: no import, no lock."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the prctl took effect
+        os.kill(os.getpid(), sig)

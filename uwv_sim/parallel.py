@@ -89,11 +89,18 @@ def call_in_child(fn: Callable[..., Any], args: tuple, timeout: float) -> Any:
     import signal
     import time
 
+    from uwv_ros.heartbeat import die_with_parent  # stdlib only; libc's prctl looked up before the fork
+
     read_end, write_end = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: compute, send, leave
         code = 0
         try:
+            # killed with its worker (a sweep stopped, a worker lost): a case that never ends
+            # would otherwise spin on as an orphan (measured: at 100 % of a core after the sweep
+            # was gone). The kernel ties this to the forking thread, which waits here for the child.
+            die_with_parent(parent, signal.SIGKILL)
             os.close(read_end)
             try:
                 payload = pickle.dumps((True, fn(*args)))

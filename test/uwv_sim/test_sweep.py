@@ -301,3 +301,62 @@ def test_a_case_that_never_ends_is_a_timeout_row_and_the_sweep_finishes(tmp_path
                              overrides={'scenario': {'initial_eta': [0.0] * 6}})).metrics()
     for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'rmse_z_true_m'):
         assert ok[k] == ref[k], k
+
+
+def _family(pid: int) -> dict[int, int]:
+    """Every descendant of ``pid`` -> its depth below it (1: a child), from /proc."""
+    out: dict[int, int] = {}
+    todo = [(pid, 0)]
+    while todo:
+        parent, depth = todo.pop()
+        for task in Path(f'/proc/{parent}/task').glob('*'):
+            try:
+                kids = [int(k) for k in (task / 'children').read_text().split()]
+            except OSError:
+                continue
+            for k in kids:
+                if k not in out:
+                    out[k] = depth + 1
+                    todo.append((k, depth + 1))
+    return out
+
+
+def test_a_case_that_never_ends_dies_with_its_sweep(tmp_path):
+    """The sweep stopped (SIGTERM) while a case hangs in its child (the sweep -> its worker ->
+    the case's child): the child goes with its worker (the kernel's parent-death signal),
+    instead of spinning on at 100 % of a core as an orphan, as it did."""
+    import shutil
+
+    plugins = tmp_path / 'plugins'
+    plugins.mkdir()
+    shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
+    (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
+            'case_timeout': 300, 'vary': {'scenario.initial_eta[2]': {'values': [0.5]}}}
+    (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(spec))
+    env = dict(os.environ, PYTHONPATH=str(plugins) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    proc = subprocess.Popen([sys.executable, '-m', 'uwv_sim.sweep', str(tmp_path / 'spec.yaml'), '--out',
+                             str(tmp_path / 's'), '--workers', '1', '--no-progress'], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    family: dict[int, int] = {}
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and proc.poll() is None and max(family.values(), default=0) < 2:
+            time.sleep(0.2)
+            family = _family(proc.pid)
+        cases = [p for p, depth in family.items() if depth >= 2]
+        assert cases, f'no case child appeared: {family}'
+        time.sleep(1.0)  # well inside the case's dead loop
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+        end = time.monotonic() + 10
+        while time.monotonic() < end and any(Path(f'/proc/{p}').exists() for p in family):
+            time.sleep(0.2)
+        left = [p for p in family if Path(f'/proc/{p}').exists()]
+        assert not left, f'left running: {left} of {family}'
+    finally:
+        for p in [proc.pid, *family]:
+            try:
+                os.kill(p, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
