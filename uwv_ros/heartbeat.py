@@ -13,6 +13,9 @@ The file is 8 bytes, a little-endian double, rewritten in place (one ``pwrite``,
 ``CLOCK_MONOTONIC`` is one clock for every process of the host, and a change of the wall
 clock does not move it. Stdlib only: the supervisor and the composed recorder's bag writer
 use it without rclpy.
+
+Also here, for the same users and the sweeps' case children (uwv_sim.parallel): the
+parent-death signal of a forked child (:func:`die_with_parent`).
 """
 
 from __future__ import annotations
