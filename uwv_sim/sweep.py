@@ -429,6 +429,14 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
     return rows
 
 
+def _journal_lines(path: Path) -> int:
+    """How many whole rows the journal holds (0 if there is none)."""
+    try:
+        return sum(1 for line in path.read_text().splitlines() if line.strip().endswith('}'))
+    except OSError:
+        return 0
+
+
 def _last_byte(path: Path) -> bytes:
     with open(path, 'rb') as fh:
         fh.seek(-1, os.SEEK_END)
@@ -572,6 +580,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UWVError as exc:
         print(f'uwv-sweep: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: the cluster is closed by now; what is kept, and how to go on
+        kept = _journal_lines(args.out / 'results.jsonl')
+        print(f'uwv-sweep: interrupted; {kept} finished cases are kept in {args.out / "results.jsonl"}, '
+              'and the same command goes on from them', file=sys.stderr)
+        return 130
     except OSError as exc:  # a full disk, most often: what is kept, and how to go on
         where = exc.filename or args.out
         print(f'uwv-sweep: cannot write {where} ({exc.strerror}); the cases finished so far are in '

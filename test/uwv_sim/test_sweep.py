@@ -360,3 +360,53 @@ def test_a_case_that_never_ends_dies_with_its_sweep(tmp_path):
                 os.kill(p, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+
+
+def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
+    """No case_timeout, one draw of two hangs: Ctrl-C (SIGINT) ends the sweep within seconds
+    (Dask's nanny kills the busy worker), exit 130 with one line saying what is kept, no
+    traceback, nothing left running; the draw that finished is in the journal, whole."""
+    import shutil
+
+    plugins = tmp_path / 'plugins'
+    plugins.mkdir()
+    shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
+    (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
+            'draws': 2, 'vary': {'scenario.initial_eta[2]': {'values': [0.0, 0.5]}}}
+    (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(spec))
+    env = dict(os.environ, PYTHONPATH=str(plugins) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    out = tmp_path / 's'
+    proc = subprocess.Popen([sys.executable, '-m', 'uwv_sim.sweep', str(tmp_path / 'spec.yaml'), '--out', str(out),
+                             '--workers', '2', '--no-progress'], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    family: dict[int, int] = {}
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and proc.poll() is None:
+            journal = out / 'results.jsonl'
+            if journal.exists() and journal.read_text().count('\n') >= 1:
+                break  # the draw that ends has ended; the other hangs
+            time.sleep(0.2)
+        family = _family(proc.pid)
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+        assert time.monotonic() - t0 < 20.0
+        assert proc.returncode == 130, err
+        assert 'Traceback' not in err, err
+        kept = f'uwv-sweep: interrupted; 1 finished cases are kept in {out}/results.jsonl'
+        assert err.strip().splitlines()[-1] == kept + ', and the same command goes on from them', err
+        [row] = [json.loads(line) for line in (out / 'results.jsonl').read_text().splitlines()]
+        assert row['scenario.initial_eta[2]'] == 0.0 and row['status'] == 'ok'
+        end = time.monotonic() + 10
+        while time.monotonic() < end and any(Path(f'/proc/{p}').exists() for p in family):
+            time.sleep(0.2)
+        assert not [p for p in family if Path(f'/proc/{p}').exists()]
+    finally:
+        for p in [proc.pid, *family]:
+            try:
+                os.kill(p, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
