@@ -582,7 +582,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:  # Ctrl-C: the cluster is closed by now; what is kept, and how to go on
         kept = _journal_lines(args.out / 'results.jsonl')
-        print(f'uwv-sweep: interrupted; {kept} finished cases are kept in {args.out / "results.jsonl"}, '
+        cases_are = '1 finished case is' if kept == 1 else f'{kept} finished cases are'
+        print(f'uwv-sweep: interrupted; {cases_are} kept in {args.out / "results.jsonl"}, '
               'and the same command goes on from them', file=sys.stderr)
         return 130
     except OSError as exc:  # a full disk, most often: what is kept, and how to go on

@@ -396,7 +396,7 @@ def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
         assert time.monotonic() - t0 < 20.0
         assert proc.returncode == 130, err
         assert 'Traceback' not in err, err
-        kept = f'uwv-sweep: interrupted; 1 finished cases are kept in {out}/results.jsonl'
+        kept = f'uwv-sweep: interrupted; 1 finished case is kept in {out}/results.jsonl'
         assert err.strip().splitlines()[-1] == kept + ', and the same command goes on from them', err
         [row] = [json.loads(line) for line in (out / 'results.jsonl').read_text().splitlines()]
         assert row['scenario.initial_eta[2]'] == 0.0 and row['status'] == 'ok'
