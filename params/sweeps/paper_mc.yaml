@@ -6,6 +6,8 @@ controllers: [bs, abs, nlpd, anlpd]
 seeds: [1]
 duration: 60.0
 draws: 100
+# case_timeout: 600   # [s] each case in a child process killed at this limit: worth setting with a
+#                     # plugin law or observer that could hang (a case here takes under 1 s)
 vary:
   realism.net_buoyancy_offset: {uniform: [-2.0, 2.0]}          # [N]
   realism.thrust_gain[0]: {uniform: [0.8, 1.1]}
