@@ -338,7 +338,7 @@ def run_one(case: Mapping[str, Any], spec_doc: Mapping[str, Any]) -> dict:
             row.update(_in_child(loaded, spec.case_timeout))
         bad = [k for k in ('rmse_z_m', 'rmse_psi_deg') if not math.isfinite(row[k])]
         row['status'] = 'ok' if not bad else f'non-finite {bad[0]}'
-    except (Exception, ChildFailed) as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
+    except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
         row.update({k: math.nan for k in METRICS})
         row['status'] = str(exc) if isinstance(exc, (UWVError, ChildFailed)) else f'{type(exc).__name__}: {exc}'
     row['wall_s'] = time.perf_counter() - t0
