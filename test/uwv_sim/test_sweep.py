@@ -272,19 +272,25 @@ class DeepHang(PidController):
 '''
 
 
-def test_a_case_that_never_ends_is_a_timeout_row_and_the_sweep_finishes(tmp_path, monkeypatch):
-    """A plugin law that hangs in one draw (the vehicle starting at 0.5 m): without a limit the
-    sweep waits for that case for ever. With ``case_timeout`` each case runs in a child of its
-    worker, killed at the limit: the case is a row ``timeout: ...``, the other draw is whole and
-    equals its run in this process to the bit, and the sweep ends."""
+def _deep_hang_plugin(tmp_path: Path) -> Path:
+    """A folder for PYTHONPATH with the example PID (as my_pid) and DEEP_HANG (deep_hang)."""
     import shutil
-
-    from uwv_sim import load_case, run_case
 
     plugins = tmp_path / 'plugins'
     plugins.mkdir()
     shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
     (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    return plugins
+
+
+def test_a_case_that_never_ends_is_a_timeout_row_and_the_sweep_finishes(tmp_path, monkeypatch):
+    """A plugin law that hangs in one draw (the vehicle starting at 0.5 m): without a limit the
+    sweep waits for that case for ever. With ``case_timeout`` each case runs in a child of its
+    worker, killed at the limit: the case is a row ``timeout: ...``, the other draw is whole and
+    equals its run in this process to the bit, and the sweep ends."""
+    from uwv_sim import load_case, run_case
+
+    plugins = _deep_hang_plugin(tmp_path)
     monkeypatch.setenv('PYTHONPATH', str(plugins) + os.pathsep + os.environ.get('PYTHONPATH', ''))
     monkeypatch.syspath_prepend(str(plugins))
     spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
@@ -325,12 +331,7 @@ def test_a_case_that_never_ends_dies_with_its_sweep(tmp_path):
     """The sweep stopped (SIGTERM) while a case hangs in its child (the sweep -> its worker ->
     the case's child): the child goes with its worker (the kernel's parent-death signal),
     instead of spinning on at 100 % of a core as an orphan, as it did."""
-    import shutil
-
-    plugins = tmp_path / 'plugins'
-    plugins.mkdir()
-    shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
-    (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    plugins = _deep_hang_plugin(tmp_path)
     spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
             'case_timeout': 300, 'vary': {'scenario.initial_eta[2]': {'values': [0.5]}}}
     (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(spec))
@@ -366,12 +367,7 @@ def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
     """No case_timeout, one draw of two hangs: Ctrl-C (SIGINT) ends the sweep within seconds
     (Dask's nanny kills the busy worker), exit 130 with one line saying what is kept, no
     traceback, nothing left running; the draw that finished is in the journal, whole."""
-    import shutil
-
-    plugins = tmp_path / 'plugins'
-    plugins.mkdir()
-    shutil.copy(Path(__file__).resolve().parents[2] / 'examples' / 'pid_controller.py', plugins / 'my_pid.py')
-    (plugins / 'deep_hang.py').write_text(DEEP_HANG)
+    plugins = _deep_hang_plugin(tmp_path)
     spec = {'scenarios': ['nominal'], 'controllers': ['deep_hang:DeepHang'], 'seeds': [1], 'duration': 2.0,
             'draws': 2, 'vary': {'scenario.initial_eta[2]': {'values': [0.0, 0.5]}}}
     (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(spec))
