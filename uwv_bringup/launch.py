@@ -1001,6 +1001,15 @@ class Supervisor(Processes):
         _say(f'FAILED: {what}; bag up to that point in {self.bag}')
         return 1
 
+    def writer_lost_its_pipe(self, name: str) -> bool:
+        """``name`` is the composed recorder's bag writer (a process that runs no node), and it
+        ended because its pipe closed: the loop's process went first."""
+        if name != RECORDER or self.members.get(name):
+            return False
+        from uwv_sim.nodes.bag_pipe import PIPE_CLOSED
+
+        return any(PIPE_CLOSED in ln for ln in _log_lines(self.logs / f'{name}.log'))
+
     def run_over(self) -> bool:
         """The simulator has ended the run (its summary line, written before its 'done')."""
         return any(ln.startswith(f'{SIM}: {{') for ln in self.node_lines(SIM))
@@ -1010,6 +1019,17 @@ class Supervisor(Processes):
         # first to fail (not the first seen) is the one to name.
         time.sleep(0.3)
         self.poll()
+        if self.writer_lost_its_pipe(name) and COMPOSED in self.procs:
+            # --composed: the bag writer ends when its pipe closes, and the loop's process
+            # closes it while it is still closing its other nodes, so the writer's end can be
+            # seen first (seen in CI: a plugin observer that raised in its constructor was
+            # named as 'uwv_recorder died (exit code 1)'). The loop's process is the cause.
+            end = time.monotonic() + STOP_GRACE
+            while COMPOSED not in self.codes and time.monotonic() < end:
+                time.sleep(0.05)
+                self.poll()
+            if COMPOSED in self.codes:
+                name, rc = COMPOSED, self.codes[COMPOSED]
         if rc == 0:
             what = f'{name} left before the run was over (exit code 0)'
         else:

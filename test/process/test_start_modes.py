@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from test.process.conftest import ROOT
 from uwv_analysis.bagio import read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
@@ -94,6 +95,27 @@ def test_composed_process_killed_mid_run_fails_the_run_naming_it(start_run):
     assert 'uwv_composed died (killed by signal 9)' in run.stderr
     assert read_bag(run.bag).t.size > 50  # the bag writer closed what it had
     assert 'the bag is closed with what it had' in (run.logs / 'uwv_recorder.log').read_text()
+
+
+def test_composed_a_node_that_fails_at_its_start_is_named_not_the_bag_writer(start_run, tmp_path):
+    """An observer plugin that raises in its constructor, composed: the loop's process closes
+    the bag writer's pipe while it is still closing its other nodes, so the writer's end
+    (exit 1, 'saw its pipe close') can be seen first. Seen in CI once in 12 cases of
+    run_paper.sh --jobs 3 beside another test: 'uwv_recorder died (exit code 1)' was the line.
+    The loop's process must be named, and the observer's error be the last line, in every one
+    of a few runs. (The window is a few ms: on a quiet machine 12 runs of 12 named the right
+    process even without the fix, so this guards the behaviour more than it reproduces the race.)"""
+    from test.process.test_run_paper import BROKEN_ESO
+
+    (tmp_path / 'broken_eso.py').write_text(BROKEN_ESO)
+    env = {'PYTHONPATH': os.pathsep.join((str(tmp_path), str(ROOT / 'examples')))}
+    for k in range(4):
+        run = start_run('nominal', 'abs', '--composed', '--observer', 'broken_eso:BrokenEso', '--duration', '1',
+                        bag=f'bag{k}', env_extra=env)
+        assert run.wait(timeout=60) == 1, run.stderr
+        lines = run.stderr.strip().splitlines()
+        assert any(ln.startswith('run_scenario: FAILED: uwv_composed died (exit code 1)') for ln in lines), run.stderr
+        assert lines[-1] == 'uwv_observer: crashed: RuntimeError: the sonar is not connected', run.stderr
 
 
 def test_composed_bad_parameter_is_a_configuration_error_naming_it(start_run, tmp_path):

@@ -191,9 +191,13 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
     if ended:
         os.write(ack_fd, f'closed {count}\n'.encode())
         return 0
-    why = 'stopped by a signal' if term else 'its pipe closed before the end of the run'
-    print(f'uwv_recorder: the bag writer was {why}; the bag is closed with what it had', flush=True)
+    why = 'was stopped by a signal' if term else PIPE_CLOSED
+    print(f'uwv_recorder: the bag writer {why}; the bag is closed with what it had', flush=True)
     return 1
+
+
+# the writer's words when the loop's process went first (the supervisor then names that one)
+PIPE_CLOSED = 'saw its pipe close before the end of the run'
 
 
 def main(argv: list[str] | None = None) -> None:
