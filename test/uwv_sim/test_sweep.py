@@ -327,6 +327,22 @@ def _family(pid: int) -> dict[int, int]:
     return out
 
 
+def _left_running(pids, within: float = 10.0) -> list[int]:
+    """Those of ``pids`` still running after up to ``within`` seconds."""
+    end = time.monotonic() + within
+    while time.monotonic() < end and any(Path(f'/proc/{p}').exists() for p in pids):
+        time.sleep(0.2)
+    return [p for p in pids if Path(f'/proc/{p}').exists()]
+
+
+def _kill(*pids: int) -> None:
+    for p in pids:
+        try:
+            os.kill(p, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
 def test_a_case_that_never_ends_dies_with_its_sweep(tmp_path):
     """The sweep stopped (SIGTERM) while a case hangs in its child (the sweep -> its worker ->
     the case's child): the child goes with its worker (the kernel's parent-death signal),
@@ -350,17 +366,10 @@ def test_a_case_that_never_ends_dies_with_its_sweep(tmp_path):
         time.sleep(1.0)  # well inside the case's dead loop
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
-        end = time.monotonic() + 10
-        while time.monotonic() < end and any(Path(f'/proc/{p}').exists() for p in family):
-            time.sleep(0.2)
-        left = [p for p in family if Path(f'/proc/{p}').exists()]
+        left = _left_running(family)
         assert not left, f'left running: {left} of {family}'
     finally:
-        for p in [proc.pid, *family]:
-            try:
-                os.kill(p, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        _kill(proc.pid, *family)
 
 
 def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
@@ -396,13 +405,6 @@ def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
         assert err.strip().splitlines()[-1] == kept + ', and the same command goes on from them', err
         [row] = [json.loads(line) for line in (out / 'results.jsonl').read_text().splitlines()]
         assert row['scenario.initial_eta[2]'] == 0.0 and row['status'] == 'ok'
-        end = time.monotonic() + 10
-        while time.monotonic() < end and any(Path(f'/proc/{p}').exists() for p in family):
-            time.sleep(0.2)
-        assert not [p for p in family if Path(f'/proc/{p}').exists()]
+        assert not _left_running(family)
     finally:
-        for p in [proc.pid, *family]:
-            try:
-                os.kill(p, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        _kill(proc.pid, *family)
