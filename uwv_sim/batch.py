@@ -1,7 +1,7 @@
 """``uwv-batch``: closed-loop runs in process, their metrics, and the paper's Tables 5-8.
 
-    uwv-batch [SCENARIO] [CONTROLLER] [--seed N] [--duration S] [--json]
-    uwv-batch --paper [--json] [--seed N | --seeds A-B] [--workers N]
+    uwv-batch [SCENARIO] [CONTROLLER] [--seed N] [--duration S] [--json] [--case-timeout S]
+    uwv-batch --paper [--json] [--seed N | --seeds A-B] [--workers N] [--case-timeout S]
 
 SCENARIO is nominal, parametric, load_drop or a params file; CONTROLLER is bs, abs, nlpd or
 anlpd. ``--paper`` runs the 3 x 4 cases and prints the analog of Tables 5-8 beside the
@@ -13,13 +13,17 @@ estimation error est_rmse_z_n, est_rmse_psi_nm and the hold offsets. ``--seeds A
 ``--json`` gives one object per scenario x controller x seed, the Markdown the median over
 seeds with the spread (min-max) and how often each adaptive law beats its partner.
 ``--workers N`` runs the cases on N Dask worker processes (default: the cores for 24 runs or
-more); the numbers are the same bits as in this process.
+more); the numbers are the same bits as in this process. ``--case-timeout S`` runs each case in
+a forked child killed after S wall seconds: a plugin whose step never returns then ends the
+command (exit 1, naming the case) instead of holding it for ever. Ctrl-C ends it with exit 130
+and one line.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -32,7 +36,7 @@ from uwv_dynamics.errors import ConfigError, UWVError
 from uwv_dynamics.paramfile import load_params_file, merge
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
-from .parallel import default_workers, map_ordered
+from .parallel import CaseFailed, ChildFailed, call_in_child, default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
@@ -74,16 +78,27 @@ def parse_seeds(text: str) -> list[int]:
 
 def paper_rows(seed: int | None = None, params_dir: Path = PARAMS_DIR, progress=None,
                seeds: list[int] | None = None, overrides: dict | None = None,
-               duration: float | None = None, workers: int = 1, observer: str = DEFAULT_OBSERVER) -> list[dict]:
+               duration: float | None = None, workers: int = 1, observer: str = DEFAULT_OBSERVER,
+               case_timeout: float | None = None) -> list[dict]:
     """Run the 12 cases (for each of ``seeds``, or once with ``seed``); one dict per run with
     the metrics and the paper's values, in the order seed, scenario, controller. ``overrides``
     (a nested mapping, as from ``--params`` files) is merged over the params files of every
     case. ``workers`` > 1 spreads the runs over that many Dask worker processes
     (:mod:`uwv_sim.parallel`); the rows are the same bits either way. ``observer``: the
-    disturbance observer of every case (the paper's AGSTA-ESO, or a plugin)."""
+    disturbance observer of every case (the paper's AGSTA-ESO, or a plugin). ``case_timeout``
+    [s]: each case in a forked child killed at that limit (:class:`~uwv_sim.parallel.CaseFailed`
+    naming the case)."""
     items = [(scen, ctrl, s, params_dir, overrides, duration, observer)
              for s in (seeds if seeds else [seed]) for scen in SCENARIOS for ctrl in CONTROLLERS]
-    return map_ordered(paper_row, items, workers, progress)
+    return map_ordered(paper_row, items, workers, progress, timeout=case_timeout,
+                       names=[case_name(*item[:3], observer) for item in items])
+
+
+def case_name(scen: str, ctrl: str, seed: int | None, observer: str = DEFAULT_OBSERVER) -> str:
+    """How a case is named in an error: 'parametric abs seed 3' (with its observer if not the
+    paper's)."""
+    return ' '.join([scen, ctrl] + ([observer] if observer != DEFAULT_OBSERVER else [])
+                    + ([f'seed {seed}'] if seed is not None else []))
 
 
 def paper_row(scen: str, ctrl: str, seed: int | None, params_dir: Path, overrides: dict | None,
@@ -116,12 +131,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--workers', type=int, default=None,
                    help='with --paper: Dask worker processes (default: the cores for 24 runs or more, else 1, '
                         'this process); the numbers are the same bits')
+    p.add_argument('--case-timeout', type=float, default=None, metavar='S',
+                   help='run each case in a child process killed after S wall seconds (a plugin that never '
+                        'returns ends the command, exit 1, naming the case; default: no limit)')
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    done: list[int] = []
+    runs = 1
     try:
+        if args.case_timeout is not None and not (math.isfinite(args.case_timeout) and args.case_timeout > 0):
+            raise ConfigError(f'--case-timeout: expected a number of seconds > 0, got {args.case_timeout:g}')
         overrides: dict = {}
         for extra in args.params:
             overrides = merge(overrides, load_params_file(extra))
@@ -129,6 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             t0 = time.perf_counter()
 
             def progress(row: dict) -> None:
+                done.append(1)
                 print(f'  {row["scenario"]:10s} {row["controller"]:5s}  RMSE_z {row["rmse_z_m"]:.4f} m  '
                       f'RMSE_psi {row["rmse_psi_deg"]:.4f} deg  ({row["realtime_factor"]:.0f}x real time)',
                       file=sys.stderr, flush=True)
@@ -139,7 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if workers < 1:
                 raise ConfigError(f'--workers: expected an integer >= 1, got {workers}')
             rows = paper_rows(args.seed, args.params_dir, progress, seeds, overrides or None, args.duration, workers,
-                              args.observer)
+                              args.observer, args.case_timeout)
             keys = ('scenario', 'controller', 'seed') + KEYS + ('rmse_z_true_m', 'rmse_psi_true_deg',
                                                                  'est_rmse_z_n', 'est_rmse_psi_nm',
                                                                  'hold_offset_z_m', 'final_offset_z_m')
@@ -151,7 +174,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         case = load_case(args.scenario, args.controller, args.params_dir, duration=args.duration, seed=args.seed,
                          overrides=overrides or None, observer=args.observer)
-        r = run_case(case)
+        if args.case_timeout is None:
+            r = run_case(case)
+        else:
+            try:
+                r = call_in_child(run_case, (case,), args.case_timeout)
+            except ChildFailed as exc:  # no result: killed at the limit, or its process died
+                raise CaseFailed(f'{case_name(case.scenario.name, args.controller, case.scenario.seed, args.observer)}'
+                                 f': {exc}') from None
         m = r.metrics()
         if args.json:
             print(json.dumps({'scenario': case.scenario.name, 'controller': args.controller,
@@ -169,6 +199,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UWVError as exc:
         print(f'uwv-batch: {exc}', file=sys.stderr)
         return 2
+    except CaseFailed as exc:
+        print(f'uwv-batch: the case {exc}; nothing was written', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # Ctrl-C: the cluster (if any) is closed by now
+        print(f'uwv-batch: interrupted after {len(done)} of {runs} runs; nothing was written'
+              if args.paper else 'uwv-batch: interrupted', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':

@@ -14,12 +14,31 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ['client', 'map_ordered', 'default_workers', 'call_in_child', 'ChildFailed']
+__all__ = ['client', 'map_ordered', 'default_workers', 'call_in_child', 'ChildFailed', 'CaseFailed', 'warm_once']
 
 
 class ChildFailed(Exception):
     """:func:`call_in_child` got no result: the call ran out of time (it was killed), or its
     process died (a crash in compiled code, the OOM killer). The message says which."""
+
+
+class CaseFailed(Exception):
+    """A case of :func:`map_ordered` run with a ``timeout`` gave no result (:class:`ChildFailed`);
+    the message names the case, then why."""
+
+
+_WARM: list[bool] = []  # this process has loaded every kernel (before its first fork)
+
+
+def warm_once() -> None:
+    """Load every compiled kernel in this process, once, before it forks cases
+    (:func:`call_in_child`): a child then has them from its parent instead of loading them for
+    itself (measured: every child loading them took a 48-case sweep from 15-17 s to 27-31 s)."""
+    if not _WARM:
+        from .warmup import warm_up
+
+        warm_up()
+        _WARM.append(True)
 
 
 def default_workers(runs: int) -> int:
@@ -41,40 +60,125 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
         c = Client(scheduler)
     else:
         n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0')
-        c = Client(cluster)
+        from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process
+
+        with _interrupt_deferred():  # a Ctrl-C amid the start: after it, then the close as always
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
+                                   worker_class=QuietNanny)
+            c = Client(cluster)
     try:
         yield c
     finally:
-        c.close()
-        if cluster is not None:
-            cluster.close()
+        with _interrupt_deferred():  # a Ctrl-C amid the close would leave it half done (see there)
+            c.close()
+            if cluster is not None:
+                cluster.close()
+
+
+@contextmanager
+def _interrupt_deferred() -> Iterator[None]:
+    """Ctrl-C held back until the block is over, then raised (KeyboardInterrupt). Starting or
+    closing a cluster takes a second or two; a Ctrl-C amid it left it half made or half closed
+    (measured: Dask's exit hook then printed a traceback of its own, or waited 10 s on the
+    workers, before the command could end)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+    old = signal.signal(signal.SIGINT, lambda signum, _frame: pressed.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if pressed:
+            raise KeyboardInterrupt
 
 
 def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1,
-                progress: Callable[[Any], None] | None = None, scheduler: str | None = None) -> list[Any]:
+                progress: Callable[[Any], None] | None = None, scheduler: str | None = None,
+                timeout: float | None = None, names: Sequence[str] | None = None) -> list[Any]:
     """``[fn(*item) for item in items]``: in this process when ``workers`` is 1 and no
     ``scheduler`` is given, else on Dask (``fn`` must be importable by the workers, a module-level
     function). ``progress(result)`` is called as each result comes (in the workers' order); an
-    error in a task is raised here, after the cluster is closed."""
+    error in a task is raised here, after the cluster is closed, with the task's name from
+    ``names`` added to it as a note. With ``timeout`` [s] each call runs in a forked child
+    (:func:`call_in_child`) killed at that limit, and a call that gives no result raises
+    :class:`CaseFailed` naming it."""
+    labels = list(names) if names is not None else [''] * len(items)
     if workers <= 1 and not scheduler:
         out = []
-        for item in items:
-            out.append(fn(*item))
+        for item, label in zip(items, labels):
+            out.append(_task(fn, item, timeout, label))
             if progress:
                 progress(out[-1])
         return out
     from distributed import as_completed
 
     with client(workers, scheduler) as c:
-        futures = [c.submit(fn, *item, pure=False) for item in items]
+        futures = [c.submit(_remote_task, fn, item, timeout, label, pure=False)
+                   for item, label in zip(items, labels)]
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[Any] = [None] * len(items)
         for fut in as_completed(futures):
-            results[index[fut.key]] = fut.result()
+            result = fut.result()
+            if isinstance(result, _Raised):
+                raise result.exc
+            results[index[fut.key]] = result
             if progress:
-                progress(results[index[fut.key]])
+                progress(result)
     return results
+
+
+class _Raised:
+    """What a task raised, returned instead of raised: a raising task made its worker log the
+    error and its traceback (``Compute Failed``, six lines) before this process reported it."""
+
+    def __init__(self, exc: BaseException) -> None:
+        self.exc = exc
+
+
+def _remote_task(fn: Callable[..., Any], item: tuple, timeout: float | None, label: str) -> Any:
+    """:func:`_task` on a Dask worker: an error comes back as a :class:`_Raised`."""
+    try:
+        return _task(fn, item, timeout, label)
+    except Exception as exc:  # noqa: BLE001 - raised again in the caller's process
+        return _Raised(_portable(exc, 'worker'))
+
+
+def _portable(exc: BaseException, where: str) -> BaseException:
+    """``exc`` ready to be pickled to another process: its traceback (which does not pickle)
+    goes along as a note, and an exception that does not pickle is replaced by its words."""
+    import pickle
+    import traceback
+
+    if exc.__traceback__ is not None:
+        exc.add_note(f'raised in the {where}:\n' + ''.join(traceback.format_tb(exc.__traceback__)).rstrip())
+    try:
+        pickle.dumps(exc)
+        return exc
+    except Exception:  # noqa: BLE001 - its words, and its notes
+        words = RuntimeError(f'{type(exc).__name__}: {exc}')
+        for note in getattr(exc, '__notes__', ()):
+            words.add_note(note)
+        return words
+
+
+def _task(fn: Callable[..., Any], item: tuple, timeout: float | None, label: str) -> Any:
+    """One task of :func:`map_ordered`: ``fn(*item)``, here or (``timeout``) in a forked child."""
+    try:
+        if timeout is None:
+            return fn(*item)
+        warm_once()
+        return call_in_child(fn, item, timeout)
+    except ChildFailed as exc:
+        raise CaseFailed(f'{label}: {exc}' if label else str(exc)) from None
+    except Exception as exc:
+        if label:
+            exc.add_note(f'(in the case {label})')
+        raise
 
 
 def call_in_child(fn: Callable[..., Any], args: tuple, timeout: float) -> Any:
@@ -105,10 +209,7 @@ def call_in_child(fn: Callable[..., Any], args: tuple, timeout: float) -> Any:
             try:
                 payload = pickle.dumps((True, fn(*args)))
             except BaseException as exc:  # noqa: BLE001 - raised again in the parent
-                try:
-                    payload = pickle.dumps((False, exc))
-                except Exception:  # noqa: BLE001 - an exception that does not pickle: its words
-                    payload = pickle.dumps((False, RuntimeError(f'{type(exc).__name__}: {exc}')))
+                payload = pickle.dumps((False, _portable(exc, "case's process")))
             view = memoryview(payload)
             while view:
                 view = view[os.write(write_end, view):]

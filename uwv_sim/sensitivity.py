@@ -280,6 +280,14 @@ def _write(out: Path | None, text: str) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C: the cluster (if any) is closed by now
+        print('uwv-sensitivity: interrupted; nothing was written', file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     p = argparse.ArgumentParser(prog='uwv-sensitivity', description=__doc__.split('\n\n')[0])
     p.add_argument('--seed', type=int, default=1, help='the noise seed of every run (default 1)')
     p.add_argument('--out', type=Path, default=None,

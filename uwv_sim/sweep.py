@@ -298,20 +298,12 @@ def _metrics_of(loaded) -> dict:
     return {k: float(m.get(k, math.nan)) for k in METRICS}
 
 
-_WARM: list[bool] = []  # this worker process has loaded every kernel (before its first fork)
-
-
 def _in_child(loaded, timeout: float) -> dict:
-    """_metrics_of in a forked child (parallel.call_in_child). The kernels are loaded in this
-    process first, once, so that no child loads them again for itself (measured: every child
-    loading them took a 48-case sweep from 15-17 s to 27-31 s)."""
-    from .parallel import call_in_child
+    """_metrics_of in a forked child (parallel.call_in_child), the kernels loaded in this
+    process first, once (parallel.warm_once)."""
+    from .parallel import call_in_child, warm_once
 
-    if not _WARM:
-        from .warmup import warm_up
-
-        warm_up()
-        _WARM.append(True)
+    warm_once()
     return call_in_child(_metrics_of, (loaded,), timeout)
 
 

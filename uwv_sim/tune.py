@@ -142,20 +142,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     if why := output_problem(args.json, '--json'):  # before the grid, not after it
         print(f'uwv-tune: {why}', file=sys.stderr)
         return 2
+    done: list[int] = []
+    grid = int(np.prod([len(v) for v in GRIDS[args.law].values()]))
     try:
         seeds = parse_seeds(args.seeds)
 
         def progress(r: dict) -> None:
+            done.append(1)
             point = '  '.join(f'{n} {r[n]:<6g}' for n in GRIDS[args.law])
             print(f'{point}  objective {r["objective"]:.5f}  true {r["true"]:.5f}  INT {r["int"]:.1f}',
                   file=sys.stderr, flush=True)
 
-        grid = int(np.prod([len(v) for v in GRIDS[args.law].values()]))
         workers = default_workers(grid * len(seeds)) if args.workers is None else args.workers
         rows = tune(args.law, args.dof, seeds, args.params_dir, progress, workers)
     except UWVError as exc:
         print(f'uwv-tune: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: the cluster (if any) is closed by now
+        print(f'uwv-tune: interrupted after {len(done)} of {grid} grid points; nothing was written', file=sys.stderr)
+        return 130
     code = 0
     if args.json:
         try:

@@ -109,3 +109,111 @@ def test_a_result_file_that_cannot_be_written_is_named_before_the_runs(tmp_path,
         assert 'objective' not in err and 'variants' not in err  # no run began
     good = tmp_path / 'r.json'
     assert output_problem(good, option) is None and not good.exists()  # the probe leaves nothing behind
+
+
+def _plugin_env(tmp_path) -> dict:
+    import os
+
+    from test.uwv_sim.test_sweep import _deep_hang_plugin
+
+    return dict(os.environ, PYTHONPATH=str(_deep_hang_plugin(tmp_path)) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+
+
+@pytest.mark.parametrize('mode', ['one case', 'paper'])
+def test_a_case_that_never_returns_ends_the_command_at_its_limit_naming_the_case(tmp_path, mode):
+    """A plugin law whose step never returns once deeper than 0.25 m (as in the sweep's test):
+    without a limit uwv-batch waits for ever; with ``--case-timeout`` the command ends at the
+    limit, exit 1, one line naming the case. ``--paper`` runs the paper's four laws, so there the
+    plugin that hangs is the observer (every case hangs; the first to reach its limit is named)."""
+    import time
+
+    env = _plugin_env(tmp_path)
+    args: tuple[str, ...] = ('nominal', 'deep_hang:DeepHang', '--duration', '20')
+    if mode == 'paper':
+        (tmp_path / 'plugins' / 'hang_eso.py').write_text(HANG_ESO)
+        args = ('--paper', '--duration', '20', '--observer', 'hang_eso:HangEso', '--workers', '2')
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, '-m', 'uwv_sim.batch', *args, '--case-timeout', '3'], env=env,
+                         capture_output=True, text=True, timeout=120)
+    took = time.monotonic() - t0
+    assert out.returncode == 1, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert 'Traceback' not in out.stderr, out.stderr
+    case = 'nominal deep_hang:DeepHang seed 1' if mode == 'one case' else 'hang_eso:HangEso'
+    assert lines[-1].startswith('uwv-batch: the case ') and case in lines[-1], lines[-1]
+    assert lines[-1].endswith(': timeout: no result after 3 s (its process was killed); nothing was written')
+    assert took < 40.0, took  # the limit, the start (and a cluster's), not for ever
+    assert out.stdout == ''
+
+
+HANG_ESO = '''
+from uwv_observer.agsta_eso import AgstaEso
+
+
+class HangEso(AgstaEso):
+    """The AGSTA-ESO with a bug: its update never returns once the vehicle is deeper than 0.25 m."""
+
+    def update(self, eta, nu, tau, dt):
+        while eta[2] > 0.25:
+            pass
+        return super().update(eta, nu, tau, dt)
+'''
+
+
+@pytest.mark.parametrize('bad', ['0', '-1', 'nan', 'inf'])
+def test_a_bad_case_timeout_is_a_one_line_error(bad):
+    out = run('nominal', 'abs', '--case-timeout', bad)
+    assert out.returncode == 2 and 'Traceback' not in out.stderr
+    assert out.stderr.strip().splitlines() == [f'uwv-batch: --case-timeout: expected a number of seconds > 0, '
+                                               f'got {float(bad):g}']
+
+
+@pytest.mark.parametrize('command', [
+    ['-m', 'uwv_sim.batch', '--paper', '--seeds', '1-8', '--workers', '2'],
+    ['-m', 'uwv_sim.tune', '--law', 'nlpd', '--seeds', '1-2', '--workers', '2'],
+    ['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'],
+])
+def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
+    """Ctrl-C in a terminal sends SIGINT to the whole foreground process group: the Dask workers
+    too. Each of them printed its own KeyboardInterrupt traceback (69 lines for two workers) and
+    uwv-batch added its own. Now the workers leave it to the command: exit 130, one line of
+    its own (after the progress lines), no traceback, nothing left running. The signal goes to
+    the group once the cases run (the first progress line)."""
+    import os
+    import signal
+    import time
+
+    import yaml
+
+    from test.uwv_sim.test_sweep import _family, _kill, _left_running
+
+    spec = {'scenarios': ['nominal'], 'controllers': ['abs', 'bs'], 'seeds': list(range(1, 41)), 'duration': 30.0}
+    (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(spec))
+    command = [str(tmp_path / 'spec.yaml') if a == 'SPEC' else str(tmp_path / 'out') if a == 'OUT' else a
+               for a in command]
+    proc = subprocess.Popen([sys.executable, *command], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)  # its own group, as a terminal's job
+    family: dict[int, int] = {}
+    try:
+        first = proc.stderr.readline() if 'uwv_sim.sweep' not in command else None
+        if first is None:  # the sweep prints no progress without its bar: its journal says when
+            end = time.monotonic() + 90
+            journal = tmp_path / 'out' / 'results.jsonl'
+            while time.monotonic() < end and not (journal.exists() and journal.read_text().count('\n') >= 2):
+                time.sleep(0.1)
+        else:
+            assert first, 'the command printed nothing'
+        family = _family(proc.pid)
+        assert len(family) >= 2, family  # the workers are running
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+        assert time.monotonic() - t0 < 15.0
+        assert proc.returncode == 130, err
+        assert 'Traceback' not in err and 'KeyboardInterrupt' not in err and 'WARNING' not in err, err
+        last = err.strip().splitlines()[-1]
+        prog = command[1].split('.')[-1]
+        assert last.startswith(f'uwv-{prog}: interrupted'), err
+        assert not _left_running(family)
+    finally:
+        _kill(proc.pid, *family)

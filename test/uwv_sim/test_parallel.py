@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uwv_dynamics.errors import ConfigError
-from uwv_sim.parallel import ChildFailed, call_in_child, default_workers, map_ordered
+from uwv_sim.parallel import CaseFailed, ChildFailed, call_in_child, default_workers, map_ordered
 
 
 def _nap(seconds: float, tag: str) -> str:
@@ -69,3 +69,41 @@ def test_a_call_in_a_child_that_never_returns_is_killed_at_its_limit():
     assert time.monotonic() - t0 < 3.0
     with pytest.raises(ChildFailed, match=r'^its process died \(killed by signal 9\) before it returned$'):
         call_in_child(_killed, (), 10.0)  # the death of the child, not of this process
+
+
+def _boom_at(x: int) -> int:
+    if x == 2:
+        raise ValueError(f'bad case {x}')
+    return x
+
+
+def _spin_at(x: int) -> int:
+    while x == 2:
+        pass
+    return x
+
+
+@pytest.mark.parametrize('workers', [1, 2])
+def test_an_error_in_a_named_task_names_its_case(workers):
+    """An error in a case comes back as itself, with the case's name as a note (a traceback
+    from a worker or a child names neither the scenario nor the seed); run in a child (with a
+    timeout) it also brings where it was raised, as its traceback does not pickle."""
+    names = ['nominal abs seed 1', 'parametric abs seed 1', 'load_drop abs seed 1']
+    with pytest.raises(ValueError, match='bad case 2') as info:
+        map_ordered(_boom_at, [(1,), (2,), (3,)], workers=workers, names=names)
+    assert '(in the case parametric abs seed 1)' in info.value.__notes__
+    with pytest.raises(ValueError, match='bad case 2') as info:
+        map_ordered(_boom_at, [(1,), (2,), (3,)], workers=workers, names=names, timeout=30.0)
+    notes = '\n'.join(info.value.__notes__)
+    assert "raised in the case's process:" in notes and 'in _boom_at' in notes
+    assert '(in the case parametric abs seed 1)' in notes
+
+
+@pytest.mark.parametrize('workers', [1, 2])
+def test_a_named_task_that_never_returns_fails_at_its_limit_naming_its_case(workers):
+    t0 = time.monotonic()
+    with pytest.raises(CaseFailed) as info:
+        map_ordered(_spin_at, [(1,), (2,), (3,)], workers=workers, names=['a 1', 'b 2', 'c 3'], timeout=1.0)
+    assert str(info.value) == 'b 2: timeout: no result after 1 s (its process was killed)'
+    assert time.monotonic() - t0 < 30.0  # a cluster's start, the kernels loaded once, the limit
+    assert map_ordered(_spin_at, [(1,), (3,)], workers=1, timeout=30.0) == [1, 3]  # the results, through the pipe
