@@ -1,6 +1,7 @@
 """The paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into bags.
 
     scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--no-composed] [--jobs N] [--observer O]
+                         [--fail-fast]
 
 Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
 ``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
@@ -17,7 +18,8 @@ supervisor's last line), and all its messages are in
 DIR/<scenario>_<controller>.stderr. Ctrl-C (SIGINT or SIGTERM) stops every running case: each
 supervisor stops its nodes and closes its bag, and the script exits 130. ``--observer O`` runs
 every case with another disturbance observer than the paper's AGSTA-ESO (a plugin; checked
-before any case starts).
+before any case starts). ``--fail-fast`` ends the script at the first failed case (exit 1): the
+cases running beside it are stopped as on Ctrl-C (their bags closed), and no more start.
 """
 
 from __future__ import annotations
@@ -44,11 +46,12 @@ class UsageError(Exception):
     pass
 
 
-def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
-    """(output folder, arguments for every case's supervisor, jobs)."""
+def parse_args(argv: list[str]) -> tuple[Path, list[str], int, bool]:
+    """(output folder, arguments for every case's supervisor, jobs, fail fast)."""
     out = Path('bags') / f'paper_{datetime.now(UTC):%Y%m%dT%H%M%SZ}'
     extra: list[str] = []
     composed = True
+    fail_fast = False
     jobs = default_jobs()
     args = list(argv)
     while args:
@@ -82,9 +85,11 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int]:
                 extra += [arg, value]
         elif arg in ('--composed', '--no-composed'):
             composed = arg == '--composed'
+        elif arg == '--fail-fast':
+            fail_fast = True
         else:
             raise UsageError(f'unknown argument {arg}')
-    return out, [*extra, *(['--composed'] if composed else [])], jobs
+    return out, [*extra, *(['--composed'] if composed else [])], jobs, fail_fast
 
 
 def default_jobs() -> int:
@@ -172,15 +177,25 @@ class Case:
         last = last.removesuffix(f'; bag up to that point in {self.bag}')  # the line names the case
         return last if len(last) <= width else last[:width - 3] + '...'
 
+    def head(self) -> str:
+        return f'[{self.index:2d}/12] {self.scenario:<10s} {self.controller:<5s}'
+
+    def stopped_line(self) -> str:
+        """A case stopped by --fail-fast, as on Ctrl-C (its nodes stopped, its bag closed): its
+        supervisor's last line says what it kept."""
+        said = self.cause().removeprefix('stopped').removeprefix(';').strip()  # 'stopped; bag DIR', mostly
+        took = time.monotonic() - self.t0
+        return f'{self.head()} stopped (--fail-fast) after {took:.1f} s' + (f'; {said}' if said else '')
+
     def line(self, code: int) -> str:
-        head = f'[{self.index:2d}/12] {self.scenario:<10s} {self.controller:<5s}'
+        head = self.head()
         if code != 0:
             return f'{head} FAILED: {self.cause()} (see {self.bag}.stderr)'
         Path(f'{self.bag}.stderr').unlink(missing_ok=True)
         return f'{head} {time.monotonic() - self.t0:5.1f} s  {_metrics_line(self.output.decode(errors="replace"))}'
 
 
-def run(out: Path, extra: list[str], jobs: int) -> int:
+def run(out: Path, extra: list[str], jobs: int, fail_fast: bool = False) -> int:
     from uwv_bringup import launch
 
     launch.preload()
@@ -201,7 +216,7 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
     failed = 0
     t_start = time.monotonic()
     while todo or running:
-        if stop:
+        if stop or (failed and fail_fast):
             break
         while todo and len(running) < jobs:
             case = todo.pop(0)
@@ -224,16 +239,34 @@ def run(out: Path, extra: list[str], jobs: int) -> int:
             code = os.waitstatus_to_exitcode(status)
             failed += code != 0
             print(case.line(code), flush=True)
-    if stop:
+    if stop or running or todo:  # interrupted, or --fail-fast after a failed case
         # every running case's supervisor stops its nodes and closes its bag
         for pid in running:
             try:
                 os.kill(pid, signal.SIGINT)
             except ProcessLookupError:
                 pass
-        for pid in list(running):
-            os.waitpid(pid, 0)
-        return CODE_INTERRUPTED
+        stopped = 0
+        for pid, case in list(running.items()):
+            _pid, status = os.waitpid(pid, 0)
+            while case.read():
+                pass
+            os.close(case.fd)
+            code = os.waitstatus_to_exitcode(status)
+            if stop:
+                continue
+            if code == CODE_INTERRUPTED:
+                stopped += 1
+                print(case.stopped_line(), flush=True)
+            else:  # it ended (or failed) on its own meanwhile
+                failed += code != 0
+                print(case.line(code), flush=True)
+        if stop:
+            return CODE_INTERRUPTED
+        ended = 12 - len(todo) - stopped
+        print(f'run_paper: stopped at the first failed case (--fail-fast): {ended} ended ({failed} failed), '
+              f'{stopped} stopped, {len(todo)} not started; bags in {out}', flush=True)
+        return 1
     print(f'run_paper: 12 cases in {time.monotonic() - t_start:.0f} s, {failed} failed; bags in {out}', flush=True)
     return 1 if failed else 0
 
@@ -285,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__.strip())
         return 0
     try:
-        out, extra, jobs = parse_args(argv)
+        out, extra, jobs, fail_fast = parse_args(argv)
         claimed = [] if '--out' in argv else [out := claim_default_out(out)]
         created = claimed + [p for p in (out, *out.parents) if not p.exists()]  # leaf first
         try:
@@ -299,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f'run_paper: {exc}', file=sys.stderr, flush=True)
         return CODE_USAGE
-    return run(out, extra, jobs)
+    return run(out, extra, jobs, fail_fast)
 
 
 if __name__ == '__main__':

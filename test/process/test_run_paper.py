@@ -125,3 +125,52 @@ def test_ctrl_c_stops_every_running_case_and_exits_130(ros_env, tmp_path):
                 pid = int(line.split()[1])
                 if alive(pid):
                     os.kill(pid, signal.SIGKILL)
+
+
+
+FIRST_FAILS_ESO = '''
+import os
+
+from linear_eso import LinearEso
+
+
+class FirstFailsEso(LinearEso):
+    """The example observer with a bug in the first case built only (a marker file says which)."""
+
+    NAME = 'first_fails_eso'
+
+    def __init__(self, *args, **kwargs):
+        try:
+            os.close(os.open(os.environ['UWV_TEST_MARKER'], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return super().__init__(*args, **kwargs)
+        raise RuntimeError('the sonar is not connected')
+'''
+
+
+def test_fail_fast_ends_at_the_first_failed_case(ros_env, tmp_path):
+    """A failed case, with a second one running beside it: without ``--fail-fast`` the script
+    goes on through the twelve (a plugin that hangs at its start costs each case the start
+    limit: 3.5 min for 12 at the default 30 s, two at a time). With it the script ends at the
+    first failed case, exit 1: the case running beside it is stopped as on Ctrl-C (its line
+    says so, its bag is closed and readable), no more start, and nothing is left running."""
+    (tmp_path / 'first_fails_eso.py').write_text(FIRST_FAILS_ESO)
+    env = dict(ros_env, PYTHONPATH=os.pathsep.join((str(tmp_path), str(ROOT / 'examples'))),
+               UWV_TEST_MARKER=str(tmp_path / 'marker'))
+    out = tmp_path / 'paper'
+    res = _run(env, '--out', str(out), '--observer', 'first_fails_eso:FirstFailsEso', '--duration', '60',
+               '--jobs', '2', '--fail-fast', timeout=120)
+    assert res.returncode == 1, res.stdout + res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith('[')]
+    assert len(lines) == 2, res.stdout
+    failed, stopped = sorted(lines, key=lambda ln: 'stopped (--fail-fast)' in ln)
+    assert re.search(r'FAILED: .*RuntimeError: the sonar is not connected \(see .*\.stderr\)$', failed), failed
+    assert ' stopped (--fail-fast) after ' in stopped, stopped
+    last = res.stdout.strip().splitlines()[-1]
+    assert last == (f'run_paper: stopped at the first failed case (--fail-fast): 1 ended (1 failed), 1 stopped, '
+                    f'10 not started; bags in {out}'), last
+    name = stopped.split()[2] + '_' + stopped.split()[3]
+    bag = read_bag(out / name)
+    assert 0 < bag.t.size < 6000 and not bag.incomplete  # stopped early, closed whole
+    pids = [int(line.split()[1]) for f in out.glob('*.logs/pids') for line in f.read_text().splitlines()]
+    assert pids and not [p for p in pids if alive(p)]
