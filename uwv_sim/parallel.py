@@ -57,7 +57,14 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
 
     cluster = None
     if scheduler:
-        c = Client(scheduler)
+        try:
+            c = Client(scheduler)
+        except (OSError, ValueError) as exc:  # no one answers there (Dask waits its connect timeout), a bad address
+            from uwv_dynamics.errors import ConfigError
+
+            hint = (' (is a Dask scheduler running there, and reachable from here? '
+                    'DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT sets the wait)') if isinstance(exc, OSError) else ''
+            raise ConfigError(f'--scheduler {scheduler}: {exc}{hint}') from None
     else:
         n = workers or os.cpu_count() or 1
         from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process

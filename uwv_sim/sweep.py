@@ -580,7 +580,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except OSError as exc:  # a full disk, most often: what is kept, and how to go on
         where = exc.filename or args.out
-        print(f'uwv-sweep: cannot write {where} ({exc.strerror}); the cases finished so far are in '
+        print(f'uwv-sweep: cannot write {where} ({exc.strerror or exc}); the cases finished so far are in '
               f'{args.out / "results.jsonl"}, and the same command goes on from them', file=sys.stderr)
         return 1
     failed = sum(r['status'] != 'ok' for r in rows)

@@ -171,6 +171,32 @@ def test_an_external_scheduler_gives_the_local_table(tmp_path):
                 p.kill()
 
 
+@pytest.mark.parametrize('address, text', [
+    ('tcp://127.0.0.1:PORT', 'Timed out trying to connect to tcp://127.0.0.1:PORT after 2 s (is a Dask scheduler '
+                             'running there, and reachable from here?'),
+    ('bogus://127.0.0.1:1', "unknown address scheme 'bogus'"),
+])
+def test_a_scheduler_that_is_not_there_is_one_line(tmp_path, address, text):
+    """``--scheduler`` at a port no one listens on: Dask waits its connect timeout, then raised
+    an OSError that the command took for a full disk (`cannot write DIR (None)`). Now one line
+    naming the option, exit 2."""
+    import socket
+
+    with socket.socket() as s:  # a port free a moment ago: nothing listens there
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]
+    address, text = address.replace('PORT', str(port)), text.replace('PORT', str(port))
+    (tmp_path / 'spec.yaml').write_text(yaml.safe_dump(dict(SPEC, scenarios=['nominal'], draws=1)))
+    env = dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT='2s')
+    out = subprocess.run([sys.executable, '-m', 'uwv_sim.sweep', str(tmp_path / 'spec.yaml'), '--out',
+                          str(tmp_path / 's'), '--scheduler', address, '--no-progress'], env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'uwv-sweep: --scheduler {address}: '), out.stderr
+    assert text in lines[0]
+
+
 def test_the_paper_mc_spec_is_valid():
     spec = load_spec(yaml.safe_load((Path(__file__).resolve().parents[2] / 'params/sweeps/paper_mc.yaml').read_text()))
     assert len(cases(spec)) == 12 * 100
