@@ -282,9 +282,33 @@ def _mcap_file(path: Path) -> tuple[Path, Path | None, list[str]]:
     if not files:
         raise BagError(f'{path}: not a bag (no .mcap file in the folder)')
     if not (path / 'metadata.yaml').exists():
-        problems.append('no metadata.yaml: the recorder did not close the bag (killed?); '
-                        'read the MCAP stream as far as it goes')
+        holder = _run_going(path)
+        if holder is not None:
+            problems.append(f'no metadata.yaml yet: the run is still going ({holder} holds {path}.logs/run.lock); '
+                            'read the MCAP stream as far as it is written')
+        else:
+            problems.append('no metadata.yaml: the recorder did not close the bag (killed?); '
+                            'read the MCAP stream as far as it goes')
     return files[0], path, problems
+
+
+def _run_going(folder: Path) -> str | None:
+    """Who is still recording into ``folder`` ('supervisor pid N'), or None: the supervisor of a
+    run holds an exclusive lock on ``<bag>.logs/run.lock`` for its life (uwv_bringup.launch.claim_bag)."""
+    import fcntl
+
+    try:
+        fh = open(Path(f'{folder}.logs') / 'run.lock')
+    except OSError:
+        return None
+    with fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            pid = fh.read().strip()
+            return f'supervisor pid {pid}' if pid.isdigit() else 'its supervisor'
+        fcntl.flock(fh, fcntl.LOCK_UN)
+    return None
 
 
 def read_bag(path: str | Path) -> BagRun:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -149,6 +150,30 @@ def test_cut_short_bag_like_a_killed_recorder(tmp_path, capsys):
     assert any('ends inside a record' in p for p in run.problems)
     assert analyze_main([str(bag)]) == 0
     assert run.info.get('scenario') is None  # the label was in metadata.yaml; the folder name is not a case
+
+
+def test_a_bag_still_being_recorded_says_so(tmp_path):
+    """No metadata.yaml while a run's supervisor holds its bag's lock (``<bag>.logs/run.lock``,
+    as ``claim_bag`` takes it): the note says the run is still going, with the supervisor's pid,
+    not that the recorder was killed; once the lock is let go, the killed-recorder note again."""
+    import fcntl
+
+    from uwv_bringup.launch import claim_bag
+
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, 1.0))
+    (bag / 'metadata.yaml').unlink()
+    writing = tmp_path / 'live'
+    claimed, lock = claim_bag(writing, named=True)
+    try:
+        bag.rename(writing)
+        run = read_bag(writing)
+        assert any(p.startswith(f'no metadata.yaml yet: the run is still going (supervisor pid {os.getpid()} holds '
+                                f'{writing}.logs/run.lock)') for p in run.problems), run.problems
+        assert run.t.size == STEPS
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
+    assert any('did not close the bag (killed?)' in p for p in read_bag(writing).problems)
 
 
 def test_analyze_cli_runs_as_a_process(tmp_path):
