@@ -17,6 +17,10 @@
    second (lockstep) run going: the delay from the simulator publishing a step's sensor
    readings to it receiving the matching thruster command, p50 / p99 / max.
 4. The in-process runner on the same case, for the ROS / in-process ratio.
+5. Sections 1-3 again with the CPUs' wake-up latency held at 0 us (``--cpu-latency 0``, Linux
+   PM QoS: idle CPUs poll instead of halting; uwv_bringup/cpu_latency.py), the rings included,
+   so that the ratios compare like with like. Left out without write access to
+   /dev/cpu_dma_latency, or with ``--no-cpu-latency``.
 Not a timed test: the numbers are reported.
 """
 
@@ -61,50 +65,72 @@ def run_case(bag: Path, *args: str, env_extra: dict | None = None) -> dict:
     return finish_case(*start_case(bag, *args, env_extra=env_extra), bag)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--quick', action='store_true', help='20 s lockstep runs, no second-run realtime case')
-    a = ap.parse_args()
-    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))  # the rings' domain
-    duration = '20' if a.quick else '60'
+def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), tag: str = '') -> float:
+    """Sections 1-3 (the rings, the lockstep runs, the realtime runs), every run given ``flags``;
+    returns the stepping of one process per node [steps/s]."""
     cps = ring(3000, 'events', 'critical')
     header = ring(3000, 'events', 'header')
     five = ring(3000, 'events', 'pipeline')
     paced = ring(1500, 'events', 'pipeline', paced=100.0)
-    print(f'rings (events executor): critical 4-process {cps:.0f} cycles/s (the yardstick), '
+    print(f'{tag}rings (events executor): critical 4-process {cps:.0f} cycles/s (the yardstick), '
           f'Header 4-process {header:.0f}, pipeline 5-process {five:.0f}; '
           f'5-process paced at 100 Hz: round trip p50 {paced["p50_ms"]:.2f} ms, p99 {paced["p99_ms"]:.2f} ms, '
-          f'max {paced["max_ms"]:.2f} ms')
+          f'max {paced["max_ms"]:.2f} ms', flush=True)
+    per_node = 0.0
+    # the composed recorder in a process of its own (UWV_RECORDER_PIPE=0), against its node in
+    # the loop's process and its bag written through a pipe (the default; uwv_sim.nodes.bag_pipe)
+    for i, (label, extra, env_extra) in enumerate((
+            ('one process per node', (), None),
+            ('composed, the recorder a process of its own', ('--composed',), {'UWV_RECORDER_PIPE': '0'}),
+            ('composed', ('--composed',), None))):
+        s = run_case(tmp / f'{tag[:4]}lockstep{i}', 'nominal', 'anlpd', '--duration', duration, *extra, *flags,
+                     env_extra=env_extra)
+        stepping = s['steps'] / s['wall_time']
+        per_node = per_node or stepping
+        end_to_end = s['steps'] / s['whole_time']
+        print(f'{tag}lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '
+              f'steps/s = {stepping / cps:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
+              f'{end_to_end:.0f} steps/s = {end_to_end / cps:.2f} x ring; stepping / 5-process ring '
+              f'{stepping / five:.2f}', flush=True)
+    cases = [('one process per node', (), False), ('composed', ('--composed',), False)]
+    if not quick:
+        cases += [('one process per node, second run going', (), True),
+                  ('composed, second run going', ('--composed',), True)]
+    for i, (label, extra, loaded) in enumerate(cases):
+        other = start_case(tmp / f'{tag[:4]}load{i}', 'nominal', 'bs', '--duration', '60', *flags) if loaded else None
+        if other is not None:
+            time.sleep(4.0)  # the other run is stepping by now
+        r = run_case(tmp / f'{tag[:4]}realtime{i}', 'nominal', 'anlpd', '--realtime', '--duration', '20', *extra,
+                     *flags)
+        if other is not None:
+            other[0].send_signal(signal.SIGINT)  # the supervisor stops its nodes, exits 130
+            other[0].communicate(timeout=60)
+        print(f'{tag}realtime 100 Hz, 20 s, {label}: sensors->command delay p50 {r["delay_p50_ms"]:.2f} ms, '
+              f'p99 {r["delay_p99_ms"]:.2f} ms, max {r["delay_max_ms"]:.2f} ms; '
+              f'{r["commands_missing"]} of {r["steps"]} commands missing', flush=True)
+    return per_node
+
+
+def main() -> None:
+    from uwv_bringup import cpu_latency
+
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true', help='20 s lockstep runs, no second-run realtime case')
+    ap.add_argument('--no-cpu-latency', action='store_true', help='skip section 5 (the runs with --cpu-latency 0)')
+    a = ap.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))  # the rings' domain
+    duration = '20' if a.quick else '60'
     with tempfile.TemporaryDirectory() as tmp:
-        # the composed recorder in a process of its own (UWV_RECORDER_PIPE=0), against its node in
-        # the loop's process and its bag written through a pipe (the default; uwv_sim.nodes.bag_pipe)
-        for i, (label, extra, env_extra) in enumerate((
-                ('one process per node', (), None),
-                ('composed, the recorder a process of its own', ('--composed',), {'UWV_RECORDER_PIPE': '0'}),
-                ('composed', ('--composed',), None))):
-            s = run_case(Path(tmp) / f'lockstep{i}', 'nominal', 'anlpd', '--duration', duration, *extra,
-                         env_extra=env_extra)
-            stepping = s['steps'] / s['wall_time']
-            end_to_end = s['steps'] / s['whole_time']
-            print(f'lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '
-                  f'steps/s = {stepping / cps:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
-                  f'{end_to_end:.0f} steps/s = {end_to_end / cps:.2f} x ring; stepping / 5-process ring '
-                  f'{stepping / five:.2f}')
-        cases = [('one process per node', (), False), ('composed', ('--composed',), False)]
-        if not a.quick:
-            cases += [('one process per node, second run going', (), True),
-                      ('composed, second run going', ('--composed',), True)]
-        for i, (label, extra, loaded) in enumerate(cases):
-            other = start_case(Path(tmp) / f'load{i}', 'nominal', 'bs', '--duration', '60') if loaded else None
-            if other is not None:
-                time.sleep(4.0)  # the other run is stepping by now
-            r = run_case(Path(tmp) / f'realtime{i}', 'nominal', 'anlpd', '--realtime', '--duration', '20', *extra)
-            if other is not None:
-                other[0].send_signal(signal.SIGINT)  # the supervisor stops its nodes, exits 130
-                other[0].communicate(timeout=60)
-            print(f'realtime 100 Hz, 20 s, {label}: sensors->command delay p50 {r["delay_p50_ms"]:.2f} ms, '
-                  f'p99 {r["delay_p99_ms"]:.2f} ms, max {r["delay_max_ms"]:.2f} ms; '
-                  f'{r["commands_missing"]} of {r["steps"]} commands missing')
+        stepping = measure(Path(tmp), duration, a.quick)
+        if not a.no_cpu_latency:
+            if not os.access(cpu_latency.DEVICE, os.W_OK):
+                print(f'(section 5 left out: no write access to {cpu_latency.DEVICE})')
+            else:
+                fd = cpu_latency.hold(0)  # for the rings; every run holds its own too (--cpu-latency 0)
+                try:
+                    measure(Path(tmp), duration, a.quick, ('--cpu-latency', '0'), tag='[--cpu-latency 0] ')
+                finally:
+                    os.close(fd)
     from uwv_sim import load_case
     from uwv_sim import run_case as run_inprocess
 

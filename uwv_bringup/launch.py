@@ -116,6 +116,10 @@ options:
                        a plugin controller's gains
   --observer O         the disturbance observer: agsta_eso (default, the paper's) or a plugin
                        (module:Class or an entry-point name of uwv.observers)
+  --cpu-latency US     keep the CPUs' wake-up latency at or below US microseconds for the run
+                       (Linux PM QoS, /dev/cpu_dma_latency; 0: idle CPUs poll): faster hops for
+                       the loop, at the price of idle CPUs that stay busy; needs root or write
+                       access to the device (default: the kernel's own idle policy)
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -139,6 +143,7 @@ class Options:
     command_timeout: float | None = None
     params: list[Path] = field(default_factory=list)
     composed: bool = False
+    cpu_latency: int | None = None  # [us] held for the run (uwv_bringup.cpu_latency), or the kernel's policy
     scenario_file: Path = field(default_factory=lambda: PARAMS / 'nominal.yaml')
     scenario_name: str = 'nominal'
 
@@ -187,11 +192,34 @@ def _seed(option: str, text: str) -> int:
     return int(text)
 
 
+def _cpu_latency(text: str) -> int:
+    from . import cpu_latency
+
+    try:
+        return cpu_latency.parse(text)
+    except cpu_latency.CpuLatencyError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def hold_cpu_latency(us: int | None) -> int | None:
+    """The open request of ``--cpu-latency`` (a file descriptor to keep to the end of the run),
+    or None without the option; a device that cannot be written is a UsageError."""
+    if us is None:
+        return None
+    from . import cpu_latency
+
+    try:
+        return cpu_latency.hold(us)
+    except cpu_latency.CpuLatencyError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def parse_args(argv: list[str]) -> Options:
     opts = Options()
     positional: list[str] = []
     i = 0
-    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout', '--params', '--observer')
+    with_value = ('--duration', '--seed', '--bag', '--timeout', '--command-timeout', '--params', '--observer',
+                  '--cpu-latency')
     while i < len(argv):
         arg = argv[i]
         if arg in ('-h', '--help'):
@@ -216,6 +244,8 @@ def parse_args(argv: list[str]) -> Options:
                 opts.params.append(Path(value).absolute())
             elif arg == '--observer':
                 opts.observer = value
+            elif arg == '--cpu-latency':
+                opts.cpu_latency = _cpu_latency(value)
             else:
                 opts.command_timeout = _seconds(arg, value)
             continue
@@ -1250,6 +1280,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             domain = lock.acquire()
             env['ROS_DOMAIN_ID'] = str(domain)
+        _cpu_hold = hold_cpu_latency(opts.cpu_latency)  # held to the end of the process (--cpu-latency)
         opts.bag, _claim = claim_bag(opts.bag, opts.bag_named)  # held to the end of the process
     except UsageError as exc:
         _say(str(exc))
@@ -1263,14 +1294,15 @@ def main(argv: list[str] | None = None) -> int:
     env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
     (sup.logs / 'run.json').write_text(json.dumps({
         'scenario': opts.scenario_name, 'controller': opts.controller, 'observer': opts.observer,
-        'mode': 'realtime' if opts.realtime else 'lockstep',
+        'mode': 'realtime' if opts.realtime else 'lockstep', 'cpu_latency_us': opts.cpu_latency,
         'ros_domain_id': domain, 'dds_partition': partition, 'bag': str(opts.bag)}, indent=1) + '\n')
     keep_output(sup.logs / 'supervisor.log')
     for sig in STOP_SIGNALS:
         signal.signal(sig, sup.on_signal)
     mode = 'realtime' if opts.realtime else 'lockstep'
+    held = '' if opts.cpu_latency is None else f', CPU wake-up latency held at {opts.cpu_latency} us'
     _say(f'{opts.scenario_name} / {opts.controller} ({mode}), ROS_DOMAIN_ID={domain}, '
-         f'DDS partition {partition}, bag {opts.bag}')
+         f'DDS partition {partition}, bag {opts.bag}{held}')
     try:
         sup.start(env)
         code = sup.supervise()

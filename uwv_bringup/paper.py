@@ -1,7 +1,7 @@
 """The paper's 12 cases (3 scenarios x 4 controllers) through the ROS 2 pipeline into bags.
 
     scripts/run_paper.sh [--out DIR] [--seed N] [--duration S] [--no-composed] [--jobs N] [--observer O]
-                         [--fail-fast]
+                         [--fail-fast] [--cpu-latency US]
 
 Each case is a full run of the run supervisor (:func:`uwv_bringup.launch.main`, what
 ``scripts/run_scenario.sh`` runs), lockstep, on a ROS domain and DDS partition of its own, with
@@ -20,6 +20,7 @@ supervisor stops its nodes and closes its bag, and the script exits 130. ``--obs
 every case with another disturbance observer than the paper's AGSTA-ESO (a plugin; checked
 before any case starts). ``--fail-fast`` ends the script at the first failed case (exit 1): the
 cases running beside it are stopped as on Ctrl-C (their bags closed), and no more start.
+``--cpu-latency US`` holds the CPUs' wake-up latency in every case (run_scenario.sh's option).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int, bool]:
     args = list(argv)
     while args:
         arg = args.pop(0)
-        if arg in ('--out', '--seed', '--duration', '--jobs', '--observer'):
+        if arg in ('--out', '--seed', '--duration', '--jobs', '--observer', '--cpu-latency'):
             if not args:
                 raise UsageError(f'{arg}: expected a value')
             value = args.pop(0)
@@ -72,6 +73,13 @@ def parse_args(argv: list[str]) -> tuple[Path, list[str], int, bool]:
 
                     try:
                         (launch._seed if arg == '--seed' else launch._seconds)(arg, value)
+                    except launch.UsageError as exc:
+                        raise UsageError(str(exc)) from None
+                if arg == '--cpu-latency':  # a bad value, or a device this user cannot write
+                    from uwv_bringup import launch
+
+                    try:
+                        os.close(launch.hold_cpu_latency(launch._cpu_latency(value)))
                     except launch.UsageError as exc:
                         raise UsageError(str(exc)) from None
                 if arg == '--observer':  # a plugin that does not import

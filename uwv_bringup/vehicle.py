@@ -76,6 +76,7 @@ from .launch import (
     Processes,
     ShmClean,
     UsageError,
+    _cpu_latency,
     _json_after,
     _log_lines,
     _seconds,
@@ -86,6 +87,7 @@ from .launch import (
     check_params_files,
     child_of_this_process,
     claim_bag,
+    hold_cpu_latency,
     keep_output,
     new_bag,
     recorder_nice,
@@ -165,6 +167,10 @@ options:
   --composed           run the five nodes of the loop in one process (ROS 2 composition:
                        less latency and CPU on a small vehicle computer); the recorder stays
                        a process of its own. The default is one process per node
+  --cpu-latency US     keep the CPUs' wake-up latency at or below US microseconds while the
+                       loop runs (Linux PM QoS, /dev/cpu_dma_latency; 0: idle CPUs poll, as a
+                       real-time control computer is set up): less delay per hop, more power;
+                       needs root or write access to the device (default: the kernel's policy)
   -h, --help           this text
 
 The bag is a rosbag2 folder (metadata.yaml + one .mcap); the node logs are in <bag>.logs/."""
@@ -186,6 +192,7 @@ class VehicleOptions:
     composed: bool = False
     observer: str = DEFAULT_OBSERVER
     origin_pose: str = 'scenario'
+    cpu_latency: int | None = None  # [us] held while the loop runs (uwv_bringup.cpu_latency)
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -203,7 +210,7 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
                                                '--ready-timeout', '--writer-depth', '--stall-timeout', '--start',
-                                               '--observer', '--origin-pose'):
+                                               '--observer', '--origin-pose', '--cpu-latency'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -243,6 +250,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 if value not in ('scenario', 'odometry'):
                     raise UsageError(f'--origin-pose: expected scenario or odometry, got {value!r}')
                 opts.origin_pose = value
+            elif arg == '--cpu-latency':
+                opts.cpu_latency = _cpu_latency(value)
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -635,6 +644,7 @@ def main(argv: list[str] | None = None) -> int:
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
         recorder_nice(False, RECORDER_NICE)
+        _cpu_hold = hold_cpu_latency(opts.cpu_latency)  # held to the end of the process (--cpu-latency)
         opts.bag, _claim = claim_bag(opts.bag, opts.bag_named)  # held to the end of the process
     except UsageError as exc:
         _say(str(exc))
@@ -644,13 +654,15 @@ def main(argv: list[str] | None = None) -> int:
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
         'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
+        'cpu_latency_us': opts.cpu_latency,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     keep_output(sup.logs / 'supervisor.log')
     for sig in STOP_SIGNALS:
         signal.signal(sig, sup.on_signal)
+    held = '' if opts.cpu_latency is None else f', CPU wake-up latency held at {opts.cpu_latency} us'
     _say(f'{opts.controller}, clock {opts.clock}, sensors {opts.sensor_qos}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]} '
          f'({env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), {"composed" if opts.composed else "one process per node"}, '
-         f'bag {opts.bag}')
+         f'bag {opts.bag}{held}')
     try:
         sup.start()
         code = sup.supervise()

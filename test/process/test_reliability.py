@@ -54,6 +54,8 @@ def bad_files(tmp_path):
     (['@typo'], 'scenario.durration: unknown parameter'),
     (['@list'], 'expected a ROS 2 params file (a mapping of node name -> ros__parameters), got a list'),
     (['nominal', 'anlpd', '--duration', '0.001'], 'scenario.duration: expected at least one control period'),
+    (['--cpu-latency', '1.5'], "--cpu-latency: expected an integer number of microseconds in [0, 2000000000], "
+                               "got '1.5'"),
 ])
 def test_bad_start_ends_nonzero_within_seconds_with_the_error_last(ros_env, tmp_path, bad_files, args, text):
     args = [bad_files[a[1:]] if a.startswith('@') else a for a in args]
@@ -68,6 +70,23 @@ def test_bad_start_ends_nonzero_within_seconds_with_the_error_last(ros_env, tmp_
     assert text in last, out.stderr
     assert 'Traceback' not in out.stderr
     assert not any(alive(p) for p in _pids(bag).values())
+
+
+@pytest.mark.skipif(not os.access('/dev/cpu_dma_latency', os.W_OK), reason='needs write access to /dev/cpu_dma_latency')
+def test_cpu_latency_is_held_by_the_supervisor_for_the_run(start_run):
+    """``--cpu-latency 0``: while the run steps, its supervisor has /dev/cpu_dma_latency open and
+    the kernel keeps every CPU's wake-up latency at 0 us; the run says so, first line and
+    run.json, and ends as any other (the request goes with the supervisor's process)."""
+    from test.test_cpu_latency import holds
+    from uwv_bringup.cpu_latency import current
+
+    run = start_run('nominal', 'bs', '--duration', '20', '--cpu-latency', '0')
+    run.wait_running()
+    assert holds(run.proc.pid), 'the supervisor holds no request'  # (the script execs the supervisor)
+    assert current() == 0
+    assert run.wait() == 0, run.stderr
+    assert 'CPU wake-up latency held at 0 us' in run.stderr.splitlines()[0]
+    assert json.loads((run.logs / 'run.json').read_text())['cpu_latency_us'] == 0
 
 
 def test_recorder_stopped_by_sigterm_mid_run_fails_the_run_naming_it(start_run):

@@ -82,6 +82,8 @@ def test_every_case_failing_is_counted_with_its_cause_and_the_script_fails(ros_e
     (['--duration', '0'], '--duration: expected'),
     (['--frobnicate'], 'unknown argument --frobnicate'),
     (['--observer', 'kalman'], "observer: unknown observer 'kalman'"),
+    (['--cpu-latency', 'low'], "--cpu-latency: expected an integer number of microseconds in [0, 2000000000], "
+                               "got 'low'"),
     (['--out', '/proc/uwv/paper'], '--out /proc/uwv/paper: cannot create the folder'),
 ])
 def test_bad_argument_is_exit_2_before_anything_runs(ros_env, tmp_path, args, text):

@@ -70,6 +70,19 @@ def test_run_vehicle_checks_its_writer_depth_and_passes_it_to_every_node(tmp_pat
             vehicle.parse_args(['--writer-depth', bad, '--bag', str(tmp_path / 'd')])
 
 
+def test_run_vehicle_checks_its_cpu_latency(tmp_path):
+    import pytest
+
+    from uwv_bringup import vehicle
+    from uwv_bringup.launch import UsageError
+
+    assert vehicle.parse_args(['--bag', str(tmp_path / 'a')]).cpu_latency is None  # the kernel's policy
+    assert vehicle.parse_args(['--cpu-latency', '0', '--bag', str(tmp_path / 'b')]).cpu_latency == 0
+    for bad in ('-1', 'fast', '0.5'):
+        with pytest.raises(UsageError, match='--cpu-latency: expected an integer number of microseconds'):
+            vehicle.parse_args(['--cpu-latency', bad, '--bag', str(tmp_path / 'c')])
+
+
 def test_run_vehicle_start_option_sets_the_trajectorys_start(tmp_path):
     import pytest
 
