@@ -15,12 +15,21 @@ includes the supervisor being killed, so nothing outlives the run. The price is 
 CPU that polls is busy for the host or the battery.
 
 Measured on this project's 2-core virtual machine, whose kernel halts an idle virtual CPU at
-once (``haltpoll.guest_halt_poll_ns=0``, so every wake-up is an exit to the host), 20 s realtime
-nominal ANLPD runs at 100 Hz, three alternating pairs (``benchmarks/bench_pipeline.py`` reports
-both): sensors -> command p50 2.61-3.03 -> 1.82-1.98 ms and p99 4.92-5.34 -> 2.67-4.18 ms one
-process per node, p99 2.12-3.47 -> 1.71-2.25 ms composed; a 30 s lockstep run 5.19-6.73x ->
-6.81-7.67x real time. Opening the device takes root or write access to it (``crw------- root``
-as the kernel makes it); without it the option is refused before anything starts.
+once (``haltpoll.guest_halt_poll_ns=0``: every wake-up is an exit to the host), 2026-12-16,
+alternating runs with and without (docs/performance.md, session 17; ``benchmarks/bench_pipeline.py``
+reports both):
+
+- realtime at 100 Hz, sensors -> thruster command, one process per node: p50 2.6-3.7 ->
+  1.8-3.0 ms, p99 4.9-7.7 -> 2.7-5.3 ms (in each pair lower); composed p99 2.1-3.7 ->
+  1.5-2.3 ms; with a second run going p99 14.1 -> 6.5 ms and 7.5 -> 3.5 ms;
+- lockstep one process per node: 5.2-6.7x -> 6.8-7.7x real time (the hops are the step);
+- lockstep composed: *slower*, 11.4-15.7x -> 8.9-13.4x. One process does the work there, and a
+  virtual CPU that polls while idle is still a CPU the host must run: it takes host time from
+  the busy one beside it. So the option is for latency, and for one process per node, not for
+  composed throughput on a virtual machine.
+
+Opening the device takes root or write access to it (``crw------- root`` as the kernel makes
+it); without it the option is refused before anything starts.
 """
 
 from __future__ import annotations
