@@ -84,10 +84,10 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
 
 @contextmanager
 def _interrupt_deferred() -> Iterator[None]:
-    """Ctrl-C held back until the block is over, then raised (KeyboardInterrupt). Starting or
-    closing a cluster takes a second or two; a Ctrl-C amid it left it half made or half closed
-    (measured: Dask's exit hook then printed a traceback of its own, or waited 10 s on the
-    workers, before the command could end)."""
+    """Ctrl-C held back until the block is over, then raised (KeyboardInterrupt); a second one
+    is raised at once. Starting or closing a cluster takes a second or two; a Ctrl-C amid it
+    left it half made or half closed (measured: Dask's exit hook then printed a traceback of its
+    own, or waited 10 s on the workers, before the command could end)."""
     import signal
     import threading
 
@@ -95,7 +95,13 @@ def _interrupt_deferred() -> Iterator[None]:
         yield
         return
     pressed: list[int] = []
-    old = signal.signal(signal.SIGINT, lambda signum, _frame: pressed.append(signum))
+
+    def on_sigint(signum, _frame) -> None:
+        if pressed:  # a second Ctrl-C: at once (a start that does not end must not hold the command)
+            raise KeyboardInterrupt
+        pressed.append(signum)
+
+    old = signal.signal(signal.SIGINT, on_sigint)
     try:
         yield
     finally:

@@ -107,3 +107,29 @@ def test_a_named_task_that_never_returns_fails_at_its_limit_naming_its_case(work
     assert str(info.value) == 'b 2: timeout: no result after 1 s (its process was killed)'
     assert time.monotonic() - t0 < 30.0  # a cluster's start, the kernels loaded once, the limit
     assert map_ordered(_spin_at, [(1,), (3,)], workers=1, timeout=30.0) == [1, 3]  # the results, through the pipe
+
+
+def test_a_ctrl_c_amid_a_cluster_start_or_close_comes_after_it_and_a_second_at_once():
+    import threading
+
+    from uwv_sim.parallel import _interrupt_deferred
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip('signals reach the main thread only')
+    before = signal.getsignal(signal.SIGINT)
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with _interrupt_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here; the block goes on
+            done.append('the rest of the block')
+    assert done == ['the rest of the block']
+    with pytest.raises(KeyboardInterrupt):
+        with _interrupt_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+            os.kill(os.getpid(), signal.SIGINT)  # a second: raised at once
+            time.sleep(0.05)
+            done.append('never')
+    assert done == ['the rest of the block']
+    assert signal.getsignal(signal.SIGINT) is before  # given back
