@@ -217,3 +217,12 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
         assert not _left_running(family)
     finally:
         _kill(proc.pid, *family)
+
+
+def test_the_case_timeout_gives_the_same_bits():
+    """Each case in a forked child (``--case-timeout``) gives the rows of the runs in the
+    command's process, to the bit (on Dask workers too: 24 runs)."""
+    args = ('--paper', '--seeds', '1-2', '--duration', '5', '--json')
+    plain, limited = run(*args), run(*args, '--case-timeout', '60')
+    assert plain.returncode == 0 and limited.returncode == 0, plain.stderr + limited.stderr
+    assert limited.stdout == plain.stdout and len(json.loads(plain.stdout)) == 24
