@@ -72,6 +72,7 @@ def test_bad_start_ends_nonzero_within_seconds_with_the_error_last(ros_env, tmp_
     assert not any(alive(p) for p in _pids(bag).values())
 
 
+@pytest.mark.alone  # the request is the host's: polling idle CPUs change the timing of every test beside it
 @pytest.mark.skipif(not os.access('/dev/cpu_dma_latency', os.W_OK), reason='needs write access to /dev/cpu_dma_latency')
 def test_cpu_latency_is_held_by_the_supervisor_for_the_run(start_run):
     """``--cpu-latency 0``: while the run steps, its supervisor has /dev/cpu_dma_latency open and
@@ -80,7 +81,7 @@ def test_cpu_latency_is_held_by_the_supervisor_for_the_run(start_run):
     from test.test_cpu_latency import holds
     from uwv_bringup.cpu_latency import current
 
-    run = start_run('nominal', 'bs', '--duration', '20', '--cpu-latency', '0')
+    run = start_run('nominal', 'bs', '--duration', '4', '--realtime', '--cpu-latency', '0')
     run.wait_running()
     assert holds(run.proc.pid), 'the supervisor holds no request'  # (the script execs the supervisor)
     assert current() == 0

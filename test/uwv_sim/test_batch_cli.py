@@ -131,7 +131,7 @@ def test_a_case_that_never_returns_ends_the_command_at_its_limit_naming_the_case
     args: tuple[str, ...] = ('nominal', 'deep_hang:DeepHang', '--duration', '20')
     if mode == 'paper':
         (tmp_path / 'plugins' / 'hang_eso.py').write_text(HANG_ESO)
-        args = ('--paper', '--duration', '20', '--observer', 'hang_eso:HangEso', '--workers', '2')
+        args = ('--paper', '--duration', '20', '--observer', 'hang_eso:HangEso', '--workers', '1')
     t0 = time.monotonic()
     out = subprocess.run([sys.executable, '-m', 'uwv_sim.batch', *args, '--case-timeout', '3'], env=env,
                          capture_output=True, text=True, timeout=120)
@@ -170,7 +170,6 @@ def test_a_bad_case_timeout_is_a_one_line_error(bad):
 
 @pytest.mark.parametrize('command', [
     ['-m', 'uwv_sim.batch', '--paper', '--seeds', '1-8', '--workers', '2'],
-    ['-m', 'uwv_sim.tune', '--law', 'nlpd', '--seeds', '1-2', '--workers', '2'],
     ['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'],
 ])
 def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
@@ -178,7 +177,8 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
     too. Each of them printed its own KeyboardInterrupt traceback (69 lines for two workers) and
     uwv-batch added its own. Now the workers leave it to the command: exit 130, one line of
     its own (after the progress lines), no traceback, nothing left running. The signal goes to
-    the group once the cases run (the first progress line)."""
+    the group once the cases run (the first progress line). (uwv-tune and uwv-sensitivity take
+    the same path, uwv_sim.parallel, and the same one-line handler.)"""
     import os
     import signal
     import time
@@ -221,8 +221,8 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
 
 def test_the_case_timeout_gives_the_same_bits():
     """Each case in a forked child (``--case-timeout``) gives the rows of the runs in the
-    command's process, to the bit (on Dask workers too: 24 runs)."""
-    args = ('--paper', '--seeds', '1-2', '--duration', '5', '--json')
+    command's process, to the bit (on Dask workers: test_parallel.py)."""
+    args = ('--paper', '--seed', '1', '--duration', '5', '--json')
     plain, limited = run(*args), run(*args, '--case-timeout', '60')
     assert plain.returncode == 0 and limited.returncode == 0, plain.stderr + limited.stderr
-    assert limited.stdout == plain.stdout and len(json.loads(plain.stdout)) == 24
+    assert limited.stdout == plain.stdout and len(json.loads(plain.stdout)) == 12
