@@ -19,14 +19,15 @@ once (``haltpoll.guest_halt_poll_ns=0``: every wake-up is an exit to the host), 
 alternating runs with and without (docs/performance.md, session 17; ``benchmarks/bench_pipeline.py``
 reports both):
 
-- realtime at 100 Hz, sensors -> thruster command, one process per node: p50 2.6-3.7 ->
-  1.8-3.0 ms, p99 4.9-7.7 -> 2.7-5.3 ms (in each pair lower); composed p99 2.1-3.7 ->
-  1.5-2.3 ms; with a second run going p99 14.1 -> 6.5 ms and 7.5 -> 3.5 ms;
-- lockstep one process per node: 5.2-6.7x -> 6.8-7.7x real time (the hops are the step);
-- lockstep composed: *slower*, 11.4-15.7x -> 8.9-13.4x. One process does the work there, and a
-  virtual CPU that polls while idle is still a CPU the host must run: it takes host time from
-  the busy one beside it. So the option is for latency, and for one process per node, not for
-  composed throughput on a virtual machine.
+- realtime at 100 Hz, sensors -> thruster command: p99 lower in 7 of 8 pairs one process per
+  node (4.2-7.7 -> 2.7-5.3 ms) and in 5 of 5 composed (2.1-3.7 -> 1.5-2.3 ms); with a second
+  run going 9.6-14.1 -> 6.5-7.2 ms and 7.5-15.2 -> 3.2-3.5 ms;
+- lockstep one process per node: faster in 5 of 5 (5.2-6.7x -> 6.4-7.7x real time; the hops
+  are the step);
+- lockstep composed: slower in 3 of 5 (11.4-15.7x -> 8.9-15.1x). One process does the work
+  there, and a virtual CPU that polls while idle is still a CPU the host must run: it can take
+  host time from the busy one beside it. So the option is for latency, and for one process per
+  node, not for composed throughput on a virtual machine.
 
 Opening the device takes root or write access to it (``crw------- root`` as the kernel makes
 it); without it the option is refused before anything starts.
