@@ -69,10 +69,19 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
         n = workers or os.cpu_count() or 1
         from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process
 
-        with _interrupt_deferred():  # a Ctrl-C amid the start: after it, then the close as always
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
-                                   worker_class=QuietNanny)
-            c = Client(cluster)
+        c = None
+        try:
+            with _interrupt_deferred():  # a Ctrl-C amid the start: once it is over
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
+                                       worker_class=QuietNanny)
+                c = Client(cluster)
+        except BaseException:  # that Ctrl-C (or a failed start): close what was made, then raise
+            with _interrupt_deferred():
+                if c is not None:
+                    c.close()
+                if cluster is not None:
+                    cluster.close()
+            raise
     try:
         yield c
     finally:

@@ -316,7 +316,9 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
     # the 1.5 s stop less the 0.25 s timeout, plus the time the controller takes to catch up
     # after SIGCONT (load-dependent)
-    assert 1.0 < stopped_for < 8.0
+    # (8.7 s, seen once in CI, is the rest of the run: the controller never commanded again,
+    # the Fast DDS limitation of the docstring; the line says which loops paused, and for how long)
+    assert 1.0 < stopped_for < 8.0, last
     # the cause, from the heartbeats: the controller's loop paused for the 1.5 s stop (beats
     # every 0.1 s, checked every 0.1 s: the pause is seen to within 0.2 s, plus the load's slack)
     assert '; loops that paused: uwv_controller ' in last, last

@@ -13,7 +13,7 @@ import time
 import pytest
 
 from test.process.conftest import ROOT, alive
-from uwv_analysis.bagio import read_bag
+from uwv_analysis.bagio import BagError, read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
@@ -172,7 +172,14 @@ def test_fail_fast_ends_at_the_first_failed_case(ros_env, tmp_path):
     assert last == (f'run_paper: stopped at the first failed case (--fail-fast): 1 ended (1 failed), 1 stopped, '
                     f'10 not started; bags in {out}'), last
     name = stopped.split()[2] + '_' + stopped.split()[3]
-    bag = read_bag(out / name)
-    assert 0 < bag.t.size < 6000 and not bag.incomplete  # stopped early, closed whole
+    # stopped early, its bag closed whole (empty if the stop came while it was starting: the two
+    # cases start together, and which one's observer is built first is theirs to race)
+    assert (out / name / 'metadata.yaml').exists(), stopped
+    try:
+        bag = read_bag(out / name)
+    except BagError as exc:
+        assert 'empty bag (no messages)' in str(exc), exc
+    else:
+        assert bag.t.size < 6000 and not bag.incomplete
     pids = [int(line.split()[1]) for f in out.glob('*.logs/pids') for line in f.read_text().splitlines()]
     assert pids and not [p for p in pids if alive(p)]
