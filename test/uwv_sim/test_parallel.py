@@ -92,8 +92,8 @@ def test_an_error_in_a_named_task_names_its_case(workers):
     with pytest.raises(ValueError, match='bad case 2') as info:
         map_ordered(_boom_at, [(1,), (2,), (3,)], workers=workers, names=names)
     assert '(in the case parametric abs seed 1)' in info.value.__notes__
-    with pytest.raises(ValueError, match='bad case 2') as info:
-        map_ordered(_boom_at, [(1,), (2,), (3,)], workers=workers, names=names, timeout=30.0)
+    with pytest.raises(ValueError, match='bad case 2') as info:  # (its path on workers: the next test)
+        map_ordered(_boom_at, [(1,), (2,), (3,)], workers=1, names=names, timeout=30.0)
     notes = '\n'.join(info.value.__notes__)
     assert "raised in the case's process:" in notes and 'in _boom_at' in notes
     assert '(in the case parametric abs seed 1)' in notes
