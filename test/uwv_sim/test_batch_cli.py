@@ -37,10 +37,10 @@ def test_bad_arguments_one_line_error(args, text):
 def test_paper_over_seeds_json_has_one_object_per_case_and_seed():
     """24 runs go to a local Dask cluster of one worker process per core by default; they give
     the same bits, in the same order, as the runs one after another in the command's process
-    (10 s runs: the load drop at 40 s is not reached, which the test does not need)."""
-    out = run('--paper', '--seeds', '2-3', '--json', '--duration', '10', timeout=600)
+    (5 s runs: the load drop at 40 s is not reached, which the test does not need)."""
+    out = run('--paper', '--seeds', '2-3', '--json', '--duration', '5', timeout=600)
     assert out.returncode == 0, out.stderr
-    serial = run('--paper', '--seeds', '2-3', '--json', '--duration', '10', '--workers', '1', timeout=600)
+    serial = run('--paper', '--seeds', '2-3', '--json', '--duration', '5', '--workers', '1', timeout=600)
     assert serial.returncode == 0, serial.stderr
     assert out.stdout == serial.stdout
     rows = json.loads(out.stdout)

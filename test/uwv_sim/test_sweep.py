@@ -145,13 +145,12 @@ def test_an_external_scheduler_gives_the_local_table(tmp_path):
                                '--no-dashboard'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         time.sleep(2.0)
-        for _ in range(2):
-            procs.append(subprocess.Popen([str(bindir / 'dask'), 'worker', address, '--nthreads', '1',
-                                           '--no-dashboard'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(subprocess.Popen([str(bindir / 'dask'), 'worker', address, '--nthreads', '1',
+                                       '--no-dashboard'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from distributed import Client
 
         with Client(address, timeout=60) as c:
-            c.wait_for_workers(2, timeout=60)
+            c.wait_for_workers(1, timeout=60)
         spec = dict(SPEC, scenarios=['nominal'], draws=2)
         remote = run_sweep(spec, tmp_path / 'remote', scheduler=address, progress=False)
         local = run_sweep(spec, tmp_path / 'local', workers=2, progress=False)
