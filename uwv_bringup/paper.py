@@ -173,6 +173,14 @@ class Case:
         self.output += chunk
         return bool(chunk)
 
+    def collect(self, status: int) -> int:
+        """The ended case's last output taken and its pipe closed; its exit code (``status``
+        as from waitpid)."""
+        while self.read():
+            pass
+        os.close(self.fd)
+        return os.waitstatus_to_exitcode(status)
+
     def cause(self, width: int = CAUSE_WIDTH) -> str:
         """The case's last line (the supervisor puts the cause last), without its prefix."""
         try:
@@ -240,11 +248,8 @@ def run(out: Path, extra: list[str], jobs: int, fail_fast: bool = False) -> int:
             case = running.pop(pid, None)
             if case is None:
                 continue
-            while case.read():
-                pass
             sel.unregister(case.fd)
-            os.close(case.fd)
-            code = os.waitstatus_to_exitcode(status)
+            code = case.collect(status)
             failed += code != 0
             print(case.line(code), flush=True)
     if stop or running or todo:  # interrupted, or --fail-fast after a failed case
@@ -256,11 +261,7 @@ def run(out: Path, extra: list[str], jobs: int, fail_fast: bool = False) -> int:
                 pass
         stopped = 0
         for pid, case in list(running.items()):
-            _pid, status = os.waitpid(pid, 0)
-            while case.read():
-                pass
-            os.close(case.fd)
-            code = os.waitstatus_to_exitcode(status)
+            code = case.collect(os.waitpid(pid, 0)[1])
             if stop:
                 continue
             if code == CODE_INTERRUPTED:

@@ -36,7 +36,7 @@ from uwv_dynamics.errors import ConfigError, UWVError
 from uwv_dynamics.paramfile import load_params_file, merge
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
-from .parallel import CaseFailed, ChildFailed, call_in_child, default_workers, map_ordered
+from .parallel import CaseFailed, default_workers, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
@@ -176,12 +176,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                          overrides=overrides or None, observer=args.observer)
         if args.case_timeout is None:
             r = run_case(case)
-        else:
-            try:
-                r = call_in_child(run_case, (case,), args.case_timeout)
-            except ChildFailed as exc:  # no result: killed at the limit, or its process died
-                raise CaseFailed(f'{case_name(case.scenario.name, args.controller, case.scenario.seed, args.observer)}'
-                                 f': {exc}') from None
+        else:  # in a child killed at the limit (a CaseFailed naming the case), as with --paper
+            name = case_name(case.scenario.name, args.controller, case.scenario.seed, args.observer)
+            [r] = map_ordered(run_case, [(case,)], timeout=args.case_timeout, names=[name])
         m = r.metrics()
         if args.json:
             print(json.dumps({'scenario': case.scenario.name, 'controller': args.controller,

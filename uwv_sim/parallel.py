@@ -55,38 +55,29 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
     cores), closed with the block."""
     from distributed import Client, LocalCluster
 
-    cluster = None
-    if scheduler:
-        try:
-            c = Client(scheduler)
-        except (OSError, ValueError) as exc:  # no one answers there (Dask waits its connect timeout), a bad address
-            from uwv_dynamics.errors import ConfigError
-
-            hint = (' (is a Dask scheduler running there, and reachable from here? '
-                    'DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT sets the wait)') if isinstance(exc, OSError) else ''
-            raise ConfigError(f'--scheduler {scheduler}: {exc}{hint}') from None
-    else:
-        n = workers or os.cpu_count() or 1
-        from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process
-
-        c = None
-        try:
-            with _interrupt_deferred():  # a Ctrl-C amid the start: once it is over
-                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=':0',
-                                       worker_class=QuietNanny)
-                c = Client(cluster)
-        except BaseException:  # that Ctrl-C (or a failed start): close what was made, then raise
-            with _interrupt_deferred():
-                if c is not None:
-                    c.close()
-                if cluster is not None:
-                    cluster.close()
-            raise
+    cluster = c = None
     try:
+        if scheduler:
+            try:
+                c = Client(scheduler)
+            except (OSError, ValueError) as exc:  # no one answers there (Dask waits its connect timeout), a bad address
+                from uwv_dynamics.errors import ConfigError
+
+                hint = (' (is a Dask scheduler running there, and reachable from here? '
+                        'DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT sets the wait)') if isinstance(exc, OSError) else ''
+                raise ConfigError(f'--scheduler {scheduler}: {exc}{hint}') from None
+        else:
+            from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process
+
+            with _interrupt_deferred():  # a Ctrl-C amid the start: once it is over (then the close below)
+                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                       processes=True, dashboard_address=':0', worker_class=QuietNanny)
+                c = Client(cluster)
         yield c
     finally:
         with _interrupt_deferred():  # a Ctrl-C amid the close would leave it half done (see there)
-            c.close()
+            if c is not None:
+                c.close()
             if cluster is not None:
                 cluster.close()
 
@@ -133,7 +124,7 @@ def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1
     if workers <= 1 and not scheduler:
         out = []
         for item, label in zip(items, labels):
-            out.append(_task(fn, item, timeout, label))
+            out.append(_task(fn, item, timeout, label, warm=len(items) > 1))
             if progress:
                 progress(out[-1])
         return out
@@ -188,12 +179,15 @@ def _portable(exc: BaseException, where: str) -> BaseException:
         return words
 
 
-def _task(fn: Callable[..., Any], item: tuple, timeout: float | None, label: str) -> Any:
-    """One task of :func:`map_ordered`: ``fn(*item)``, here or (``timeout``) in a forked child."""
+def _task(fn: Callable[..., Any], item: tuple, timeout: float | None, label: str, warm: bool = True) -> Any:
+    """One task of :func:`map_ordered`: ``fn(*item)``, here or (``timeout``) in a forked child,
+    the kernels loaded here first when this process forks more than one (``warm``: the warm-up
+    takes 1.5 s, more than a single child loading what it needs)."""
     try:
         if timeout is None:
             return fn(*item)
-        warm_once()
+        if warm:
+            warm_once()
         return call_in_child(fn, item, timeout)
     except ChildFailed as exc:
         raise CaseFailed(f'{label}: {exc}' if label else str(exc)) from None
