@@ -96,12 +96,18 @@ def _state(pid: int) -> str | None:
     return stat.rsplit(')', 1)[1].split()[0]  # after the command name, which may hold spaces
 
 
-def process_state(pid: int) -> str:
-    """What ``/proc/<pid>/stat`` says of the process's main thread, in words."""
+# Before its loop first runs, a busy process may still be in its start-up (the imports and
+# the kernels' loading take seconds on a loaded 2-core machine): say so, not only "dead loop".
+_UNSTARTED = dict(_STATES, R='its process is running: still starting (imports, kernels) or in a dead loop?')
+
+
+def process_state(pid: int, *, started: bool = True) -> str:
+    """What ``/proc/<pid>/stat`` says of the process's main thread, in words (``started``:
+    its loop has run once)."""
     state = _state(pid)
     if state is None:
         return 'its process is gone'
-    return _STATES.get(state, f'its process is in state {state}')
+    return (_STATES if started else _UNSTARTED).get(state, f'its process is in state {state}')
 
 
 def is_stopped(pid: int) -> bool:
@@ -188,7 +194,7 @@ class StallWatch:
 
     def describe_unstarted(self, name: str, age: float) -> str:
         pid = self.files[name][0]
-        return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid)})'
+        return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid, started=False)})'
 
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h

@@ -131,6 +131,10 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         refs = [cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference']
+        bag_cmds = []
+        for c, _t, raw in reader.messages([c for c in reader.connections if c.topic == '/uwv/thrusters/cmd']):
+            st = reader.deserialize(raw, c.msgtype).header.stamp
+            bag_cmds.append(st.sec * 1_000_000_000 + st.nanosec)
     # the trajectory starts at the drivers' first /clock (time_origin:=first), not at their t = 0
     trajectory = load_case('nominal', 'abs').scenario.trajectory
     first_ns = refs[0][0]
@@ -139,8 +143,15 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
         np.testing.assert_allclose(p, trajectory.at((ns - first_ns) * 1e-9)[0], atol=1e-12)
     assert refs[-1][1][2] != refs[0][1][2]  # the depth reference moves over the 3 s
     n_sensed = STEPS - (GAP[1] - GAP[0])
-    assert counts['/uwv/sensors/imu'] >= 0.95 * n_sensed and counts['/uwv/odom'] == len(cmds)
-    assert counts['/uwv/thrusters/cmd'] == len(cmds)
+    assert counts['/uwv/sensors/imu'] >= 0.95 * n_sensed
+    # a command for every odometry but the steps the controller names (the realtime guard: in
+    # CI, 2026-12-16, odometry 244 against 243 commands heard, in a slow hour); the driver heard
+    # each one the bag has, but those after it stopped listening (0.5 s after its last tick)
+    ctl_log = (tmp_path / 'uwv-controller.log').read_text()
+    before_ref, stale = _skipped_steps(ctl_log)
+    assert counts['/uwv/odom'] - before_ref - stale == counts['/uwv/thrusters/cmd'], ctl_log
+    late = sorted(set(bag_cmds) - set(stamps))
+    assert set(stamps) <= set(bag_cmds) and all(s >= ticks[-1] - 2 * PERIOD for s in late), (late, ticks[-1])
     assert counts.get('/uwv/ground_truth/odom', 0) == 0  # no simulator: no ground truth
 
 
@@ -327,13 +338,12 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         # the slowest hour on record: odometry 300 against commands 299, 301 against 299 (1 + 1
         # named) and 301 against 295 (6 named); at most the 100 ms of odometry the controller
         # keeps before the first reference (11 steps), and a few more
+        # CI, 2026-12-16: one stall of the observer (a 110 ms old estimate) cost 18 named steps:
+        # the guard acting as it should, so its steps are bounded by the run's 90 % of commands
         ctl_log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_controller"}.log').read_text()
-        before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctl_log)
-        stale = [int(n) for n in re.findall(r'commands resumed at t = .* \((\d+) step\(s\) without a command\)',
-                                            ctl_log)]
-        skipped = (int(before_ref.group(1)) if before_ref else 0) + sum(stale)
-        assert skipped <= 15, ctl_log
-        assert counts['/uwv/odom'] - skipped == counts['/uwv/thrusters/cmd'], ctl_log
+        before_ref, stale = _skipped_steps(ctl_log)
+        assert before_ref <= 15 and stale <= 0.1 * STEPS, ctl_log
+        assert counts['/uwv/odom'] - before_ref - stale == counts['/uwv/thrusters/cmd'], ctl_log
         from rosbags.highlevel import AnyReader
 
         with AnyReader([bag]) as reader:
@@ -652,6 +662,24 @@ def test_run_vehicle_shows_where_a_law_in_a_dead_loop_hangs(ros_env, tmp_path):
         _stop(proc, bag, driver)
 
 
+def _skipped_steps(ctl_log: str) -> tuple[int, int]:
+    """The odometry steps the controller's log names as without a command: (before the first
+    reference, while the disturbance estimate was stale: the realtime guard)."""
+    before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctl_log)
+    stale = re.findall(r'commands resumed at t = .* \((\d+) step\(s\) without a command\)', ctl_log)
+    return (int(before_ref.group(1)) if before_ref else 0), sum(int(n) for n in stale)
+
+
+def _indented_after(lines: list[str], i: int) -> list[str]:
+    """The indented lines (the stacks) right after line ``i``."""
+    out = []
+    for ln in lines[i + 1:]:
+        if not ln.startswith('  '):
+            break
+        out.append(ln)
+    return out
+
+
 def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hangs(ros_env, tmp_path):
     """A plugin law whose constructor never returns, on the vehicle: the loop never connects,
     and the "not connected" line names, beside the nodes that have not announced, the
@@ -669,19 +697,28 @@ def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hang
     env = dict(ros_env, PYTHONPATH=str(folder))
     proc, bag, err = _start_vehicle(env, tmp_path, '--ready-timeout', '2', controller='hang_init:HangingInit')
     try:
-        _wait_for_text(err, 'uwv_controller: ', proc, 60)  # the stack, printed after the line
+        # the stack, printed after the line; on a loaded machine the first report (2 s) may come
+        # while the controller is still in its imports, and a later one (every 10 s) shows the hang
+        _wait_for_text(err, 'hang_init.py", line ', proc, 60)
         time.sleep(0.5)  # the rest of it
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 130
         text = err.read_text()
         lines = [ln.removeprefix('run_vehicle: ') for ln in text.splitlines()]
-        [first] = [i for i, ln in enumerate(lines) if ln.startswith('not connected after ')][:1]
-        line = lines[first]
-        assert 'not announced: ' in line and 'uwv_controller' in line.split('not announced: ')[1].split(';')[0], text
+        reports = [i for i, ln in enumerate(lines) if ln.startswith('not connected after ')]
+        assert reports, text
+        for i in reports:  # each report names the controller as not announced and not at its loop
+            assert 'not announced: ' in lines[i], text
+            assert 'uwv_controller' in lines[i].split('not announced: ')[1].split(';')[0], text
+            assert '; uwv_controller has not reached its loop ' in lines[i], text
+        # the report followed by the controller's stack in the plugin: in the state of the hang
+        stacks = {i: [ln for ln in _indented_after(lines, i) if ln.startswith('  uwv_controller: ') and 'File "' in ln]
+                  for i in reports}
+        [first, *_] = [i for i in reports if any('hang_init.py", line ' in ln for ln in stacks[i])]
         state = 'its process is waiting in a call that does not return, a deadlock?'
-        assert '; uwv_controller has not reached its loop ' in line and f's after its start ({state})' in line, text
-        stack = [ln for ln in lines[first + 1:] if ln.startswith('  uwv_controller: ') and 'File "' in ln]
-        assert stack and 'hang_init.py", line ' in stack[0] and stack[0].endswith(' in __init__'), text
+        assert f's after its start ({state})' in lines[first].split('uwv_controller has not reached its loop ')[1], text
+        stack = stacks[first]
+        assert 'hang_init.py", line ' in stack[0] and stack[0].endswith(' in __init__'), text
         assert not any(alive(p) for p in _pids(bag).values())
     finally:
         _stop(proc, bag)

@@ -133,7 +133,9 @@ def test_a_process_that_never_beat_is_unstarted_once_the_limit_has_passed(tmp_pa
     assert name == 'a' and age == pytest.approx(5.5)
     assert watch.unstarted(t0 + 5.5, 5.0, names=['b']) == []
     what = watch.describe_unstarted(name, age)
-    assert what.startswith('a has not reached its loop 5.5 s after its start (its process is running')
+    # this process (the reader) is running: before a first beat that may still be its start-up
+    assert what == ('a has not reached its loop 5.5 s after its start '
+                    '(its process is running: still starting (imports, kernels) or in a dead loop?)')
     assert watch.stalled(t0 + 5.5, 1.0, names=['a']) == []  # no beat: no stall
 
 

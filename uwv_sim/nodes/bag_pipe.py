@@ -38,6 +38,41 @@ PIPE_SIZE = 1 << 20  # [bytes] the pipe's capacity (Linux F_SETPIPE_SZ; the defa
 ACK_TIMEOUT = 30.0  # [s] how long close() waits for the writer to close the bag
 TERM_GRACE = 3.0  # [s] after SIGTERM, the writer reads on this long for the rest, then closes
 ENV = 'UWV_RECORDER_PIPE'  # "<write fd>,<ack read fd>" in the recorder's process
+DISK_PERIOD = 1.0  # [s] wall clock: the longest a message waits in the writing process for the disk
+
+
+class DiskFlush:
+    """What a SIGKILL of the process that writes the bag can lose: at most DISK_PERIOD.
+
+    rosbags' MCAP writer (pinned, 0.11.9) keeps the messages of a chunk in memory until the
+    chunk holds 1 MiB, and the file's own buffer (the magic, the header) until then too. A
+    slow run killed before its first MiB left an empty file, "not an MCAP file". So every
+    DISK_PERIOD a chunk with messages in it is closed and the file flushed to the kernel: a
+    killed writer leaves a bag cut at a chunk's end, which uwv-analyze reads (it says the bag
+    is incomplete). Measured on the default run (60 s lockstep, about 2 MB of bag per wall
+    second): 21 chunks where rosbags alone makes 20, 21.3 MB either way."""
+
+    def __init__(self, writer) -> None:
+        self.writer = writer
+        self.next = time.monotonic() + DISK_PERIOD
+
+    def __call__(self, now: float | None = None) -> bool:
+        """Flush if DISK_PERIOD has passed since the last one; True if a chunk was written."""
+        now = time.monotonic() if now is None else now
+        if now < self.next:
+            return False
+        self.next = now + DISK_PERIOD
+        return self.now()
+
+    def now(self) -> bool:
+        storage = getattr(self.writer, 'storage', None)  # rosbags.rosbag2.storage_mcap.McapWriter
+        if storage is None:
+            return False
+        wrote = bool(storage.chunk.msgs)
+        if wrote:
+            storage.close_chunk()
+        storage.bio.flush()
+        return wrote
 
 
 def grow_pipe(fd: int) -> None:
@@ -142,6 +177,7 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
     size = HEADER.size
     beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
     next_beat = 0.0
+    to_disk = DiskFlush(writer)
     while not ended:
         now = time.monotonic()
         if term and now - term[0] > TERM_GRACE:
@@ -149,6 +185,8 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
         if beat is not None and now >= next_beat:
             beat.beat()
             next_beat = now + BEAT_PERIOD
+        if opened:
+            to_disk(now)
         ready = select.select([fd], [], [], 0.2)[0]
         if not ready:
             continue

@@ -28,7 +28,7 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_sensor_qos
 
-from .bag_pipe import PipeBagWriter
+from .bag_pipe import DiskFlush, PipeBagWriter
 
 UNSTAMPED = {'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String'}
 
@@ -66,6 +66,7 @@ class RecorderNode(UwvNode):
         self.writer.set_custom_data('uwv.seed', str(seed))
         self.writer.set_custom_data('uwv.observer', observer)
         self.writer.open()
+        self.to_disk = DiskFlush(self.writer)  # a SIGKILL loses at most DISK_PERIOD of the bag
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
         self.clock_ns = 0
@@ -96,6 +97,8 @@ class RecorderNode(UwvNode):
         super().tick()
         if isinstance(self.writer, PipeBagWriter) and not self.writer.closed:
             self.writer.flush()  # at least every TICK_PERIOD: the writer keeps pace, a crash loses little
+        elif not isinstance(self.writer, PipeBagWriter):
+            self.to_disk()
 
     def drain_complete(self) -> bool:
         """Every node has drained and the bag holds what each one published."""
