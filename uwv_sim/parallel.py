@@ -87,7 +87,10 @@ def _interrupt_deferred() -> Iterator[None]:
     """Ctrl-C held back until the block is over, then raised (KeyboardInterrupt); a second one
     is raised at once. Starting or closing a cluster takes a second or two; a Ctrl-C amid it
     left it half made or half closed (measured: Dask's exit hook then printed a traceback of its
-    own, or waited 10 s on the workers, before the command could end)."""
+    own, or waited 10 s on the workers, before the command could end). Also around each
+    result's fetch: a KeyboardInterrupt inside ``distributed.utils.sync`` before its coroutine
+    has begun makes its ``cancel`` callback fail (``NameError: cannot access free variable
+    'future'``, distributed 2026.11.0), a traceback logged by tornado (seen in the suite)."""
     import signal
     import threading
 
@@ -108,6 +111,25 @@ def _interrupt_deferred() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
         if pressed:
             raise KeyboardInterrupt
+
+
+def result_of(fut: Any) -> Any:
+    """``fut.result()`` of a finished Dask future, with a Ctrl-C held back until it is in:
+    Dask's own call is where an interrupt is unsafe (see :func:`_interrupt_deferred`)."""
+    with _interrupt_deferred():
+        return fut.result()
+
+
+def gather(futures: Sequence[Any]) -> list[Any]:
+    """``client.gather(futures)`` in their order, waiting where a Ctrl-C is safe (a thread's
+    wait in ``as_completed``) and fetching each result with :func:`result_of`."""
+    from distributed import as_completed
+
+    index = {f.key: i for i, f in enumerate(futures)}
+    out: list[Any] = [None] * len(futures)
+    for fut in as_completed(futures):
+        out[index[fut.key]] = result_of(fut)
+    return out
 
 
 def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1,
@@ -135,8 +157,8 @@ def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1
                    for item, label in zip(items, labels)]
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[Any] = [None] * len(items)
-        for fut in as_completed(futures):
-            result = fut.result()
+        for fut in as_completed(futures):  # its wait is a thread's, where a Ctrl-C is safe
+            result = result_of(fut)
             if isinstance(result, _Raised):
                 raise result.exc
             results[index[fut.key]] = result

@@ -37,7 +37,7 @@ from uwv_analysis.report import KEYS, fidelity
 from uwv_control.registry import CONTROLLERS
 from uwv_dynamics.paramfile import nest
 
-from .parallel import client, default_workers, map_ordered
+from .parallel import client, default_workers, gather, map_ordered
 from .runner import run_case
 from .scenarios import PARAMS_DIR, SCENARIOS, load_case
 
@@ -205,7 +205,7 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
             todo = [p for p in points if tuple(sorted(p.items())) not in judged]
             n = len(todo)
             futures = c.map(_search_point, todo, [seed] * n, [tuple(scenarios)] * n, pure=False)
-            for p, j in zip(todo, c.gather(futures)):
+            for p, j in zip(todo, gather(futures)):
                 judged[tuple(sorted(p.items()))] = j
             return [_search_key(judged[tuple(sorted(p.items()))], objective) for p in points]
 
@@ -216,7 +216,7 @@ def run_search(objective: str, seed: int, workers: int | None = None, progress=N
         x, _ = coordinate_search(SEARCH, start, evaluate, progress=progress)
         everything = None
         if judge_all:
-            rows = c.gather(c.map(_case_row, [(search_overrides(x), seed, scen, ctrl) for scen in SCENARIOS
+            rows = gather(c.map(_case_row, [(search_overrides(x), seed, scen, ctrl) for scen in SCENARIOS
                                               for ctrl in CONTROLLERS], pure=False))
             everything = judge(rows)
     return x, judged[tuple(sorted(x.items()))], everything

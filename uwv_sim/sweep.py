@@ -60,6 +60,7 @@ from uwv_dynamics.validation import as_seconds
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .parallel import client as dask_client
+from .parallel import result_of
 
 __all__ = ['SweepSpec', 'load_spec', 'cases', 'run_one', 'run_sweep', 'summary_markdown', 'figures', 'main']
 
@@ -395,7 +396,7 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
                 case_of = {f.key: c for f, c in zip(futures, todo)}
                 for i, fut in enumerate(as_completed(futures)):
                     try:
-                        row = fut.result()
+                        row = result_of(fut)  # a Ctrl-C waits for it: inside Dask's call it is unsafe
                         fh.write(json.dumps(row) + '\n')
                         fh.flush()
                     except Exception as exc:  # noqa: BLE001 - the worker died with the case (KilledWorker)

@@ -133,3 +133,29 @@ def test_a_ctrl_c_amid_a_cluster_start_or_close_comes_after_it_and_a_second_at_o
             done.append('never')
     assert done == ['the rest of the block']
     assert signal.getsignal(signal.SIGINT) is before  # given back
+
+
+def test_a_ctrl_c_while_a_result_is_fetched_comes_once_dask_has_returned_it():
+    """A KeyboardInterrupt inside Dask's sync() before its coroutine began made its cancel
+    callback fail (a NameError traceback logged by tornado, seen in the suite): ``result_of``
+    holds it back until the fetch is over, and raises it from our own frame."""
+    import threading
+
+    from uwv_sim.parallel import result_of
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip('signals reach the main thread only')
+    fetched = []
+
+    class Future:
+        def result(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here, inside the fetch
+            fetched.append(1.0)
+            return 1.0
+
+    with pytest.raises(KeyboardInterrupt) as info:
+        result_of(Future())
+    assert fetched == [1.0]
+    assert info.traceback[-1].name == '_interrupt_deferred'  # raised by us, not inside result()
+    assert result_of(type('Done', (), {'result': lambda _self: 2.0})()) == 2.0
