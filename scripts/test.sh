@@ -25,7 +25,7 @@ if [ "$workers" = 1 ]; then
   exec python -m pytest
 fi
 set +e
-python -m pytest -n "$workers" -m "not alone"
+python -m pytest -n "$workers" --dist worksteal -m "not alone"
 first=$?
 echo "uwv: the tests marked alone (wall-clock timing, /dev/shm as a whole), one after another" >&2
 python -m pytest -m alone

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 from uwv_dynamics.paramfile import load_params_file
 from uwv_sim.runner import run_case
@@ -91,29 +92,14 @@ def test_the_table_fit_plant_reaches_its_cells_with_a_worse_misfit(name, cells_a
     assert doc['thrusters']['time_constant'] in SEARCH['thrusters.time_constant']
 
 
-def test_search_command_on_a_dask_cluster_writes_the_best_plant(tmp_path, monkeypatch, capsys):
-    """``uwv-sensitivity --search cells`` end to end on a local Dask cluster of two worker
-    processes, with the search cut to the trim error (two levels): +0.8 N puts nominal BS's
-    RMSE_z within x2 (38 cells, section 6), so the search moves there and writes a params
-    file that loads and gives those cells (checked on the nominal cases, where the 38th is: 13
-    of 16, against the defaults' 12)."""
-    import uwv_sim.sensitivity as sens
-
-    monkeypatch.setattr(sens, 'SEARCH', {'realism.net_buoyancy_offset': (0.4, 0.8)})
-    out = tmp_path / 'best.yaml'
-    assert sens.main(['--search', 'cells', '--workers', '2', '--out', str(out)]) == 0
-    assert '38/48 cells within x2' in out.read_text()
-    doc = load_params_file(out)
-    assert doc['realism']['net_buoyancy_offset'] == 0.8
-    assert judge(variant_rows(doc, 1, scenarios=('nominal',)))['cells'] == 13
-    assert 'defaults on nominal,parametric,load_drop: 37/48 cells' in capsys.readouterr().err
-
-
 def test_search_fitted_on_the_nominal_scenario_judges_the_others_as_a_check(tmp_path, monkeypatch, capsys):
-    """``--fit-on nominal`` runs only the four nominal cases per point (a calibration on
-    Scenario 1, as the paper tuned its gains there) and then judges the plant it found on all
-    twelve: the +0.8 N trim wins nominal BS's RMSE_z (12 -> 13 of 16 nominal cells) and leaves
-    the 32 cells of the other two scenarios at 25, which the file's header reports apart."""
+    """``uwv-sensitivity --search cells --fit-on nominal`` end to end on a local Dask cluster of
+    two worker processes, with the search cut to the trim error (two levels). It runs only the
+    four nominal cases per point (a calibration on Scenario 1, as the paper tuned its gains
+    there) and then judges the plant it found on all twelve: the +0.8 N trim wins nominal BS's
+    RMSE_z (12 -> 13 of 16 nominal cells; 38 of 48 in all, section 6) and leaves the 32 cells
+    of the other two scenarios at 25, which the file's header reports apart. (The search over
+    all three scenarios is the same search with a longer tuple; its header is tested below.)"""
     import uwv_sim.sensitivity as sens
 
     monkeypatch.setattr(sens, 'SEARCH', {'realism.net_buoyancy_offset': (0.4, 0.8)})
@@ -124,6 +110,19 @@ def test_search_fitted_on_the_nominal_scenario_judges_the_others_as_a_check(tmp_
     assert 'fitted to (nominal): 13/16 cells' in text and 'on the others: 25/32 cells' in text
     assert load_params_file(out)['realism']['net_buoyancy_offset'] == 0.8
     assert 'defaults on nominal: 12/16 cells, 3/4 winners, 2/2 pairs' in capsys.readouterr().err
+
+
+def test_the_header_of_a_search_over_every_scenario_has_no_fit_on_and_no_split():
+    import uwv_sim.sensitivity as sens
+
+    j = {'cells': 38, 'of': 48, 'winners': 10, 'depth_pairs': 6, 'misfit': 26.5}
+    text = sens._search_yaml({'realism.net_buoyancy_offset': 0.8}, j, 'cells', 1, fit=dict(j))
+    head = text.splitlines()
+    assert head[0] == ('# uwv-sensitivity --search cells --seed 1: 38/48 cells within x2, 10/12 RMSE winners, '
+                       'adaptive better in depth 6/6, misfit 26.50')
+    assert head[1] == '# (docs/plant_realism.md section 6)'
+    doc = yaml.safe_load(text)
+    assert doc['/**']['ros__parameters']['realism']['net_buoyancy_offset'] == 0.8
 
 
 def test_a_subset_is_judged_on_its_own_orderings():
