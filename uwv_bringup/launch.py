@@ -570,6 +570,27 @@ def preload() -> float:
     return time.monotonic() - t0
 
 
+def unnice(pid: int) -> int:
+    """Every thread of ``pid`` (nice is a thread's on Linux) whose nice level is above this
+    process's, set back to it; the number of threads changed. Lowering a nice level needs
+    CAP_SYS_NICE (or RLIMIT_NICE): without it nothing changes, and nothing is said (the
+    process still gets its STOP_GRACE)."""
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    changed = 0
+    try:
+        tids = [int(t) for t in os.listdir(f'/proc/{pid}/task')]
+    except OSError:
+        return 0
+    for tid in tids:
+        try:
+            if os.getpriority(os.PRIO_PROCESS, tid) > own:
+                os.setpriority(os.PRIO_PROCESS, tid, own)
+                changed += 1
+        except OSError:  # gone, or not permitted
+            pass
+    return changed
+
+
 def recorder_nice(composed: bool, default: int | None = None) -> int:
     """The recorder's nice level: 19 beside one process per node, where it must yield the two
     cores to the five processes of the critical path (measured: lockstep 3.2-3.4x real time at
@@ -726,10 +747,17 @@ class Processes:
     def on_signal(self, signum, _frame) -> None:
         self.interrupted = signum
 
-    def resume_if_stopped(self, name: str) -> None:
-        """SIGCONT to a stopped process, after the signal that asks it to end."""
+    def let_it_close(self, name: str) -> None:
+        """After the signal that asks a process to end: SIGCONT if it is stopped, and its
+        threads back to this supervisor's nice level if they were lower (the recorder's 19),
+        so that it closes within STOP_GRACE on a machine that other work keeps busy. Seen in
+        the suite: a nice-19 recorder resumed beside a test whose Dask workers held both cores
+        had not closed its bag 4 s later and was killed, its bag left without metadata.yaml."""
         p = self.procs[name]
-        if p.poll() is None and heartbeat.is_stopped(p.pid):
+        if p.poll() is not None:
+            return
+        unnice(p.pid)
+        if heartbeat.is_stopped(p.pid):
             try:
                 os.kill(p.pid, signal.SIGCONT)
             except ProcessLookupError:
@@ -914,7 +942,7 @@ class Supervisor(Processes):
         self.stopping = True
         for name in self.alive():
             self._signal(name, signal.SIGTERM)
-            self.resume_if_stopped(name)
+            self.let_it_close(name)
         end = time.monotonic() + STOP_GRACE
         while self.alive() and time.monotonic() < end:
             time.sleep(0.05)

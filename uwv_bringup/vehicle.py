@@ -426,7 +426,7 @@ class VehicleSupervisor(Processes):
         live = [n for n in names if n in self.procs and self.procs[n].poll() is None]
         for n in live:
             self.procs[n].send_signal(signal.SIGINT)
-            self.resume_if_stopped(n)  # a stopped one acts on it (the recorder closes its bag)
+            self.let_it_close(n)  # a stopped or niced one acts on it (the recorder closes its bag)
         end = time.monotonic() + STOP_GRACE
         for n in live:
             try:

@@ -371,14 +371,26 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     1 s), the simulator leaves, and UWV_AFTER_RUN (2 s) later the supervisor names the
     recorder and stops it: SIGTERM, then SIGCONT, so that the stopped process acts on it and
     closes its bag with what it had (before, a stopped recorder was left to the SIGKILL and its
-    bag was never closed). Exit 1, and the last line says what the bag lacks, topic by topic."""
+    bag was never closed). Exit 1, and the last line says what the bag lacks, topic by topic.
+    Two busy processes hold both cores from the stop to the end, as another test's Dask workers
+    did when the nice-19 recorder, resumed, had not closed its bag within the 4 s grace (seen in
+    the suite; reproduced this way, 1 run of 1): the supervisor now gives the recorder's threads
+    its own nice level back with the SIGTERM (where it may: root or CAP_SYS_NICE)."""
+    from test.test_unnice import _may_lower_nice
+
     run = start_run('nominal', 'bs', '--duration', '10',
                     env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2'})
     run.wait_running()
     time.sleep(0.3)
     os.kill(run.pids()['uwv_recorder'], signal.SIGSTOP)
     t0 = time.monotonic()
-    rc = run.wait(timeout=120)
+    hogs = [subprocess.Popen([os.sys.executable, '-c', 'while True: pass']) for _ in range(2 * _may_lower_nice())]
+    try:
+        rc = run.wait(timeout=120)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
     assert rc == 1, run.stderr
     assert time.monotonic() - t0 < 30.0  # 1.5 s of stepping, 1 s of drain, 2 s, the grace
     assert 'FAILED: uwv_recorder did not finish within 2 s after the run ended' in run.stderr, run.stderr
