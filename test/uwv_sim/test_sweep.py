@@ -153,7 +153,11 @@ def test_an_external_scheduler_gives_the_local_table(tmp_path):
             c.wait_for_workers(1, timeout=60)
         spec = dict(SPEC, scenarios=['nominal'], draws=2)
         remote = run_sweep(spec, tmp_path / 'remote', scheduler=address, progress=False)
-        local = run_sweep(spec, tmp_path / 'local', workers=2, progress=False)
+        # the same cases through the worker's own call, in this process (a local cluster gives
+        # these rows too: test_local_cluster_rows_are_paired_and_equal_uwv_batch)
+        from uwv_sim.sweep import run_one
+
+        local = [run_one(c, spec) for c in cases(load_spec(spec))]
         a = {r['case_id']: r for r in remote}
         b = {r['case_id']: r for r in local}
         assert set(a) == set(b) and len(a) == 4
