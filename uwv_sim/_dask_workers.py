@@ -43,8 +43,37 @@ class _ClosingRaces(logging.Filter):
 
 
 class QuietNanny(Nanny):
-    """The nanny (in the command's process) of a :class:`QuietWorker`."""
+    """The nanny (in the command's process) of a :class:`QuietWorker`.
+
+    A worker process takes about a second to import Python and ``distributed`` before
+    :class:`QuietWorker` can ignore SIGINT; a Ctrl-C then printed its traceback (measured: 52
+    and 74 lines, at 0.5 and 0.2 s after the worker processes appeared). So the nanny blocks
+    SIGINT in the thread that starts them (its event loop's: Dask starts each process from a
+    thread that this one creates, and a spawned process inherits the signal mask through its
+    fork and exec). The worker starts with the signal blocked, a Ctrl-C waits as pending, and
+    QuietWorker's ``SIG_IGN`` discards it. The command's main thread, which does take the
+    Ctrl-C, is never blocked."""
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault('worker_class', QuietWorker)
         super().__init__(*args, **kwargs)
+
+    async def start_unsafe(self):
+        _block_sigint_off_the_main_thread()
+        return await super().start_unsafe()
+
+    async def instantiate(self):
+        _block_sigint_off_the_main_thread()  # a restart of the worker too
+        return await super().instantiate()
+
+
+def _block_sigint_off_the_main_thread() -> None:
+    if threading.current_thread() is threading.main_thread():
+        return
+    # multiprocessing's resource tracker, started on the first Queue of a spawn context (the
+    # nanny makes two before each worker), unblocks SIGINT in the thread that starts it, after
+    # it: start it first, so that the block below stays (seen: the first worker unblocked)
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})

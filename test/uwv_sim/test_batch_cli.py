@@ -168,16 +168,18 @@ def test_a_bad_case_timeout_is_a_one_line_error(bad):
                                                f'got {float(bad):g}']
 
 
-@pytest.mark.parametrize('command', [
-    ['-m', 'uwv_sim.batch', '--paper', '--seeds', '1-8', '--workers', '2'],
-    ['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'],
+@pytest.mark.parametrize('command, when', [
+    (['-m', 'uwv_sim.batch', '--paper', '--seeds', '1-8', '--workers', '2'], 'running'),
+    (['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'], 'running'),
+    (['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'], 'workers_starting'),
 ])
-def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
+def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command, when):
     """Ctrl-C in a terminal sends SIGINT to the whole foreground process group: the Dask workers
     too. Each of them printed its own KeyboardInterrupt traceback (69 lines for two workers) and
     uwv-batch added its own. Now the workers leave it to the command: exit 130, one line of
     its own (after the progress lines), no traceback, nothing left running. The signal goes to
-    the group once the cases run (the first progress line). (uwv-tune and uwv-sensitivity take
+    the group once the cases run (the first progress line), or while the worker processes are
+    still in their imports (``workers_starting``). (uwv-tune and uwv-sensitivity take
     the same path, uwv_sim.parallel, and the same one-line handler.)"""
     import os
     import signal
@@ -196,7 +198,15 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command):
     family: dict[int, int] = {}
     try:
         first = proc.stderr.readline() if 'uwv_sim.sweep' not in command else None
-        if first is None:  # the sweep prints no progress without its bar: its journal says when
+        if when == 'workers_starting':
+            # the worker processes exist, still in their imports (about a second): they start
+            # with SIGINT blocked (QuietNanny) and discard it; before, each printed a
+            # KeyboardInterrupt traceback from its imports (19-74 lines, at 0.1-0.5 s)
+            end = time.monotonic() + 60
+            while time.monotonic() < end and len(_family(proc.pid)) < 3:  # the tracker, two workers
+                time.sleep(0.01)
+            time.sleep(0.2)
+        elif first is None:  # the sweep prints no progress without its bar: its journal says when
             end = time.monotonic() + 90
             journal = tmp_path / 'out' / 'results.jsonl'
             while time.monotonic() < end and not (journal.exists() and journal.read_text().count('\n') >= 2):
