@@ -71,15 +71,27 @@ def test_local_cluster_rows_are_paired_and_equal_uwv_batch(tmp_path, capsys):
                     'vs_plant.net_buoyancy_scale.png', 'vs_thrusters.time_constant.png']
 
 
-@pytest.mark.alone  # reads and changes the host's /dev/shm as a whole
+def _mapped_semaphores(pids) -> set[Path]:
+    """The multiprocessing semaphores (``/dev/shm/sem.mp-*``) that these processes hold open:
+    an open named semaphore is mapped into its process (``/proc/<pid>/maps``)."""
+    out = set()
+    for pid in pids:
+        try:
+            maps = Path(f'/proc/{pid}/maps').read_text()
+        except OSError:
+            continue
+        out.update(Path(ln.split(None, 5)[5]) for ln in maps.splitlines()
+                   if len(ln.split(None, 5)) == 6 and ln.split(None, 5)[5].startswith('/dev/shm/sem.mp-'))
+    return out
+
+
 def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
     spec = dict(SPEC, seeds=[1, 2, 3], duration=3.0)
     spec_file = tmp_path / 'spec.yaml'
     spec_file.write_text(yaml.safe_dump(spec))
     out = tmp_path / 's'
     env = dict(os.environ)
-    shm = Path('/dev/shm')
-    sems_before = set(shm.glob('sem.mp-*')) if shm.is_dir() else set()
+    sems: set[Path] = set()
     proc = subprocess.Popen([sys.executable, '-m', 'uwv_sim.sweep', str(spec_file), '--out', str(out), '--workers',
                              '1', '--no-progress'], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -90,12 +102,14 @@ def test_resume_after_a_kill_loses_and_duplicates_nothing(tmp_path):
             if journal.exists() and len(journal.read_text().splitlines()) >= 3:
                 break
             time.sleep(0.1)
+        # the multiprocessing semaphores of the processes about to be killed (their resource
+        # tracker dies with them): removed after the kill, so the suite leaves none behind.
+        # Only theirs: tests beside this one have semaphores of their own in /dev/shm
+        sems = _mapped_semaphores([proc.pid, *_family(proc.pid)])
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep, its cluster and its workers
     finally:
         proc.wait(timeout=30)
-        # the killed processes' multiprocessing semaphores (their resource tracker died with
-        # them): remove the ones that appeared during the run, so the suite leaves none behind
-        for sem in (set(shm.glob('sem.mp-*')) - sems_before) if shm.is_dir() else ():
+        for sem in sems:
             sem.unlink(missing_ok=True)
     before = [json.loads(x) for x in journal.read_text().splitlines() if x.strip()]
     n_total = len(cases(load_spec(spec)))
