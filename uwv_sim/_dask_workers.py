@@ -58,12 +58,8 @@ class QuietNanny(Nanny):
         kwargs.setdefault('worker_class', QuietWorker)
         super().__init__(*args, **kwargs)
 
-    async def start_unsafe(self):
+    async def instantiate(self):  # the start of its worker process, and any restart
         _block_sigint_off_the_main_thread()
-        return await super().start_unsafe()
-
-    async def instantiate(self):
-        _block_sigint_off_the_main_thread()  # a restart of the worker too
         return await super().instantiate()
 
 

@@ -120,15 +120,21 @@ def result_of(fut: Any) -> Any:
         return fut.result()
 
 
-def gather(futures: Sequence[Any]) -> list[Any]:
-    """``client.gather(futures)`` in their order, waiting where a Ctrl-C is safe (a thread's
-    wait in ``as_completed``) and fetching each result with :func:`result_of`."""
+def _completed(futures: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    """(index in ``futures``, result) as each finishes, waiting where a Ctrl-C is safe (a
+    thread's wait in ``as_completed``) and fetching each result with :func:`result_of`."""
     from distributed import as_completed
 
     index = {f.key: i for i, f in enumerate(futures)}
-    out: list[Any] = [None] * len(futures)
     for fut in as_completed(futures):
-        out[index[fut.key]] = result_of(fut)
+        yield index[fut.key], result_of(fut)
+
+
+def gather(futures: Sequence[Any]) -> list[Any]:
+    """``client.gather(futures)``, in their order, through :func:`_completed`."""
+    out: list[Any] = [None] * len(futures)
+    for i, result in _completed(futures):
+        out[i] = result
     return out
 
 
@@ -150,18 +156,14 @@ def map_ordered(fn: Callable[..., Any], items: Sequence[tuple], workers: int = 1
             if progress:
                 progress(out[-1])
         return out
-    from distributed import as_completed
-
     with client(workers, scheduler) as c:
         futures = [c.submit(_remote_task, fn, item, timeout, label, pure=False)
                    for item, label in zip(items, labels)]
-        index = {f.key: i for i, f in enumerate(futures)}
         results: list[Any] = [None] * len(items)
-        for fut in as_completed(futures):  # its wait is a thread's, where a Ctrl-C is safe
-            result = result_of(fut)
+        for i, result in _completed(futures):
             if isinstance(result, _Raised):
                 raise result.exc
-            results[index[fut.key]] = result
+            results[i] = result
             if progress:
                 progress(result)
     return results
