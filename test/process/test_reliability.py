@@ -286,9 +286,13 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
         (b.logs / 'run.json').read_text())['ros_domain_id']
 
 
-def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, seconds: float = 1.5):
+def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, seconds: float = 1.3):
     """A 12 s realtime nominal run whose ``node`` is stopped (SIGSTOP) for ``seconds`` from 3 s
-    after it started running."""
+    after it started running. (1.3 s: long enough for the supervisor to name the pause, which it
+    does from STALL_NOTE = 1 s, and 1 s was missed in 2 of 9 runs; short enough for the node's
+    inputs, which queue up in its Fast DDS shared-memory port, 512 descriptors, about 300 a
+    second for the controller here, not to overflow it: after a 1.5 s stop that happened in 1
+    of 4 runs, and a writer then never delivered to the node again, README "Not covered".)"""
     run = start_run('nominal', controller, '--duration', '12', '--realtime')
     run.wait_running()
     time.sleep(3.0)
@@ -301,11 +305,12 @@ def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, sec
 
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
-    """The controller stopped for 1.5 s in realtime: the simulator's failsafe stops every
-    thruster and the run fails naming it. (1.5 s, not longer: the controller's inputs queue up
-    in its Fast DDS shared-memory port, 512 descriptors, about 240 a second here; a stop of 3 s
-    overflowed it once, after which Fast DDS never delivered to the controller again, the
-    limitation the README gives for a recorder stopped for seconds.)"""
+    """The controller stopped for 1.3 s in realtime: the simulator's failsafe stops every
+    thruster and the run fails naming it; after the stop the controller commands again. (The
+    stop was 1.5 s: in 1 of 4 runs here, and once in CI, its port overflowed and the
+    trajectory's and the simulator's samples never reached it again. Before reference_timeout
+    the controller then went on with the last reference it had, and the test passed; with it,
+    it stopped commanding for the rest of the run, 8.5 s, as CI had seen once, 8.7 s.)"""
     run = _realtime_run_with_a_node_stopped(start_run, 'bs', 'uwv_controller')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
@@ -316,15 +321,19 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
     # the 1.5 s stop less the 0.25 s timeout, plus the time the controller takes to catch up
     # after SIGCONT (load-dependent)
-    # (8.7 s, seen once in CI, is the rest of the run: the controller never commanded again,
-    # the Fast DDS limitation of the docstring; the line says which loops paused, and for how long)
-    assert 1.0 < stopped_for < 8.0, last
-    # the cause, from the heartbeats: the controller's loop paused for the 1.5 s stop (beats
+    # (8.5-8.7 s is the rest of the run: the controller never commanded again, the lost link of
+    # the docstring; the line says which loops paused, and for how long)
+    assert 0.5 < stopped_for < 8.0, last
+    # the cause, from the heartbeats: the controller's loop paused for the 1.3 s stop (beats
     # every 0.1 s, checked every 0.1 s: the pause is seen to within 0.2 s, plus the load's slack)
     assert '; loops that paused: uwv_controller ' in last, last
     head = "run_scenario: uwv_controller's loop did not run for "
     [pause] = [ln for ln in run.stderr.splitlines() if ln.startswith(head)]
-    assert 1.3 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.5, pause
+    assert 1.1 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.3, pause
+    # it commands again after the stop: every stop of its commands (the backlog of odometry it
+    # works through after SIGCONT can come before the references) ends in a resumption
+    log = (run.logs / 'uwv_controller.log').read_text()
+    assert log.count('commands stopped: ') == log.count('commands resumed at t = '), log
     b = read_bag(run.bag)
     f = b.series['f_thrust']
     zero = np.all(f == 0.0, axis=1)
@@ -333,26 +342,35 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     for z in zero:
         cur = cur + 1 if z else 0
         longest = max(longest, cur)
-    assert longest * 0.01 >= 0.5, longest  # exactly zero once the lag has decayed below the dead band
+    assert longest * 0.01 >= 0.3, longest  # exactly zero once the lag has decayed below the dead band
     summary = b.summary
     assert summary['failsafe_episodes'] >= 1 and summary['failsafe_s'] == pytest.approx(stopped_for, abs=0.01)
 
 
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
-def test_realtime_a_stalled_observer_stops_the_commands_and_the_failsafe_the_thrusters(start_run):
-    """The observer stopped for 1.5 s in realtime with ABS: the controller goes on with the
-    latest estimate for disturbance_timeout (0.1 s), then stops commanding (it does not hold a
-    frozen d_hat); the simulator's failsafe stops the thrusters 0.25 s later, and the run fails
-    naming it. The controller logs the stop and the resumption once each."""
-    run = _realtime_run_with_a_node_stopped(start_run, 'abs', 'uwv_observer')
+@pytest.mark.parametrize('controller, node, topic, timeout', [
+    ('abs', 'uwv_observer', '/uwv/disturbance_estimate', 'disturbance_timeout'),
+    ('bs', 'uwv_trajectory', '/uwv/reference', 'reference_timeout'),
+])
+def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrusters(start_run, controller, node,
+                                                                                   topic, timeout):
+    """The observer (under ABS) or the trajectory (under BS) stopped for 1.3 s in realtime: the
+    controller goes on with the latest estimate or reference for its timeout (0.1 s), then
+    stops commanding (it does not hold a frozen d_hat, nor track a frozen set point with its
+    velocity: before reference_timeout, BS went on through the trajectory's stop, and the run
+    passed); the simulator's failsafe stops the thrusters 0.25 s later, and the run fails
+    naming the stalled node. The controller logs the stop and the resumption once each."""
+    run = _realtime_run_with_a_node_stopped(start_run, controller, node)
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert 'failsafe: the thrusters were stopped for' in last, last
+    assert f'; loops that paused: {node} ' in last, last
     stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
-    assert 0.8 < stopped_for < 8.0  # the 1.5 s, less 0.1 + 0.25 s, plus the catching up
+    assert 0.6 < stopped_for < 8.0  # the 1.3 s, less 0.1 + 0.25 s, plus the catching up
     log = (run.logs / 'uwv_controller.log').read_text()
-    assert log.count('commands stopped: the newest /uwv/disturbance_estimate is') == 1, log
+    assert log.count(f'commands stopped: the newest {topic} is') == 1, log
+    assert log.count(f'({timeout} 0.1 s)') == 1, log
     assert log.count('commands resumed at t = ') == 1, log
     b = read_bag(run.bag)
     cmd_steps = b.counts['/uwv/wrench_cmd']

@@ -18,6 +18,15 @@ the drivers' failsafe the thrusters, instead of the loop going on with a frozen 
 load drop that is a push the vehicle no longer needs. It logs the stop once and the resumption
 once. In lockstep every step waits for its own estimate, so this never applies there.
 
+``reference_timeout`` (s of stamp time, default 0.1; every law): the same rule for the
+reference. A step without its own reference goes with the newest one only while that is at
+most this old. A trajectory that stalls, or a link from it that Fast DDS stops serving (seen
+after the controller itself was stopped for 3 s: the estimator's and observer's writers
+delivered again, the trajectory's never did), stops the commands instead of the loop tracking
+a frozen set point with its velocity and acceleration. The newest reference is the one with
+the latest stamp, not the last to arrive (a trajectory catching up after a stall sends old
+steps last). Stops and resumptions are logged once each, whichever input caused them.
+
 The adaptation (K_hat, Eqs. 50 and 67) integrates over the time since the previous command,
 but never over more than one control period (``scenario.control_period``): after a gap (the
 sensors silent, the observer stalled) it learns from the step it saw, not from the time the
@@ -62,6 +71,10 @@ class ControllerNode(UwvNode):
                           'adaptive laws: seconds the latest disturbance estimate may stand in for a '
                           'missing one before the commands stop', 0.1)
         self.dist_timeout_ns = int(round(as_seconds(timeout, 'disturbance_timeout') * 1e9))
+        timeout = declare(self, 'reference_timeout', Parameter.Type.DOUBLE,
+                          'seconds the latest reference may stand in for a missing one before the commands '
+                          'stop', 0.1)
+        self.ref_timeout_ns = int(round(as_seconds(timeout, 'reference_timeout') * 1e9))
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle
@@ -79,10 +92,11 @@ class ControllerNode(UwvNode):
         self.ref: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.dist: dict[int, np.ndarray] = {}
         self.latest_ref = None
+        self.latest_ref_ns: int | None = None  # the stamp of the newest reference
         self.latest_dist = np.zeros(6)
         self.latest_dist_ns: int | None = None  # the stamp of the newest estimate
         self.first_ns: int | None = None  # the first step taken or skipped (the estimate's grace)
-        self.dist_stale = False  # the commands are stopped for a stale estimate
+        self.stopped = False  # the commands are stopped for a stale estimate or reference
         self.stale_steps = 0  # the steps without a command in the current such episode
         self.prev_ns: int | None = None
         self.skipped = 0  # steps dropped while there was no reference yet
@@ -111,7 +125,8 @@ class ControllerNode(UwvNode):
                 self.get_logger().info(f'the first reference is for t = {ns * 1e-9:.2f} s: '
                                        f'{len(older)} earlier odometry step(s) without one skipped')
         self.ref[ns] = (p, v, a)
-        self.latest_ref = (p, v, a)
+        if self.latest_ref_ns is None or ns >= self.latest_ref_ns:
+            self.latest_ref, self.latest_ref_ns = (p, v, a), ns
         self.process()
 
     def on_dist(self, msg) -> None:
@@ -123,6 +138,18 @@ class ControllerNode(UwvNode):
         if self.latest_dist_ns is None or ns >= self.latest_dist_ns:
             self.latest_dist, self.latest_dist_ns = f, ns
         self.process()
+
+    def _stale_inputs(self, ns: int, own_ref: bool, own_dist: bool) -> str | None:
+        """Why step ``ns`` must not go with the latest reference or estimate in place of its
+        own (None: it may, or it has both)."""
+        if not own_ref and ns - self.latest_ref_ns > self.ref_timeout_ns:
+            return (f'the newest /uwv/reference is {(ns - self.latest_ref_ns) * 1e-9:.3f} s old '
+                    f'(reference_timeout {self.ref_timeout_ns * 1e-9:g} s)')
+        if not own_dist:
+            why = self._stale_estimate(ns)
+            if why is not None:
+                return f'{why} (disturbance_timeout {self.dist_timeout_ns * 1e-9:g} s)'
+        return None
 
     def _stale_estimate(self, ns: int) -> str | None:
         """Why step ``ns``, which has no estimate of its own, must not go with the latest one
@@ -156,28 +183,28 @@ class ControllerNode(UwvNode):
             if not complete and not (len(self.odom) > 1 and self.latest_ref is not None):
                 return
             eta, nu = self.odom.pop(ns)
-            p, v, a = self.ref.pop(ns, self.latest_ref)
+            own_ref = self.ref.pop(ns, None)
             if self.first_ns is None:
                 self.first_ns = ns
+            force = self.dist.pop(ns, None) if need_d else None
+            # a later step waits: go with the latest reference and estimate, if fresh
+            why = self._stale_inputs(ns, own_ref is not None, not need_d or force is not None)
+            if why is not None:
+                if not self.stopped:
+                    self.get_logger().error(f'commands stopped: {why}')
+                self.stopped = True
+                self.stale_steps += 1
+                continue
+            if self.stopped:
+                self.stopped = False
+                self.get_logger().info(f'commands resumed at t = {ns * 1e-9:.2f} s '
+                                       f'({self.stale_steps} step(s) without a command)')
+                self.stale_steps = 0
+            p, v, a = own_ref if own_ref is not None else self.latest_ref
             d_hat = np.zeros(6)
             if need_d:
-                force = self.dist.pop(ns, None)
-                if force is None:  # a later step waits: go with the latest estimate, if fresh
-                    why = self._stale_estimate(ns)
-                    if why is not None:
-                        if not self.dist_stale:
-                            self.get_logger().error(f'commands stopped: {why} '
-                                                    f'(disturbance_timeout {self.dist_timeout_ns * 1e-9:g} s)')
-                        self.dist_stale = True
-                        self.stale_steps += 1
-                        continue
-                    force = self.latest_dist
-                if self.dist_stale:
-                    self.dist_stale = False
-                    self.get_logger().info(f'commands resumed at t = {ns * 1e-9:.2f} s '
-                                           f'({self.stale_steps} step(s) without a command)')
-                    self.stale_steps = 0
-                d_hat = disturbance_from_force(eta, nu, force, self.nominal.packed)
+                d_hat = disturbance_from_force(eta, nu, self.latest_dist if force is None else force,
+                                               self.nominal.packed)
             out = self.law.step(eta, nu, p, v, a, d_hat, adaptation_dt(self.prev_ns, ns, self.period_ns))
             self.pub_cmd.publish(cdr.write_wrench(ns, out.tau, cv.BODY))
             self.pub_tau_eta.publish(cdr.write_wrench(ns, out.tau_eta, cv.WORLD))
