@@ -35,8 +35,7 @@ allocator, recorder), no simulator, against the vehicle's drivers. What it guara
 * Control never waits for the recorder: the nodes' publishers keep the last ``--writer-depth``
   samples for each reader (``writer_depth:=N``, default WRITER_DEPTH: 10 s at 100 Hz), so a
   recorder that hangs or falls that far behind loses the oldest messages (the bag check at the
-  end says so) instead of blocking the loop; and the recorder reads over UDP, not shared
-  memory (RECORDER_TRANSPORT). ``--writer-depth 0`` gives the simulator's backpressure (the
+  end says so) instead of blocking the loop. ``--writer-depth 0`` gives the simulator's backpressure (the
   loop slows down for the recorder: a publish waits up to 5 s once 20,000 samples wait).
 * Ctrl-C or SIGTERM is the normal end: the sources of the loop stop first (estimator,
   trajectory), then the rest, the recorder last, so it has every message the nodes published;
@@ -104,12 +103,15 @@ VEHICLE_NODES = (*SOURCES, *MIDDLE, RECORDER)
 LOOP = (*SOURCES, *MIDDLE)  # = uwv_ros.graph.LOOP (the recorder also reads the ground truth: no vehicle has it)
 DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
 WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behind (10 s at 100 Hz)
-# The recorder takes its data over UDP (loopback), not Fast DDS's shared memory. A writer whose
-# shared-memory segment is full of buffers a hung reader holds waits for one to come free: with
-# the recorder stopped (SIGSTOP) the loop's commands came up to 1010 ms late once, even with the
-# bounded history; over UDP a full socket buffer drops the datagram and the reliable writer
-# repairs it later, and every command stayed under 23 ms (test_a_hung_recorder_never_holds_the_loop_back).
-RECORDER_TRANSPORT = 'UDPv4'  # FASTDDS_BUILTIN_TRANSPORTS of the recorder's process
+# (Until session 19 the recorder's process had FASTDDS_BUILTIN_TRANSPORTS=UDPv4, meant to take
+# its data over loopback UDP instead of Fast DDS's shared memory. It did nothing: with
+# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps installs its own shared-memory and UDP
+# transports whatever the variable or the profile says; a probe node maps Fast DDS's shared
+# memory with it set, and none with SUBNET. What keeps a hung recorder from holding the loop
+# back is the bounded writer history (test_a_hung_recorder_never_holds_the_loop_back: every
+# command within 23 ms of its step with the recorder stopped for 4 s). A writer whose
+# shared-memory segment is full of buffers a hung reader holds still waits for one to come
+# free: once, before that change was made, a command came 1010 ms late so.)
 CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
 # The recorder's nice level on a vehicle: behind the loop, but not starved by whatever else the
 # vehicle's computer runs. At the simulator's 19 (launch.NODES) a recorder beside busy
@@ -414,8 +416,6 @@ class VehicleSupervisor(Processes):
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
             with open(self.logs / f'{name}.log', 'wb') as log:
                 env = self.heartbeat_env(self.env, name)
-                if name == RECORDER:
-                    env['FASTDDS_BUILTIN_TRANSPORTS'] = RECORDER_TRANSPORT
                 self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
                                                     stderr=subprocess.STDOUT, env=env, process_group=0,
                                                     preexec_fn=child_of_this_process())
@@ -652,7 +652,7 @@ def main(argv: list[str] | None = None) -> int:
     sup = VehicleSupervisor(opts, env)
     (sup.logs / 'run.json').write_text(json.dumps({
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
-        'writer_depth': opts.writer_depth, 'recorder_transport': RECORDER_TRANSPORT,
+        'writer_depth': opts.writer_depth,
         'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
         'cpu_latency_us': opts.cpu_latency,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
