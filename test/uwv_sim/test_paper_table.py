@@ -80,3 +80,23 @@ def test_nominal_nlpd_holds_yaw_without_a_limit_cycle():
                                                                       'b_d': [13.0, 13.0, 13.0, 0.2, 0.2, 0.2]}}})
     e = np.degrees(paper.eta_true[s, 5] - paper.eta_d[s, 5])
     assert np.sqrt(np.mean(e ** 2)) > 0.5  # the paper's gains oscillate on this plant
+
+
+def test_the_table_fit_plant_reaches_its_cells_with_a_worse_misfit(table):
+    """docs/plant_realism.md section 6: the plant the cell-count search finds (seed 1) has 40
+    of 48 cells within x2 with the orderings kept, and a *larger* least-squares misfit than
+    the defaults (the 12 default cases of this module, seed 1, the same bits as
+    ``variant_rows(None, 1)``); every one of its values is a level of the search (inside its
+    range)."""
+    from uwv_dynamics.paramfile import load_params_file
+    from uwv_sim.scenarios import PARAMS_DIR
+    from uwv_sim.sensitivity import SEARCH, judge, variant_rows
+
+    doc = load_params_file(PARAMS_DIR / 'realism_tablefit.yaml')
+    fit, default = judge(variant_rows(doc, 1)), judge(list(table.values()))
+    assert fit['cells'] >= 40 and default['cells'] == 37
+    assert fit['winners'] >= 10 and fit['depth_pairs'] == 6
+    assert fit['misfit'] > default['misfit']
+    assert doc['realism']['net_buoyancy_offset'] in SEARCH['realism.net_buoyancy_offset']
+    assert doc['sensors']['depth']['delay'] in SEARCH['sensors.depth.delay']
+    assert doc['thrusters']['time_constant'] in SEARCH['thrusters.time_constant']

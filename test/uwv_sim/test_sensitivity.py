@@ -8,7 +8,7 @@ import yaml
 
 from uwv_dynamics.paramfile import load_params_file
 from uwv_sim.runner import run_case
-from uwv_sim.scenarios import PARAMS_DIR, load_case
+from uwv_sim.scenarios import load_case
 from uwv_sim.sensitivity import (
     RANGES,
     SEARCH,
@@ -75,21 +75,6 @@ def test_search_defaults_and_overrides_reproduce_the_params_files():
     gains = o['realism']['thrust_gain']
     assert np.mean(gains) == pytest.approx(0.82, abs=1e-3) and all(0.8 <= g <= 1.1 for g in gains)
     assert np.argsort(gains).tolist() == np.argsort([0.99, 0.95, 0.97, 0.98, 0.95, 0.98], kind='stable').tolist()
-
-
-@pytest.mark.parametrize('name, cells_at_least', [('realism_tablefit.yaml', 40)])
-def test_the_table_fit_plant_reaches_its_cells_with_a_worse_misfit(name, cells_at_least):
-    """docs/plant_realism.md section 6: the plant the cell-count search finds (seed 1) has 40
-    of 48 cells within x2 with the orderings kept, and a *larger* least-squares misfit than
-    the defaults; every one of its values is a level of the search (inside its range)."""
-    doc = load_params_file(PARAMS_DIR / name)
-    fit, default = judge(variant_rows(doc, 1)), judge(variant_rows(None, 1))
-    assert fit['cells'] >= cells_at_least and default['cells'] == 37
-    assert fit['winners'] >= 10 and fit['depth_pairs'] == 6
-    assert fit['misfit'] > default['misfit']
-    assert doc['realism']['net_buoyancy_offset'] in SEARCH['realism.net_buoyancy_offset']
-    assert doc['sensors']['depth']['delay'] in SEARCH['sensors.depth.delay']
-    assert doc['thrusters']['time_constant'] in SEARCH['thrusters.time_constant']
 
 
 def test_search_fitted_on_the_nominal_scenario_judges_the_others_as_a_check(tmp_path, monkeypatch, capsys):
