@@ -88,7 +88,12 @@ STALL_LIMIT = 10.0
 # which named every node that waited for the hung one.
 START_LIMIT = 30.0
 STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the rest is in its log)
-STALL_NOTE = 1.0  # [s] a loop not run this long is named beside another failure (its likely cause)
+# [s] a loop not run this long is named beside another failure (its likely cause). 0.8 s: a
+# 1 s stop is then always named (beats every 0.1 s, read every 0.1 s: it shows as 0.9-1.2 s;
+# at 1.0 s the failsafe test missed it in 2 of 9 runs), and 1 s is the longest stop the
+# realtime tests can make: Fast DDS's shared-memory port watch (1000 ms) may take a node
+# stopped longer for a dead one (README, "Not covered").
+STALL_NOTE = 0.8
 START_NOTE = 10.0  # [s] a process not at its loop this long after its start: named beside a failure
 # [s] run_vehicle.sh: the loop of a node whose topic went silent (--stall-timeout, 0.5 s) not run
 # this long, three beats, is named with it (a busy loop beats every 0.1 s)
