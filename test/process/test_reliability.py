@@ -286,32 +286,31 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
         (b.logs / 'run.json').read_text())['ros_domain_id']
 
 
-def _realtime_run_with_a_node_stopped(start_run, controller: str, node: str, seconds: float = 1.3):
-    """A 12 s realtime nominal run whose ``node`` is stopped (SIGSTOP) for ``seconds`` from 3 s
-    after it started running. (1.3 s: long enough for the supervisor to name the pause, which it
-    does from STALL_NOTE = 1 s, and 1 s was missed in 2 of 9 runs; short enough for the node's
-    inputs, which queue up in its Fast DDS shared-memory port, 512 descriptors, about 300 a
-    second for the controller here, not to overflow it: after a 1.5 s stop that happened in 1
-    of 4 runs, and a writer then never delivered to the node again, README "Not covered".)"""
+def _realtime_run_with_nodes_stopped(start_run, controller: str, *nodes: str, seconds: float = 1.0):
+    """A 12 s realtime nominal run whose ``nodes`` are stopped (SIGSTOP) for ``seconds`` each,
+    one after the other, 3 s apart, from 3 s after it started running. (1 s: the supervisor
+    names a pause from STALL_NOTE = 0.8 s; and a node stopped longer may lose an input for good,
+    1 of 4 runs at 1.5 s, README "Not covered".)"""
     run = start_run('nominal', controller, '--duration', '12', '--realtime')
     run.wait_running()
-    time.sleep(3.0)
-    pid = run.pids()[node]
-    os.kill(pid, signal.SIGSTOP)
-    time.sleep(seconds)
-    os.kill(pid, signal.SIGCONT)
+    for node in nodes:
+        time.sleep(3.0)
+        pid = run.pids()[node]
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(seconds)
+        os.kill(pid, signal.SIGCONT)
     return run
 
 
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
-    """The controller stopped for 1.3 s in realtime: the simulator's failsafe stops every
+    """The controller stopped for 1 s in realtime: the simulator's failsafe stops every
     thruster and the run fails naming it; after the stop the controller commands again. (The
     stop was 1.5 s: in 1 of 4 runs here, and once in CI, its port overflowed and the
     trajectory's and the simulator's samples never reached it again. Before reference_timeout
     the controller then went on with the last reference it had, and the test passed; with it,
     it stopped commanding for the rest of the run, 8.5 s, as CI had seen once, 8.7 s.)"""
-    run = _realtime_run_with_a_node_stopped(start_run, 'bs', 'uwv_controller')
+    run = _realtime_run_with_nodes_stopped(start_run, 'bs', 'uwv_controller')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
@@ -324,12 +323,12 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     # (8.5-8.7 s is the rest of the run: the controller never commanded again, the lost link of
     # the docstring; the line says which loops paused, and for how long)
     assert 0.5 < stopped_for < 8.0, last
-    # the cause, from the heartbeats: the controller's loop paused for the 1.3 s stop (beats
+    # the cause, from the heartbeats: the controller's loop paused for the 1 s stop (beats
     # every 0.1 s, checked every 0.1 s: the pause is seen to within 0.2 s, plus the load's slack)
     assert '; loops that paused: uwv_controller ' in last, last
     head = "run_scenario: uwv_controller's loop did not run for "
     [pause] = [ln for ln in run.stderr.splitlines() if ln.startswith(head)]
-    assert 1.1 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.3, pause
+    assert 0.8 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.0, pause
     # it commands again after the stop: every stop of its commands (the backlog of odometry it
     # works through after SIGCONT can come before the references) ends in a resumption
     log = (run.logs / 'uwv_controller.log').read_text()
@@ -348,39 +347,41 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
 
 
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
-@pytest.mark.parametrize('controller, node, topic, timeout', [
-    ('abs', 'uwv_observer', '/uwv/disturbance_estimate', 'disturbance_timeout'),
-    ('bs', 'uwv_trajectory', '/uwv/reference', 'reference_timeout'),
-])
-def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrusters(start_run, controller, node,
-                                                                                   topic, timeout):
-    """The observer (under ABS) or the trajectory (under BS) stopped for 1.3 s in realtime: the
-    controller goes on with the latest estimate or reference for its timeout (0.1 s), then
+def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrusters(start_run):
+    """Under ABS in realtime the observer, and 3 s later the trajectory, each stopped for 1 s:
+    the controller goes on with the latest estimate or reference for its timeout (0.1 s), then
     stops commanding (it does not hold a frozen d_hat, nor track a frozen set point with its
-    velocity: before reference_timeout, BS went on through the trajectory's stop, and the run
-    passed); the simulator's failsafe stops the thrusters 0.25 s later, and the run fails
-    naming the stalled node. The controller logs the stop and the resumption once each."""
-    run = _realtime_run_with_a_node_stopped(start_run, controller, node)
+    velocity: before reference_timeout it went on through the trajectory's stop, and a run with
+    only that stop passed); the simulator's failsafe stops the thrusters 0.25 s later, once per
+    stop, and the run fails naming both paused nodes. The controller logs each stop, with the
+    input and its timeout, and each resumption once."""
+    run = _realtime_run_with_nodes_stopped(start_run, 'abs', 'uwv_observer', 'uwv_trajectory')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert 'failsafe: the thrusters were stopped for' in last, last
-    assert f'; loops that paused: {node} ' in last, last
+    assert int(last.split(' s in ')[1].split(' episode')[0]) >= 2, last  # one per stop
+    assert '; loops that paused: uwv_observer ' in last and ', uwv_trajectory ' in last, last
     stopped_for = float(last.split('stopped for ')[1].split(' s')[0])
-    assert 0.6 < stopped_for < 8.0  # the 1.3 s, less 0.1 + 0.25 s, plus the catching up
+    assert 0.8 < stopped_for < 8.0  # twice the 1 s, less 0.1 + 0.25 s, plus the catching up
     log = (run.logs / 'uwv_controller.log').read_text()
-    assert log.count(f'commands stopped: the newest {topic} is') == 1, log
-    assert log.count(f'({timeout} 0.1 s)') == 1, log
-    assert log.count('commands resumed at t = ') == 1, log
+    stops = [ln.split('commands stopped: ')[1] for ln in log.splitlines() if 'commands stopped: ' in ln]
+    assert len(stops) == 2, log
+    for stop, (topic, timeout) in zip(stops, (('/uwv/disturbance_estimate', 'disturbance_timeout'),
+                                              ('/uwv/reference', 'reference_timeout'))):
+        assert stop.startswith(f'the newest {topic} is ') and stop.endswith(f'({timeout} 0.1 s)'), stops
+    resumed = [ln for ln in log.splitlines() if 'commands resumed at t = ' in ln]
+    assert len(resumed) == 2, log
     b = read_bag(run.bag)
     cmd_steps = b.counts['/uwv/wrench_cmd']
-    assert cmd_steps <= b.t.size - 100, (cmd_steps, b.t.size)  # at least 1 s of steps without a command
-    # and the controller counts them: every odometry without a command, in its resumed line
-    named = int(log.split('commands resumed at t = ')[1].split(' s (')[1].split(' step(s)')[0])
+    assert cmd_steps <= b.t.size - 160, (cmd_steps, b.t.size)  # at least 2 x 0.8 s of steps without a command
+    # and the controller counts them: every odometry without a command, in its resumed lines
+    named = sum(int(ln.split(' s (')[1].split(' step(s)')[0]) for ln in resumed)
     assert named == b.counts['/uwv/odom'] - cmd_steps, (named, b.counts['/uwv/odom'], cmd_steps)
     from uwv_analysis.analyze import command_gaps
 
-    assert command_gaps(b)['longest_command_gap_s'] >= 1.0  # uwv-analyze names the silence
+    gaps = [g for g in command_gaps(b)['command_gaps'] if g['length_s'] >= 0.7]  # uwv-analyze names the silences
+    assert len(gaps) == 2 and gaps[1]['after_s'] - gaps[0]['after_s'] > 2.0, gaps  # one per stop
 
 
 def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_names_the_loss(start_run):
