@@ -861,6 +861,8 @@ class Supervisor(Processes):
             if o.command_timeout is not None:
                 args += ['-p', f'command_timeout:={o.command_timeout!r}']
             return args
+        if name == 'uwv_observer' and o.command_timeout is not None:  # the failsafe it models
+            return ['-p', f'command_timeout:={o.command_timeout!r}']
         return []
 
     def start(self, env: dict[str, str]) -> None:

@@ -354,7 +354,8 @@ def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrust
     velocity: before reference_timeout it went on through the trajectory's stop, and a run with
     only that stop passed); the simulator's failsafe stops the thrusters 0.25 s later, once per
     stop, and the run fails naming both paused nodes. The controller logs each stop, with the
-    input and its timeout, and each resumption once."""
+    input and its timeout, and each resumption once; the observer takes the stopped thrusters
+    for what they are, not for a disturbance."""
     run = _realtime_run_with_nodes_stopped(start_run, 'abs', 'uwv_observer', 'uwv_trajectory')
     rc = run.wait(timeout=60)
     assert rc == 1, run.stderr
@@ -382,6 +383,14 @@ def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrust
 
     gaps = [g for g in command_gaps(b)['command_gaps'] if g['length_s'] >= 0.7]  # uwv-analyze names the silences
     assert len(gaps) == 2 and gaps[1]['after_s'] - gaps[0]['after_s'] > 2.0, gaps  # one per stop
+    # while the failsafe holds the thrusters in the trajectory's stop, the observer (live) takes
+    # them as stopped (its command_timeout, 0.25 s) and its estimate stays on the true
+    # disturbance: median |d_hat_z - d_z| 0.7 N here; with the last wrench held it was 5.0 N
+    # (8.0 N over the observer's own stop), the stopped thrust taken for a disturbance
+    g = gaps[1]
+    hold = (b.t >= g['after_s'] + 0.35) & (b.t < g['after_s'] + g['length_s'])
+    err = b.series['d_hat_force'][hold, 2] - b.series['d_true_force'][hold, 2]
+    assert hold.sum() >= 40 and np.median(np.abs(err)) < 2.0, np.median(np.abs(err))
 
 
 def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_names_the_loss(start_run):

@@ -226,6 +226,7 @@ def test_a_reliable_estimator_does_not_hear_best_effort_drivers(ros_env, tmp_pat
     ('uwv-controller', ('-p', 'disturbance_timeout:=0.0'), 'disturbance_timeout: expected a number of seconds > 0'),
     ('uwv-controller', ('-p', 'disturbance_timeout:=.inf'), 'disturbance_timeout: expected a number of seconds > 0'),
     ('uwv-controller', ('-p', 'reference_timeout:=-1.0'), 'reference_timeout: expected a number of seconds > 0'),
+    ('uwv-observer', ('-p', 'command_timeout:=0.0'), 'command_timeout: expected a number of seconds > 0'),
     ('uwv-estimator', ('-p', 'sensor_timeout:=-0.1'), 'sensor_timeout: expected a number of seconds > 0, got -0.1'),
 ])
 def test_the_vehicle_parameters_are_checked_at_start(ros_env, tmp_path, exe, args, text):
