@@ -166,6 +166,9 @@ options:
                        same moves from the vehicle's pose when it starts: way-points shifted)
   --observer O         the disturbance observer: agsta_eso (default, the paper's) or a plugin
                        (module:Class or an entry-point name of uwv.observers)
+  --command-timeout S  the drivers' thruster failsafe: S without a command and they stop
+                       every thruster (your ESCs' signal-loss timeout; default 0.25). The
+                       observer then takes a zero wrench, not the last one
   --composed           run the five nodes of the loop in one process (ROS 2 composition:
                        less latency and CPU on a small vehicle computer); the recorder stays
                        a process of its own. The default is one process per node
@@ -195,6 +198,7 @@ class VehicleOptions:
     observer: str = DEFAULT_OBSERVER
     origin_pose: str = 'scenario'
     cpu_latency: int | None = None  # [us] held while the loop runs (uwv_bringup.cpu_latency)
+    command_timeout: float | None = None  # [s] the drivers' failsafe, for the observer (its default: 0.25)
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -212,7 +216,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
             continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
                                                '--ready-timeout', '--writer-depth', '--stall-timeout', '--start',
-                                               '--observer', '--origin-pose', '--cpu-latency'):
+                                               '--observer', '--origin-pose', '--cpu-latency',
+                                               '--command-timeout'):
             raise UsageError(f'unknown option {arg} (see --help)')
         if arg.startswith('-'):
             if i + 1 >= len(argv) or argv[i + 1].startswith('--'):
@@ -254,6 +259,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
                 opts.origin_pose = value
             elif arg == '--cpu-latency':
                 opts.cpu_latency = _cpu_latency(value)
+            elif arg == '--command-timeout':
+                opts.command_timeout = _seconds(arg, value)
             else:
                 opts.ready_timeout = _seconds(arg, value)
             continue
@@ -388,6 +395,8 @@ class VehicleSupervisor(Processes):
                                   f'start:={"connected" if o.start == "connected" else "trigger"}',
                                   '-p', f'origin_pose:={o.origin_pose}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
+        if o.command_timeout is not None:
+            own['uwv_observer'] = ['-p', f'command_timeout:={o.command_timeout!r}']
         return own.get(name, [])
 
     def argv(self, proc: str) -> list[str]:
@@ -654,7 +663,7 @@ def main(argv: list[str] | None = None) -> int:
         'controller': opts.controller, 'clock': opts.clock, 'sensor_qos': opts.sensor_qos,
         'writer_depth': opts.writer_depth,
         'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
-        'cpu_latency_us': opts.cpu_latency,
+        'cpu_latency_us': opts.cpu_latency, 'command_timeout_s': opts.command_timeout,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     keep_output(sup.logs / 'supervisor.log')
     for sig in STOP_SIGNALS:

@@ -297,8 +297,11 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         early = subprocess.Popen([*cmd, '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP)], env=env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         time.sleep(0.5)
-    # composed also swaps the observer: the example plugin, on PYTHONPATH, as on a vehicle
+    # composed also swaps the observer: the example plugin, on PYTHONPATH, as on a vehicle;
+    # ``before`` gives the drivers' failsafe time to the observer
     extra = ('--composed', '--observer', 'linear_eso:LinearEso') if composed else ()
+    if drivers == 'before':
+        extra += ('--command-timeout', '0.3')
     vehicle_env = dict(ros_env, PYTHONPATH=str(ROOT / 'examples')) if composed else ros_env
     proc, bag, err = _start_vehicle(vehicle_env, tmp_path, *extra)
     try:
@@ -313,6 +316,9 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands'
         assert drivers == 'after' or result['ticks_before_ready'] > 50  # the sensors ran before the loop
         assert proc.poll() is None, err.read_text()
+        if drivers == 'before':
+            observer = Path(f'/proc/{_pids(bag)["uwv_observer"]}/cmdline').read_bytes().split(b'\0')
+            assert b'command_timeout:=0.3' in observer, observer
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
         text = err.read_text()
@@ -329,6 +335,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert set(_pids(bag)) == ({'uwv_composed', 'uwv_recorder'} if composed else {*LOOP, 'uwv_recorder'})
         run_json = json.loads((Path(f'{bag}.logs') / 'run.json').read_text())
         assert run_json['observer'] == ('linear_eso:LinearEso' if composed else 'agsta_eso')
+        assert run_json['command_timeout_s'] == (0.3 if drivers == 'before' else None)
         for name in ('uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator'):
             log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else name}.log').read_text()
             assert 'published before every reader' not in log, log
@@ -443,7 +450,7 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
         _stop(proc, bag)
 
 
-@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer', 'bad_origin'])
+@pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer', 'bad_origin', 'bad_timeout'])
 def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, case):
     """A bad start is one line and exit 2, within seconds (a bad value: the node's own error,
     last), and leaves no process behind."""
@@ -458,6 +465,8 @@ def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, 
         args, text = ('--observer', 'kalman'), "observer: unknown observer 'kalman'"
     elif case == 'bad_origin':
         args, text = ('--origin-pose', 'here'), "--origin-pose: expected scenario or odometry, got 'here'"
+    elif case == 'bad_timeout':
+        args, text = ('--command-timeout', '0'), '--command-timeout: expected a number of seconds > 0'
     else:
         bad = tmp_path / 'bad.yaml'
         bad.write_text('/**:\n  ros__parameters:\n    vehicle:\n      mass: -3.0\n')
