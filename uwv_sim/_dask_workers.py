@@ -56,11 +56,25 @@ class QuietNanny(Nanny):
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault('worker_class', QuietWorker)
+        nanny_log = logging.getLogger('distributed.nanny')
+        if not any(isinstance(f, _KilledOnClose) for f in nanny_log.filters):
+            nanny_log.addFilter(_KilledOnClose())
         super().__init__(*args, **kwargs)
 
     async def instantiate(self):  # the start of its worker process, and any restart
         _block_sigint_off_the_main_thread()
         return await super().instantiate()
+
+
+class _KilledOnClose(logging.Filter):
+    """The nanny's note that a worker process did not end within its 4 s of the close and was
+    killed. That is the close doing its job: the worker was in the middle of a case that holds
+    the GIL (a numba kernel, a regex), the command no longer wants its result, and the kill
+    ends it. After a Ctrl-C in a slow hour it put two WARNING lines beside the command's own
+    one (seen in CI; reproduced with a task that holds the GIL for 17 s, 2 of 2 workers)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith('Worker process still alive after')
 
 
 def _block_sigint_off_the_main_thread() -> None:

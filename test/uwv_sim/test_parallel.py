@@ -2,6 +2,8 @@
 
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -159,3 +161,54 @@ def test_a_ctrl_c_while_a_result_is_fetched_comes_once_dask_has_returned_it():
     assert fetched == [1.0]
     assert info.traceback[-1].name == '_interrupt_deferred'  # raised by us, not inside result()
     assert result_of(type('Done', (), {'result': lambda _self: 2.0})()) == 2.0
+
+
+HOLD_SCRIPT = '''
+import os, re, sys, time
+from pathlib import Path
+from uwv_sim.parallel import map_ordered
+
+def hold(marks: str, n: int) -> None:
+    Path(marks, str(os.getpid())).touch()
+    re.match(r'(a+)+$', 'a' * n + 'b')  # sre holds the GIL for the whole match (2**n steps)
+
+if __name__ == '__main__':
+    try:
+        map_ordered(hold, [(sys.argv[1], 28)] * 4, 2)
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        sys.exit(130)
+'''
+
+
+def test_ctrl_c_while_the_workers_hold_the_gil_ends_with_the_commands_line_only(tmp_path):
+    """A Ctrl-C while both workers are in a task that holds the GIL (as a numba kernel does):
+    they cannot act on the close, so their nanny kills them after its 4 s. The command ends
+    with its own line and exit 130, nothing is left running, and the nanny's two WARNING lines
+    about the kill are left out (seen in CI after a Ctrl-C of uwv-batch in a slow hour)."""
+    from test.uwv_sim.test_sweep import _family, _kill, _left_running
+
+    script, marks = tmp_path / 'hold.py', tmp_path / 'marks'
+    script.write_text(HOLD_SCRIPT)
+    marks.mkdir()
+    proc = subprocess.Popen([sys.executable, str(script), str(marks)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # a terminal's job
+    family: dict[int, int] = {}
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and len(list(marks.iterdir())) < 2 and proc.poll() is None:
+            time.sleep(0.05)
+        assert len(list(marks.iterdir())) == 2, proc.stderr.read() if proc.poll() is not None else 'no task started'
+        family = _family(proc.pid)
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+        assert time.monotonic() - t0 < 15.0  # the nanny's 4 s, and the close
+        assert proc.returncode == 130, err
+        assert err.strip() == 'interrupted', err
+        assert _left_running(family) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        _kill(*family)
