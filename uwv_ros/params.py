@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.paramfile import nest
+from uwv_dynamics.validation import as_seconds
 
 from . import dds, graph
 
@@ -170,6 +171,12 @@ def declare(node: Node, name: str, ptype: Parameter.Type, description: str, defa
         raise ConfigError(f'{name}: expected {_TYPE_WORD.get(ptype, ptype.name)}, got {shown!r}') from None
     except ParameterUninitializedException:
         return None
+
+
+def declare_timeout_ns(node: Node, name: str, description: str, default: float) -> int:
+    """Declare a duration in seconds (a finite number > 0, else ConfigError naming it); return
+    it in nanoseconds, the unit of the stamps it is compared with."""
+    return int(round(as_seconds(declare(node, name, Parameter.Type.DOUBLE, description, default), name) * 1e9))
 
 
 def declare_choice(node: Node, name: str, choices: tuple[str, ...], description: str) -> str:

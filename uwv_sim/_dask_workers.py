@@ -20,26 +20,45 @@ class QuietWorker(Worker):
     could say what it kept. Ignoring it here (the worker's main thread, where its event loop
     runs) leaves the command alone to end; closing the cluster then stops the workers. The
     workers' notes of that close are left out too: the tasks it cancelled (warnings, two lines a
-    worker) and its races with their heartbeats (:class:`_ClosingRaces`), which say nothing to
-    a user."""
+    worker) and its races with their heartbeats (``CLOSING_RACES``), which say nothing to a
+    user."""
 
     def __init__(self, *args, **kwargs):
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         logging.getLogger('distributed.worker.state_machine').setLevel(logging.ERROR)
-        logging.getLogger('distributed.worker').addFilter(_ClosingRaces())
+        _leave_out('distributed.worker', CLOSING_RACES)
         super().__init__(*args, **kwargs)
 
 
-class _ClosingRaces(logging.Filter):
-    """The two heartbeat notes of a worker still busy with a case while the command closes
-    the cluster, its scheduler first (Dask's own comment calls the second 'a common race
-    condition'); seen once in the suite, a traceback of 25 lines, after a Ctrl-C."""
+# The two heartbeat notes of a worker still busy with a case while the command closes the
+# cluster, its scheduler first (Dask's own comment calls the second 'a common race condition');
+# seen once in the suite, a traceback of 25 lines, after a Ctrl-C.
+CLOSING_RACES = ('Failed to communicate with scheduler during heartbeat', 'Scheduler was unaware of this worker')
+# The nanny's note that a worker process did not end within its 4 s of the close and was
+# killed. That is the close doing its job: the worker was in the middle of a case that holds
+# the GIL (a numba kernel, a regex), the command no longer wants its result, and the kill ends
+# it. After a Ctrl-C in a slow hour it put two WARNING lines beside the command's own one
+# (seen in CI; reproduced with a task that holds the GIL for 17 s, 2 of 2 workers).
+KILLED_ON_CLOSE = ('Worker process still alive after',)
 
-    RACES = ('Failed to communicate with scheduler during heartbeat', 'Scheduler was unaware of this worker')
+
+class _Unsaid(logging.Filter):
+    """Leaves out the records whose message starts with one of ``prefixes``."""
+
+    def __init__(self, prefixes: tuple[str, ...]) -> None:
+        super().__init__()
+        self.prefixes = prefixes
 
     def filter(self, record: logging.LogRecord) -> bool:
-        return not str(record.msg).startswith(self.RACES)
+        return not str(record.msg).startswith(self.prefixes)
+
+
+def _leave_out(logger: str, prefixes: tuple[str, ...]) -> None:
+    """Those notes of ``logger`` left out, once per process (every nanny of a cluster asks)."""
+    log = logging.getLogger(logger)
+    if not any(isinstance(f, _Unsaid) and f.prefixes == prefixes for f in log.filters):
+        log.addFilter(_Unsaid(prefixes))
 
 
 class QuietNanny(Nanny):
@@ -56,25 +75,12 @@ class QuietNanny(Nanny):
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault('worker_class', QuietWorker)
-        nanny_log = logging.getLogger('distributed.nanny')
-        if not any(isinstance(f, _KilledOnClose) for f in nanny_log.filters):
-            nanny_log.addFilter(_KilledOnClose())
+        _leave_out('distributed.nanny', KILLED_ON_CLOSE)
         super().__init__(*args, **kwargs)
 
     async def instantiate(self):  # the start of its worker process, and any restart
         _block_sigint_off_the_main_thread()
         return await super().instantiate()
-
-
-class _KilledOnClose(logging.Filter):
-    """The nanny's note that a worker process did not end within its 4 s of the close and was
-    killed. That is the close doing its job: the worker was in the middle of a case that holds
-    the GIL (a numba kernel, a regex), the command no longer wants its result, and the kill
-    ends it. After a Ctrl-C in a slow hour it put two WARNING lines beside the command's own
-    one (seen in CI; reproduced with a task that holds the GIL for 17 s, 2 of 2 workers)."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return not str(record.msg).startswith('Worker process still alive after')
 
 
 def _block_sigint_off_the_main_thread() -> None:

@@ -37,15 +37,14 @@ K_hat never comes down).
 from __future__ import annotations
 
 import numpy as np
-from rclpy.parameter import Parameter
 
 from uwv_control.controllers import make_controller
 from uwv_dynamics.model import VehicleParams, disturbance_from_force
-from uwv_dynamics.validation import as_seconds, sub_mapping
+from uwv_dynamics.validation import sub_mapping
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare, declare_controller, declare_groups
+from uwv_ros.params import control_period, declare_controller, declare_groups, declare_timeout_ns
 from uwv_wire.codec import wire as cdr
 
 NO_REF_WINDOW_NS = 100_000_000  # [ns] before the first reference: the odometry kept waiting for one
@@ -67,14 +66,12 @@ class ControllerNode(UwvNode):
         name = declare_controller(self, 'bs | abs | nlpd | anlpd | a plugin, module:Class')
         doc = declare_groups(self, ('vehicle', 'controller', 'scenario'), controller=name)
         self.period_ns = int(round(control_period(doc) * 1e9))
-        timeout = declare(self, 'disturbance_timeout', Parameter.Type.DOUBLE,
-                          'adaptive laws: seconds the latest disturbance estimate may stand in for a '
-                          'missing one before the commands stop', 0.1)
-        self.dist_timeout_ns = int(round(as_seconds(timeout, 'disturbance_timeout') * 1e9))
-        timeout = declare(self, 'reference_timeout', Parameter.Type.DOUBLE,
-                          'seconds the latest reference may stand in for a missing one before the commands '
-                          'stop', 0.1)
-        self.ref_timeout_ns = int(round(as_seconds(timeout, 'reference_timeout') * 1e9))
+        self.dist_timeout_ns = declare_timeout_ns(self, 'disturbance_timeout',
+                                                  'adaptive laws: seconds the latest disturbance estimate may '
+                                                  'stand in for a missing one before the commands stop', 0.1)
+        self.ref_timeout_ns = declare_timeout_ns(self, 'reference_timeout',
+                                                 'seconds the latest reference may stand in for a missing one '
+                                                 'before the commands stop', 0.1)
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle

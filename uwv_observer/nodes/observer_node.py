@@ -22,16 +22,15 @@ Outputs for t_k: ``/uwv/disturbance_estimate`` (M_eta d_hat, earth-fixed, [N, N 
 from __future__ import annotations
 
 import numpy as np
-from rclpy.parameter import Parameter
 
 from uwv_control.registry import info
 from uwv_dynamics.model import VehicleParams
-from uwv_dynamics.validation import as_seconds, sub_mapping
+from uwv_dynamics.validation import sub_mapping
 from uwv_observer.registry import make_observer
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import declare, declare_controller, declare_groups, declare_observer
+from uwv_ros.params import declare_controller, declare_groups, declare_observer, declare_timeout_ns
 from uwv_wire.codec import wire as cdr
 
 
@@ -43,10 +42,10 @@ class ObserverNode(UwvNode):
         ctrl = declare_controller(self, 'bs | abs | nlpd | anlpd | module:Class (selects the gain set)')
         spec = declare_observer(self)
         doc = declare_groups(self, ('vehicle', 'observer'), observer=spec)
-        timeout = declare(self, 'command_timeout', Parameter.Type.DOUBLE,
-                          "the thrusters' failsafe: seconds without a command after which the drivers stop "
-                          'every thruster, and the observer takes a zero wrench', 0.25)
-        self.cmd_timeout_ns = int(round(as_seconds(timeout, 'command_timeout') * 1e9))
+        self.cmd_timeout_ns = declare_timeout_ns(self, 'command_timeout',
+                                                 "the thrusters' failsafe: seconds without a command after which "
+                                                 'the drivers stop every thruster, and the observer takes a zero '
+                                                 'wrench', 0.25)
         nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.observer = make_observer(spec, sub_mapping(doc, 'observer', ''), ctrl, nominal.packed)
         z = np.zeros(6)  # load the compiled kernels now, not in the first cycle
@@ -108,7 +107,6 @@ class ObserverNode(UwvNode):
             for old in [s for s in self.wrench if s < ns - 10 * 10_000_000]:
                 del self.wrench[old]
             self.prev_ns = ns
-
 
     def _missing_wrench(self) -> np.ndarray:
         """The wrench of step ``prev_ns``, which has none of its own: the newest one while it is
