@@ -1051,6 +1051,7 @@ class Supervisor(Processes):
         late = [(n, self.stalls.describe(n, age)) for n, age in self.stalls.stalled(now, STALL_NOTE, names=names)]
         late += [(n, self.stalls.describe_unstarted(n, age))
                  for n, age in self.stalls.unstarted(now, START_NOTE, names=names)]
+        late.sort(key=lambda x: heartbeat.is_starved(x[1]))  # the likely causes first
         return ''.join(f'; {what}' for _n, what in late), {n: self.stack(n) for n, _what in late}
 
     def node_stalled(self, name: str, what: str) -> int:

@@ -101,13 +101,42 @@ def _state(pid: int) -> str | None:
 _UNSTARTED = dict(_STATES, R='its process is running: still starting (imports, kernels) or in a dead loop?')
 
 
+# A runnable process that gets less than this share of a core is starved by other work (a
+# nice-19 recorder beside a dead loop and another test's runs: 0 % in 2.5 s, seen in CI), not
+# itself in a dead loop (~100 % of a core)
+STARVED_SHARE = 0.1
+CPU_WINDOW = 0.2  # [s] how long a runnable process's CPU time is watched to tell which
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    """The CPU time (user + system, every thread) of the process so far, or None (gone)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')  # utime, stime
+
+
 def process_state(pid: int, *, started: bool = True) -> str:
     """What ``/proc/<pid>/stat`` says of the process's main thread, in words (``started``:
-    its loop has run once)."""
+    its loop has run once). A runnable one is watched for CPU_WINDOW: busy (a dead loop, or
+    still starting) or starved by other work."""
     state = _state(pid)
     if state is None:
         return 'its process is gone'
+    if state == 'R' and pid != os.getpid():  # (this process, asking, is busy doing so)
+        before = _cpu_seconds(pid)
+        time.sleep(CPU_WINDOW)
+        after = _cpu_seconds(pid)
+        if before is not None and after is not None and (share := (after - before) / CPU_WINDOW) < STARVED_SHARE:
+            return f'its process is runnable but had {100 * share:.0f} % of a core: starved by other work?'
     return (_STATES if started else _UNSTARTED).get(state, f'its process is in state {state}')
+
+
+def is_starved(description: str) -> bool:
+    """Whether a description of :func:`process_state` says starved (named after the others:
+    a starved process is seldom the cause of a failure)."""
+    return 'starved by other work' in description
 
 
 def is_stopped(pid: int) -> bool:

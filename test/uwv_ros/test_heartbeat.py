@@ -21,6 +21,7 @@ from uwv_ros.heartbeat import (
     Heartbeat,
     StallWatch,
     catches,
+    is_starved,
     is_stopped,
     last_beat,
     process_state,
@@ -183,3 +184,25 @@ def test_a_pause_of_a_loop_is_noted_from_its_last_beat_before_to_its_first_after
     look_for(1.0)
     [(name, start, length)] = watch.pauses(time.monotonic())
     assert start == pytest.approx(t_stop, abs=2 * PERIOD) and length == pytest.approx(1.5, abs=3 * PERIOD)
+
+
+def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
+    """A dead loop at nice 19 beside a busy process per core at nice 0 (a nice-19 recorder
+    beside a law in a dead loop and another run, as seen in CI): runnable, but it gets almost
+    no CPU, so it is named starved, after the likely causes, not 'a dead loop?'. The same loop
+    at nice 0, alone, is busy (the parametrised test above)."""
+    p, _path = child('dead_loop')
+    os.setpriority(os.PRIO_PROCESS, p.pid, 19)
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(os.cpu_count() or 1)]
+    try:
+        time.sleep(0.5)
+        state = process_state(p.pid)
+        assert state.startswith('its process is runnable but had ') and state.endswith(
+            ' % of a core: starved by other work?'), state
+        assert int(state.split(' had ')[1].split(' %')[0]) < 10
+        assert is_starved(state) and not is_starved('its process is running: a callback that does not return, '
+                                                    'a dead loop?')
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
