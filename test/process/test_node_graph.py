@@ -342,7 +342,13 @@ def test_figures_from_a_short_run(two_runs, tmp_path):
 def test_recorder_killed_with_sigkill_bag_still_analysable(start_run):
     run = start_run('nominal', 'abs', '--duration', '60', '--timeout', '2')
     run.wait_running()
-    time.sleep(2.0)
+    # killed once the bag on disk holds about 3 s of the run (the recorder's chunks reach the
+    # disk at least every second, ~0.35 MB per simulated second), not after a fixed wall time:
+    # beside other tests the nice-19 recorder can be that far behind the loop
+    end = time.monotonic() + 60
+    while sum(f.stat().st_size for f in run.bag.glob('*.mcap')) < 1_000_000:
+        assert time.monotonic() < end and run.proc.poll() is None, 'the bag never reached 1 MB on disk'
+        time.sleep(0.1)
     os.kill(run.pids()['uwv_recorder'], signal.SIGKILL)
     rc = run.wait(timeout=60)
     assert rc != 0 and 'uwv_recorder died (killed by signal 9)' in run.stderr

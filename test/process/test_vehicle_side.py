@@ -735,11 +735,16 @@ def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hang
         _stop(proc, bag)
 
 
+# 1 s, not longer: a process stopped for more than about a second can lose its shared-memory
+# links for good (Fast DDS's port watch, README "Not covered"), and the run would then fail safe
+OBSERVER_STOP_S = 1.0
+
+
 @ALONE
 def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
     """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s
     (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
-    (SIGSTOP) for 1.5 s later is named as the observer, with its input live; each silence's end
+    (SIGSTOP) for 1 s later is named as the observer, with its input live; each silence's end
     is said, and at Ctrl-C a summary line; the run itself is unharmed (exit 0, bag complete)."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--stall-timeout', '0.3')
@@ -755,7 +760,7 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         observer = _pids(bag)['uwv_observer']
         os.kill(observer, signal.SIGSTOP)
         try:
-            time.sleep(1.5)
+            time.sleep(OBSERVER_STOP_S)
         finally:
             os.kill(observer, signal.SIGCONT)
         _wait_for_text(err, '/uwv/disturbance_estimate again after', proc, 30)
@@ -776,7 +781,7 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert 'uwv_observer has not run its loop for' in lines[obs[0]], text
         assert 'its process is stopped: SIGSTOP or a debugger' in lines[obs[0]], text
         gap = float(re.search(r'/uwv/disturbance_estimate again after ([\d.]+) s', text).group(1))
-        assert 1.2 <= gap <= 2.5, text
+        assert 0.8 <= gap <= 1.8, text
         # the sensors' silence silenced the estimator too, but that is not the estimator's
         assert 'uwv_estimator stopped' not in text, text
         # nor is the controller's silence while the estimate was stale (disturbance_timeout):
@@ -786,15 +791,15 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert 'commands stopped: the newest /uwv/disturbance_estimate is' in log, log
         assert 'commands resumed at t = ' in log, log
         assert 'silences in the loop: ' in text, text
-        # and at the end, from the heartbeats, the observer's pause (1.5 s, to within two beats)
+        # and at the end, from the heartbeats, the observer's pause (1 s, to within two beats)
         [pause] = [ln for ln in lines if ln.startswith("uwv_observer's loop did not run for ")]
-        assert 1.3 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.5, pause
+        assert 0.8 <= float(pause.split(' for ')[1].split(' s')[0]) <= 1.8, pause
         assert code == 0, text
         with AnyReader([bag]) as reader:
             cmd = np.array(sorted(t for c, t, _raw in reader.messages() if c.topic == '/uwv/wrench_cmd')) * 1e-9
         gaps = np.diff(cmd)[np.diff(cmd) > 0.3]
-        assert gaps.size == 2, gaps  # the sensors' silence (1 s), then the observer's stop (1.5 s)
-        assert 1.2 <= gaps[1] <= 2.5, gaps  # 1.5 s, less the 0.1 s the latest estimate still served
+        assert gaps.size == 2, gaps  # the sensors' silence (1 s), then the observer's stop (1 s)
+        assert 0.7 <= gaps[1] <= 1.8, gaps  # 1 s, less the 0.1 s the latest estimate still served
         # uwv-analyze reports the same silences of the thruster commands
         from uwv_analysis.analyze import analyze_run
         from uwv_analysis.bagio import read_bag
