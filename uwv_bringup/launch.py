@@ -54,9 +54,9 @@ PROG = 'run_scenario'
 
 # (node name, console script, module of its main(), nice level); the recorder is off the
 # critical path and yields the CPU to the pipeline, which keeps lockstep runs fast on 2 cores
-# (one process per node; composed it runs at nice 0, see recorder_nice).
+# (one process per node, nice 10; composed it runs at nice 0, see recorder_nice).
 NODES = (
-    ('uwv_recorder', 'uwv-recorder', 'uwv_sim.nodes.recorder_node', 19),
+    ('uwv_recorder', 'uwv-recorder', 'uwv_sim.nodes.recorder_node', 10),
     ('uwv_allocator', 'uwv-allocator', 'uwv_thrusters.nodes.allocator_node', 0),
     ('uwv_controller', 'uwv-controller', 'uwv_control.nodes.controller_node', 0),
     ('uwv_observer', 'uwv-observer', 'uwv_observer.nodes.observer_node', 0),
@@ -596,17 +596,21 @@ def unnice(pid: int) -> int:
     return changed
 
 
-def recorder_nice(composed: bool, default: int | None = None) -> int:
-    """The recorder's nice level: 19 beside one process per node, where it must yield the two
-    cores to the five processes of the critical path (measured: lockstep 3.2-3.4x real time at
-    19 against 2.8-2.9x at 0); 0 composed, where the loop is one process and the recorder has the
-    other core (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice
-    recorder until its shared-memory port overflowed and the bags came out short (run_paper
-    --jobs 3: 2 of 12 cases failed at 19, none at 0); composed, it is the bag writer's
-    (bag_pipe). ``UWV_RECORDER_NICE`` sets it; ``default`` replaces both (run_vehicle's)."""
+def recorder_nice(composed: bool) -> int:
+    """The recorder's nice level: 10 beside one process per node, where it yields the two cores
+    to the five processes of the critical path (measured in session 3: lockstep 3.2-3.4x real
+    time at 19 against 2.8-2.9x at 0), yet is not starved when other work holds the cores. At
+    19, with a busy process per core beside the run, the nodes waited 17-25 s at the start for
+    the recorder's readers, and a 60 s run ended with a short bag (the recorder 25 s late);
+    at 10 it started in 2-3 s and its bag was complete (46 s in all). Quiet, 10 against 19:
+    within 0-15 % (6 pairs, 5.57/5.66x, 4.97/5.72x, 4.40/5.15x real time and three at equal wall
+    time). 0 composed, where the loop is one process and the recorder has the other core
+    (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice recorder
+    until its shared-memory port overflowed and the bags came out short (run_paper --jobs 3: 2
+    of 12 cases failed at 19, none at 0); composed, it is the bag writer's (bag_pipe).
+    ``UWV_RECORDER_NICE`` sets it. run_vehicle.sh's recorder, a process of its own in both
+    modes, takes the first."""
     given = os.environ.get('UWV_RECORDER_NICE', '').strip()
-    if not given and default is not None:
-        return default
     if not given:
         return 0 if composed else next(nice for name, _exe, _module, nice in NODES if name == RECORDER)
     if not re.fullmatch(r'\d+', given) or int(given) > 19:
@@ -754,7 +758,7 @@ class Processes:
 
     def let_it_close(self, name: str) -> None:
         """After the signal that asks a process to end: SIGCONT if it is stopped, and its
-        threads back to this supervisor's nice level if they were lower (the recorder's 19),
+        threads back to this supervisor's nice level if they were lower (the recorder's 10),
         so that it closes within STOP_GRACE on a machine that other work keeps busy. Seen in
         the suite: a nice-19 recorder resumed beside a test whose Dask workers held both cores
         had not closed its bag 4 s later and was killed, its bag left without metadata.yaml."""
@@ -929,8 +933,8 @@ class Supervisor(Processes):
             with open(log_path, 'wb') as log:
                 # A process group of its own (a terminal's Ctrl-C reaches only this supervisor), but
                 # not a session of its own: with the kernel's autogroup scheduling every session is
-                # its own CPU group, and the recorder's nice 19 would no longer yield to the pipeline
-                # (measured: lockstep 3.3x instead of 3.9x real time).
+                # its own CPU group, and the recorder's nice level would no longer yield to the
+                # pipeline (measured at 19: lockstep 3.3x instead of 3.9x real time).
                 self.procs[proc] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                                     env=penv, cwd=ROOT, process_group=0, pass_fds=fds,
                                                     preexec_fn=child_of_this_process())

@@ -113,13 +113,12 @@ WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behi
 # shared-memory segment is full of buffers a hung reader holds still waits for one to come
 # free: once, before that change was made, a command came 1010 ms late so.)
 CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
-# The recorder's nice level on a vehicle: behind the loop, but not starved by whatever else the
-# vehicle's computer runs. At the simulator's 19 (launch.NODES) a recorder beside busy
-# processes gets about 1.5 % of a core: with two CPU hogs on this 2-core machine the loop
-# connected only after 22-34 s (the recorder importing; the nodes wait for its readers),
-# against 4.3-5.4 s at 10 (one hog: 1.8-2.3 s either way; none: 1.4-1.6 s). At 10 every
-# vehicle-side test passes beside two hogs.
-RECORDER_NICE = 10
+# The recorder's nice level on a vehicle is the simulator's, 10 (launch.recorder_nice): behind
+# the loop, but not starved by whatever else the vehicle's computer runs. At 19 (the simulator's
+# until session 20) a recorder beside busy processes gets about 1.5 % of a core: with two CPU
+# hogs on this 2-core machine the loop connected only after 22-34 s (the recorder importing;
+# the nodes wait for its readers), against 4.3-5.4 s at 10 (one hog: 1.8-2.3 s either way;
+# none: 1.4-1.6 s). At 10 every vehicle-side test passes beside two hogs.
 STALL_TIMEOUT = 0.5  # [s] a topic of the loop silent this long (50 control periods) is reported
 # What the loop watch listens to: topic, who publishes it, the inputs (among these) it needs.
 # A silent topic whose inputs are live names its publisher; one whose input is silent too is
@@ -371,7 +370,7 @@ class VehicleSupervisor(Processes):
         self.members = {COMPOSED: LOOP, RECORDER: (RECORDER,)} if opts.composed else {n: (n,) for n in VEHICLE_NODES}
         self.watch: LoopWatch | None = None
         self.stdin_closed = False
-        self.recorder_nice = recorder_nice(False, RECORDER_NICE)  # UWV_RECORDER_NICE, checked in main()
+        self.recorder_nice = recorder_nice(False)  # UWV_RECORDER_NICE, checked in main()
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
         self.disk = diskspace.DiskWatch(self.bag)
         self.stacks: dict[str, list[str]] = {}  # process -> its stacks, for the silence lines
@@ -652,7 +651,7 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
-        recorder_nice(False, RECORDER_NICE)
+        recorder_nice(False)
         _cpu_hold = hold_cpu_latency(opts.cpu_latency)  # held to the end of the process (--cpu-latency)
         opts.bag, _claim = claim_bag(opts.bag, opts.bag_named)  # held to the end of the process
     except UsageError as exc:

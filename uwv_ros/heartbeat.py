@@ -35,11 +35,20 @@ _FORMAT = '<d'
 
 
 class Heartbeat:
-    """The writing side: ``beat()`` on every turn of the loop that must be seen running."""
+    """The writing side: ``beat()`` on every turn of the loop that must be seen running, and
+    ``pulse()`` after each piece of work the loop does (a beat if PERIOD has passed since the
+    last one). A node beats from a timer of its executor, and pulses after every callback of
+    its inputs: a loop working through a backlog runs its timer only when the backlog is done
+    (the events executor's one queue), so a process that only beat from its timer looked dead
+    while it worked. Measured: a nice-10 recorder behind the loop on this 2-core machine, with 3
+    busy processes beside the run, went 10 s without a beat while it wrote ~1000 messages a
+    second with ~10 % of a core, and the run was stopped as stalled (with 2 busy processes: 2
+    runs of 2). A callback that never returns (a dead loop) still stops both."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
         self.fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.next = 0.0  # the monotonic time from which a pulse beats
         self.beat()
 
     @classmethod
@@ -51,7 +60,13 @@ class Heartbeat:
         return cls(os.environ[ENV])
 
     def beat(self) -> None:
-        os.pwrite(self.fd, struct.pack(_FORMAT, time.monotonic()), 0)
+        now = time.monotonic()
+        self.next = now + PERIOD
+        os.pwrite(self.fd, struct.pack(_FORMAT, now), 0)
+
+    def pulse(self) -> None:
+        if time.monotonic() >= self.next:
+            self.beat()
 
 
 def enable_dumps() -> bool:

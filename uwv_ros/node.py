@@ -56,6 +56,7 @@ ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be 
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
 # the environment may set both (README, Reliability): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
+_BEATS: list[Heartbeat] = []  # this process's heartbeat, once serve() has made it: pulsed by the inputs' callbacks
 
 
 def env_seconds(name: str, default: float) -> float:
@@ -213,8 +214,8 @@ class UwvNode(Node):
             callback = self._feeding_clocks(callback)
         elif raw and type_name not in _UNSTAMPED:
             callback = self._stamp_clocked(callback)
-        sub = self.create_subscription(graph.msg_class(type_name), topic, callback, qos or graph.qos_for(topic),
-                                       raw=raw)
+        sub = self.create_subscription(graph.msg_class(type_name), topic, _pulsing(callback),
+                                       qos or graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
         return sub
 
@@ -484,6 +485,20 @@ def _share_clock(nodes) -> None:
         target.append(node.get_clock())
 
 
+def _pulsing(callback):
+    """``callback``, then a pulse of the process's heartbeat (a beat if one is due): a loop
+    that works through a backlog of inputs is seen running, although its beat timer waits
+    behind the backlog in the executor's queue (uwv_ros.heartbeat.Heartbeat)."""
+    beats = _BEATS
+
+    def pulsed(msg) -> None:
+        callback(msg)
+        if beats:
+            beats[0].pulse()
+
+    return pulsed
+
+
 def run(node_factory, args=None) -> None:
     """Main loop of a node in a process of its own: init, spin, clean exit with the node's
     exit code. See :func:`serve`."""
@@ -538,6 +553,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
         if beat is not None:
             nodes[0].steady_timer(BEAT_PERIOD, beat.beat)
+            _BEATS.append(beat)  # and every input's callback pulses it: a backlog is work, not a stall
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
         # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
         # (this loop runs once per callback: its test must cost next to nothing; measured, the

@@ -243,7 +243,7 @@ def test_killed_controller_stops_the_run_naming_it(start_run):
     assert b.t.size > 50
 
 
-@pytest.mark.alone  # every process gone within 5 s, the nice-19 recorder closing the bag
+@pytest.mark.alone  # every process gone within 5 s, the nice-10 recorder closing the bag
 @pytest.mark.parametrize('composed', [False, True])
 def test_sigint_stops_everything_within_5s_and_keeps_the_bag(start_run, composed):
     """Ctrl-C: every process gone within 5 s, exit 130, the bag complete; composed too, where
@@ -344,7 +344,7 @@ def test_recorder_killed_with_sigkill_bag_still_analysable(start_run):
     run.wait_running()
     # killed once the bag on disk holds about 3 s of the run (the recorder's chunks reach the
     # disk at least every second, ~0.35 MB per simulated second), not after a fixed wall time:
-    # beside other tests the nice-19 recorder can be that far behind the loop
+    # beside other tests the nice-10 recorder can be that far behind the loop
     end = time.monotonic() + 60
     while sum(f.stat().st_size for f in run.bag.glob('*.mcap')) < 1_000_000:
         assert time.monotonic() < end and run.proc.poll() is None, 'the bag never reached 1 MB on disk'

@@ -466,7 +466,7 @@ def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, valu
     assert not (tmp_path / 'bag.logs' / 'pids').exists()
 
 
-@pytest.mark.alone  # the recorder (nice 19) catches up on 3 s of samples, or the run names what it lacks
+@pytest.mark.alone  # the recorder (nice 10) catches up on 3 s of samples, or the run names what it lacks
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
     of blocking) every publisher failed with 'cannot publish data'. With the run profile's
@@ -495,6 +495,32 @@ def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     else:
         assert rc == 1, run.stderr
         assert 'bag does not match the publishers' in run.stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.alone  # a busy process per core: beside another test, both would be starved
+def test_a_run_beside_work_that_holds_every_core_completes_with_its_bag(start_run):
+    """Other work holding every core (a busy process per core, at nice 0, from before the start
+    to the end): the default 30 s run completes, exit 0, its bag complete. Before session 20 it
+    failed in two ways. The recorder at nice 19 got about 1.5 % of a core: the nodes waited
+    17-25 s at the start for its readers, and its bag came out short. And a recorder behind the
+    loop was taken for a stalled one, 'uwv_recorder has not run its loop for 10.0 s (... a dead
+    loop?)' (at nice 10 too: 2 runs of 2): its beat timer waited behind the backlog in the
+    executor's queue. The recorder now runs at nice 10, and every input's callback pulses the
+    heartbeat (uwv_ros.heartbeat.Heartbeat.pulse)."""
+    hogs = [subprocess.Popen([os.sys.executable, '-c', 'while True: pass']) for _ in range(os.cpu_count() or 2)]
+    try:
+        run = start_run('nominal', 'anlpd', '--duration', '30')
+        rc = run.wait(timeout=240)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert rc == 0, run.stderr
+    assert 'has not run its loop for' not in run.stderr, run.stderr
+    ready = float(re.search(r'all nodes ready after ([\d.]+) s', (run.logs / 'uwv_sim.log').read_text()).group(1))
+    assert ready < 10.0, ready  # 2-3 s measured at nice 10; 17-25 s at 19
+    bag = read_bag(run.bag)
+    assert bag.t.size == 3000 and not bag.incomplete
 
 
 def test_a_second_run_on_a_bag_still_starting_is_refused_and_the_first_keeps_its_logs(start_run):

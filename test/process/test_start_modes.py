@@ -386,8 +386,8 @@ def _nice(pid: int) -> int:
 
 
 def test_recorder_yields_beside_one_process_per_node_and_not_composed(start_run):
-    """nice 19 beside the five processes of the critical path; 0 composed (launch.recorder_nice)."""
-    for extra, want in (((), 19), (('--composed',), 0)):
+    """nice 10 beside the five processes of the critical path; 0 composed (launch.recorder_nice)."""
+    for extra, want in (((), 10), (('--composed',), 0)):
         run = start_run('nominal', 'bs', '--duration', '4', *extra, bag=f'nice{want}')
         run.wait_running()
         assert _nice(run.pids()['uwv_recorder']) == want

@@ -206,3 +206,30 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
         for h in hogs:
             h.kill()
             h.wait()
+
+
+def test_a_pulse_beats_only_once_a_period_has_passed(tmp_path):
+    """Heartbeat.pulse, called after every input's callback (uwv_ros.node), writes a beat only
+    when PERIOD has passed since the last one: thousands of callbacks a second cost a clock
+    read each, and ten writes."""
+
+    class Counted(Heartbeat):
+        beats = 0
+
+        def beat(self) -> None:
+            self.beats += 1
+            super().beat()
+
+    beat = Counted(tmp_path / 'hb')
+    first = last_beat(tmp_path / 'hb')
+    t0 = time.monotonic()
+    for _ in range(1000):
+        beat.pulse()
+    elapsed = time.monotonic() - t0
+    assert beat.beats - 1 <= elapsed / PERIOD + 1, (beat.beats, elapsed)  # not one per pulse
+    time.sleep(PERIOD * 1.2)
+    before = beat.beats
+    beat.pulse()  # a period has passed: this one beats
+    assert beat.beats == before + 1 and last_beat(tmp_path / 'hb') - first >= PERIOD
+    beat.pulse()  # and the next, at once, does not
+    assert beat.beats == before + 1
