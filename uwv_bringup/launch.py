@@ -54,7 +54,7 @@ PROG = 'run_scenario'
 
 # (node name, console script, module of its main(), nice level); the recorder is off the
 # critical path and yields the CPU to the pipeline, which keeps lockstep runs fast on 2 cores
-# (one process per node, nice 10; composed it runs at nice 0, see recorder_nice).
+# (one process per node, nice 10 in lockstep and 19 in realtime; composed nice 0: recorder_nice).
 NODES = (
     ('uwv_recorder', 'uwv-recorder', 'uwv_sim.nodes.recorder_node', 10),
     ('uwv_allocator', 'uwv-allocator', 'uwv_thrusters.nodes.allocator_node', 0),
@@ -596,23 +596,34 @@ def unnice(pid: int) -> int:
     return changed
 
 
-def recorder_nice(composed: bool) -> int:
-    """The recorder's nice level: 10 beside one process per node, where it yields the two cores
-    to the five processes of the critical path (measured in session 3: lockstep 3.2-3.4x real
-    time at 19 against 2.8-2.9x at 0), yet is not starved when other work holds the cores. At
-    19, with a busy process per core beside the run, the nodes waited 17-25 s at the start for
-    the recorder's readers, and a 60 s run ended with a short bag (the recorder 25 s late);
-    at 10 it started in 2-3 s and its bag was complete (46 s in all). Quiet, 10 against 19:
-    within 0-15 % (6 pairs, 5.57/5.66x, 4.97/5.72x, 4.40/5.15x real time and three at equal wall
-    time). 0 composed, where the loop is one process and the recorder has the other core
+REALTIME_RECORDER_NICE = 19  # one process per node in realtime (recorder_nice)
+
+
+def recorder_nice(composed: bool, realtime: bool = False) -> int:
+    """The recorder's nice level. In lockstep, one process per node: 10 (NODES), where it
+    yields the two cores to the five processes of the critical path (measured in session 3:
+    lockstep 3.2-3.4x real time at 19 against 2.8-2.9x at 0), yet is not starved when other
+    work holds the cores. At 19, with a busy process per core beside the run, the nodes waited
+    17-25 s at the start for the recorder's readers, and a 60 s run ended with a short bag (the
+    recorder 25 s late); at 10 it started in 2-3 s and its bag was complete (46 s in all).
+    Quiet, 10 against 19: within 0-15 % (6 pairs, 5.57/5.66x, 4.97/5.72x, 4.40/5.15x real time
+    and three at equal wall time). In realtime, one process per node: 19
+    (REALTIME_RECORDER_NICE). There the loop's latency comes first, and a recorder needs about
+    5 % of a core for 100 steps a second. With a lockstep run beside it, a realtime run whose
+    own recorder was at 10 missed 12 and 21 of 2000 commands in 2 runs of 3; at 19, 0 in 6
+    runs. 0 composed, where the loop is one process and the recorder has the other core
     (7.0-7.6x at 0, 6.7-6.9x at 19), and where several runs at once starved a nice recorder
     until its shared-memory port overflowed and the bags came out short (run_paper --jobs 3: 2
     of 12 cases failed at 19, none at 0); composed, it is the bag writer's (bag_pipe).
-    ``UWV_RECORDER_NICE`` sets it. run_vehicle.sh's recorder, a process of its own in both
-    modes, takes the first."""
+    ``UWV_RECORDER_NICE`` sets it in every mode. run_vehicle.sh's recorder, a process of its
+    own in both modes, takes the lockstep one: on a vehicle a pool run's bag must not be lost
+    to whatever else the computer runs (vehicle.py)."""
     given = os.environ.get('UWV_RECORDER_NICE', '').strip()
     if not given:
-        return 0 if composed else next(nice for name, _exe, _module, nice in NODES if name == RECORDER)
+        if composed:
+            return 0
+        return REALTIME_RECORDER_NICE if realtime else next(nice for name, _exe, _module, nice in NODES
+                                                            if name == RECORDER)
     if not re.fullmatch(r'\d+', given) or int(given) > 19:
         raise UsageError(f'UWV_RECORDER_NICE: expected an integer in [0, 19], got {given!r}')
     return int(given)
@@ -1301,7 +1312,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         opts = parse_args(argv)
-        rec_nice = recorder_nice(opts.composed)
+        rec_nice = recorder_nice(opts.composed, opts.realtime)
         end_limits()  # a bad UWV_ACK_TIMEOUT, ..., UWV_START_LIMIT: one line, nothing started
         scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
         run = run_steps(opts, scenario)

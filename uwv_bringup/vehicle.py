@@ -113,7 +113,7 @@ WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behi
 # shared-memory segment is full of buffers a hung reader holds still waits for one to come
 # free: once, before that change was made, a command came 1010 ms late so.)
 CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the watch
-# The recorder's nice level on a vehicle is the simulator's, 10 (launch.recorder_nice): behind
+# The recorder's nice level on a vehicle is the simulator's in lockstep, 10 (launch.recorder_nice): behind
 # the loop, but not starved by whatever else the vehicle's computer runs. At 19 (the simulator's
 # until session 20) a recorder beside busy processes gets about 1.5 % of a core: with two CPU
 # hogs on this 2-core machine the loop connected only after 22-34 s (the recorder importing;
