@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -37,3 +40,16 @@ def random_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     eta[4] = rng.uniform(-1.4, 1.4)
     nu = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-1.5, 1.5, 3)])
     return eta, nu
+
+
+@contextlib.contextmanager
+def busy_cores(n: int):
+    """``n`` busy processes (``while True: pass``, nice 0) for the block: other work holding the
+    cores. Each is killed and reaped at the end, also on a failure inside the block."""
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+    try:
+        yield hogs
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()

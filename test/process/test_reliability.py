@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from test.conftest import busy_cores
 from test.process.conftest import ROOT, SCRIPT, alive
 from uwv_analysis.bagio import SIM_STEP_TOPICS, TOPICS, read_bag
 
@@ -412,13 +413,8 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     time.sleep(0.3)
     os.kill(run.pids()['uwv_recorder'], signal.SIGSTOP)
     t0 = time.monotonic()
-    hogs = [subprocess.Popen([os.sys.executable, '-c', 'while True: pass']) for _ in range(2 * _may_lower_nice())]
-    try:
+    with busy_cores(2 * _may_lower_nice()):
         rc = run.wait(timeout=120)
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
     assert rc == 1, run.stderr
     assert time.monotonic() - t0 < 30.0  # 1.5 s of stepping, 1 s of drain, 2 s, the grace
     assert 'FAILED: uwv_recorder did not finish within 2 s after the run ended' in run.stderr, run.stderr
@@ -507,14 +503,9 @@ def test_a_run_beside_work_that_holds_every_core_completes_with_its_bag(start_ru
     loop?)' (at nice 10 too: 2 runs of 2): its beat timer waited behind the backlog in the
     executor's queue. The recorder now runs at nice 10, and every input's callback pulses the
     heartbeat (uwv_ros.heartbeat.Heartbeat.pulse)."""
-    hogs = [subprocess.Popen([os.sys.executable, '-c', 'while True: pass']) for _ in range(os.cpu_count() or 2)]
-    try:
+    with busy_cores(os.cpu_count() or 2):
         run = start_run('nominal', 'anlpd', '--duration', '30')
         rc = run.wait(timeout=240)
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
     assert rc == 0, run.stderr
     assert 'has not run its loop for' not in run.stderr, run.stderr
     ready = float(re.search(r'all nodes ready after ([\d.]+) s', (run.logs / 'uwv_sim.log').read_text()).group(1))

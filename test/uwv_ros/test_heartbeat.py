@@ -14,6 +14,7 @@ import time
 
 import pytest
 
+from test.conftest import busy_cores
 from uwv_ros.heartbeat import (
     DUMP_SIGNAL,
     ENV,
@@ -193,8 +194,7 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
     at nice 0, alone, is busy (the parametrised test above)."""
     p, _path = child('dead_loop')
     os.setpriority(os.PRIO_PROCESS, p.pid, 19)
-    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(os.cpu_count() or 1)]
-    try:
+    with busy_cores(os.cpu_count() or 1):
         time.sleep(0.5)
         state = process_state(p.pid)
         assert state.startswith('its process is runnable but had ') and state.endswith(
@@ -202,10 +202,6 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
         assert int(state.split(' had ')[1].split(' %')[0]) < 10
         assert is_starved(state) and not is_starved('its process is running: a callback that does not return, '
                                                     'a dead loop?')
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
 
 
 def test_a_pulse_beats_only_once_a_period_has_passed(tmp_path):
