@@ -408,7 +408,10 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     from test.test_unnice import _may_lower_nice
 
     run = start_run('nominal', 'bs', '--duration', '10',
-                    env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2'})
+                    # (the stall limit above the stepping: on a loaded machine the 10 s of the run
+                    # took longer than its default 10 s, which then named the stopped recorder first)
+                    env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2',
+                               'UWV_STALL_LIMIT': '60'})
     run.wait_running()
     time.sleep(0.3)
     os.kill(run.pids()['uwv_recorder'], signal.SIGSTOP)
