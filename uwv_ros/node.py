@@ -556,8 +556,10 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             _BEATS.append(beat)  # and every input's callback pulses it: a backlog is work, not a stall
         # the executor runs the callbacks (subscriptions and timers); the loop only watches
         # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
-        # (this loop runs once per callback: its test must cost next to nothing; measured, the
-        # scan of every node's state it replaces slowed composed lockstep by 15 %)
+        # (this loop runs once per wake-up, about once per callback in lockstep: its test must
+        # cost next to nothing; measured, the scan of every node's state it replaces slowed
+        # composed lockstep by 15 %. One spin_once runs every callback already queued, 200 in
+        # one call measured, which is why the heartbeat is pulsed from the callbacks, not here)
         spin_once = executor.spin_once
         while not stop:
             spin_once(timeout_sec=0.1)

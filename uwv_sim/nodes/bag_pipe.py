@@ -29,7 +29,6 @@ import sys
 import time
 from pathlib import Path
 
-from uwv_ros.heartbeat import PERIOD as BEAT_PERIOD
 from uwv_ros.heartbeat import Heartbeat
 
 HEADER = struct.Struct('<1sHqI')
@@ -176,15 +175,13 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
     buf = bytearray()
     size = HEADER.size
     beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
-    next_beat = 0.0
     to_disk = DiskFlush(writer)
     while not ended:
         now = time.monotonic()
         if term and now - term[0] > TERM_GRACE:
             break
-        if beat is not None and now >= next_beat:
-            beat.beat()
-            next_beat = now + BEAT_PERIOD
+        if beat is not None:
+            beat.pulse()  # a beat once heartbeat.PERIOD has passed
         if opened:
             to_disk(now)
         ready = select.select([fd], [], [], 0.2)[0]
