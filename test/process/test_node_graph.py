@@ -200,7 +200,9 @@ def test_non_finite_odometry_is_rejected_and_nothing_goes_non_finite(start_run, 
         '    time.sleep(0.002)\n'
         'print(sent, flush=True)\n'
     )
-    run = start_run('nominal', 'anlpd', '--duration', '60')
+    # 30 s: 6-10 s of stepping after the start, time for the rogue to start, match the run's
+    # readers and send its 300 (2-3 s)
+    run = start_run('nominal', 'anlpd', '--duration', '30')
     run.wait_running()
     # the rogue joins the run's own DDS partition (outside it, it would reach nobody)
     env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(run.logs / 'fastdds_profile.xml'))

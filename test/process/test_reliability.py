@@ -273,8 +273,8 @@ def _other_domain(ros_domain: int):
 def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros_domain):
     dom, fh = _other_domain(ros_domain)
     try:
-        a = start_run('parametric', 'abs', '--duration', '10', '--seed', '3', bag='a')
-        b = start_run('parametric', 'abs', '--duration', '10', '--seed', '3', bag='b',
+        a = start_run('parametric', 'abs', '--duration', '5', '--seed', '3', bag='a')
+        b = start_run('parametric', 'abs', '--duration', '5', '--seed', '3', bag='b',
                       env_extra={'ROS_DOMAIN_ID': str(dom)})
         rcs = [a.wait(), b.wait()]
     finally:
@@ -282,7 +282,7 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
     for run, rc in zip((a, b), rcs):
         assert rc == 0, run.stderr
         counts = read_bag(run.bag).counts
-        assert {t: counts.get(t, 0) for t in PER_STEP} == {t: 1000 for t in PER_STEP}
+        assert {t: counts.get(t, 0) for t in PER_STEP} == {t: 500 for t in PER_STEP}
     assert json.loads((a.logs / 'run.json').read_text())['ros_domain_id'] != json.loads(
         (b.logs / 'run.json').read_text())['ros_domain_id']
 

@@ -387,13 +387,11 @@ def _nice(pid: int) -> int:
 
 def test_recorder_yields_beside_one_process_per_node_and_not_composed(start_run):
     """nice 10 beside the five processes of the critical path in lockstep, 19 in realtime (the
-    loop's latency first); 0 composed (launch.recorder_nice)."""
+    loop's latency first); 0 composed (launch.recorder_nice). Each run is stopped (Ctrl-C) once
+    its recorder's level is read: the runs themselves are other tests'."""
     for extra, want in (((), 10), (('--realtime',), 19), (('--composed',), 0)):
-        run = start_run('nominal', 'bs', '--duration', '4', *extra, bag=f'nice{want}')
+        run = start_run('nominal', 'bs', '--duration', '60', *extra, bag=f'nice{want}')  # never reached
         run.wait_running()
         assert _nice(run.pids()['uwv_recorder']) == want
-        if extra == ('--realtime',):  # its pacing is not this test's: beside other tests it may miss steps
-            run.proc.send_signal(signal.SIGINT)
-            run.wait(timeout=60)
-            continue
-        assert run.wait(timeout=120) == 0, run.stderr
+        run.proc.send_signal(signal.SIGINT)
+        assert run.wait(timeout=60) == 130, run.stderr
