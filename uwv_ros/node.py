@@ -499,6 +499,18 @@ def _pulsing(callback):
     return pulsed
 
 
+def warm_log_callers() -> None:
+    """Fill ``inspect``'s table of module files now, before the loop. rclpy's logger finds each
+    message's caller with ``inspect.getframeinfo``, whose first call maps every loaded module to
+    its file (a realpath of each): 51 ms in a process with the observer's 749 modules, then
+    0.14 ms. So the first warning of a node stalled its loop (on the stand-in drivers in CI, the
+    observer's first "wrench ... missing" warning: the estimate went 0.110 s stale and the
+    controller's realtime guard dropped 10 commands). Modules imported later add only their own."""
+    import inspect
+
+    inspect.getframeinfo(inspect.currentframe())
+
+
 def run(node_factory, args=None) -> None:
     """Main loop of a node in a process of its own: init, spin, clean exit with the node's
     exit code. See :func:`serve`."""
@@ -550,6 +562,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             node.steady_timer(TICK_PERIOD, node.tick)
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
+        warm_log_callers()
         beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
         if beat is not None:
             nodes[0].steady_timer(BEAT_PERIOD, beat.beat)

@@ -1,0 +1,43 @@
+"""The first log call of a node does not stall its loop: ``uwv_ros.node.warm_log_callers``
+(called by ``serve`` before the loop) does the expensive part of rclpy's caller lookup first.
+
+Two fresh processes with the observer node's modules loaded each time their first rclpy
+warning: one cold, one after the warm-up. Measured here: 25-60 ms cold (the first
+``inspect.getframeinfo`` maps every loaded module to its file), about 1 ms warm. The test asks
+for a ratio of at least 4 between the two, measured in one run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+CHILD = r'''
+import json, sys, time
+import uwv_observer.nodes.observer_node  # the modules of a real node
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from uwv_ros.node import warm_log_callers
+if sys.argv[1] == 'warm':
+    warm_log_callers()
+log = RcutilsLogger('uwv_test_log_callers')
+t = time.perf_counter()
+log.warning('first', throttle_duration_sec=1.0)
+first = time.perf_counter() - t
+print(json.dumps({'first_s': first, 'modules': len(sys.modules)}))
+'''
+
+
+def _first_warning(mode: str) -> dict:
+    out = subprocess.run([sys.executable, '-c', CHILD, mode], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_the_first_warning_after_the_warm_up_is_cheap():
+    cold = min(_first_warning('cold')['first_s'] for _ in range(2))
+    warm = max(_first_warning('warm')['first_s'] for _ in range(2))
+    assert cold >= 4 * warm, (cold, warm)
