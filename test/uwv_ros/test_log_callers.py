@@ -2,9 +2,10 @@
 (called by ``serve`` before the loop) does the expensive part of rclpy's caller lookup first.
 
 Two fresh processes with the observer node's modules loaded each time their first rclpy
-warning: one cold, one after the warm-up. Measured here: 25-60 ms cold (the first
-``inspect.getframeinfo`` maps every loaded module to its file), about 1 ms warm. The test asks
-for a ratio of at least 4 between the two, measured in one run."""
+warning: one cold, one after the warm-up. Measured here: 51-52 ms cold (the first
+``inspect.getframeinfo`` maps every loaded module to its file), 4 ms warm. The test asks for a
+ratio of at least 4 between the two (the best cold of two against the worst warm of two),
+measured in one run."""
 
 from __future__ import annotations
 
