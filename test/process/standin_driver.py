@@ -23,7 +23,9 @@ IMU reading: its stamp rounded down to the period, plus one.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
 60 s; ``--start-now``: it ticks at once, as drivers that run before the nodes start, and counts the
-N ticks from that moment on), and ends after N ticks plus 0.5 s for the last commands.
+N ticks from that moment on), and ends after N ticks plus 0.5 s for the last commands
+(``--after-commands M``: after M ticks from the first command, if that comes sooner; for a test
+whose commands begin at a moment a loaded machine makes late).
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ def main() -> None:
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
+    ap.add_argument('--after-commands', type=int, default=0,
+                    help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
     rclpy.init()
@@ -72,8 +76,13 @@ def main() -> None:
     pub_depth = node.create_publisher(FluidPressure, '/uwv/sensors/depth', sensor_qos)
     sent: dict[int, float] = {}  # tick stamp -> wall time it went out
     got: list[dict] = []
+    k = 0  # the ticks sent
+    steps = a.steps  # the ticks to send (--after-commands: fewer, once the first command has come)
 
     def on_cmd(m: JointState) -> None:
+        nonlocal steps
+        if not got and a.after_commands:
+            steps = min(steps, k + a.after_commands)
         ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
         got.append({'stamp_ns': ns, 'effort': list(m.effort), 'names': list(m.name),
                     'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None})
@@ -93,7 +102,6 @@ def main() -> None:
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()
     Path(a.out + '.ticking').write_text('')  # for a test that acts once the drivers run
-    k = 0
     before = 0  # --start-now: the ticks before the nodes were ready (not counted in --steps)
 
     grid0 = (time.time_ns() // PERIOD_NS) * PERIOD_NS + PERIOD_NS // 2  # --wall: the device's sample instants
@@ -105,13 +113,13 @@ def main() -> None:
             reading(None)
             return
         now = time.time_ns()
-        while k < a.steps and grid0 + due * PERIOD_NS <= now:
+        while k < steps and grid0 + due * PERIOD_NS <= now:
             reading(grid0 + due * PERIOD_NS)
             due += 1
 
     def reading(device_ns: int | None) -> None:
         nonlocal k, before
-        if k >= a.steps:
+        if k >= steps:
             return
         if a.start_now and not (wait_for <= ready and cmd_sub.get_publisher_count() >= 1):
             before += 1
@@ -143,7 +151,7 @@ def main() -> None:
             pub_clock.publish(Clock(clock=stamp(t)))
 
     node.create_timer(PERIOD_NS * 1e-9, tick)
-    while k < a.steps:
+    while k < steps:
         rclpy.spin_once(node, timeout_sec=0.05)
     stop = time.monotonic() + 0.5
     while time.monotonic() < stop:

@@ -530,7 +530,8 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
                                           env=ros_env, stdout=logs[exe], stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL)
         driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--steps', '400', '--wall', '--wait-for', 'uwv_estimator,uwv_observer'],
+                                   '--steps', '3000', '--after-commands', '150', '--wall',
+                                   '--wait-for', 'uwv_estimator,uwv_observer'],
                                   env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         # the loop runs with nothing to track (the controller says so at its first skip), for
@@ -552,8 +553,19 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
         assert 'no reference yet' in ctrl_log.read_text()
         # and the steps still waiting when the first reference came are named as skipped
         # (at most the 100 ms the controller keeps, 11 steps, and one more arriving meanwhile)
-        before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', ctrl_log.read_text())
-        assert before_ref is not None and 1 <= int(before_ref.group(1)) <= 12, ctrl_log.read_text()
+        text = ctrl_log.read_text()
+        before_ref = re.search(r'(\d+) earlier odometry step\(s\) without one skipped', text)
+        late = re.search(r'the first reference is for t = [\d.]+ s, ([\d.]+) s before the newest odometry step', text)
+        if late is None:
+            assert before_ref is not None and 1 <= int(before_ref.group(1)) <= 12, text
+            assert 'commands stopped' not in text, text
+        else:
+            # or the first reference came late (in CI once, 0.3 s after its step: every step
+            # before it had been dropped already): the steps waiting then (the same at most 12)
+            # go without a command, named, until their own references come
+            assert before_ref is None and float(late.group(1)) > 0.1, text
+            resumed = re.search(r'commands resumed at t = [\d.]+ s \((\d+) step\(s\) without a command\)', text)
+            assert resumed is not None and 1 <= int(resumed.group(1)) <= 12, text
     finally:
         for p in procs.values():
             if p.poll() is None:
