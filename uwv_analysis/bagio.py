@@ -35,6 +35,7 @@ import numpy as np
 import yaml
 
 from uwv_dynamics.errors import UWVError
+from uwv_dynamics.paramfile import safe_load
 from uwv_wire import cdr
 
 from .metrics import T1, T2, estimation_metrics, integral_abs, rmse, wrap_error
@@ -256,7 +257,7 @@ def _info_from(path: Path, folder: Path | None) -> dict[str, str]:
     meta = folder / 'metadata.yaml' if folder else None
     if meta and meta.exists():
         try:
-            doc = yaml.safe_load(meta.read_text()) or {}
+            doc = safe_load(meta.read_text()) or {}
             custom = (doc.get('rosbag2_bagfile_information') or {}).get('custom_data') or {}
             for k in ('scenario', 'controller', 'seed', 'observer'):
                 if f'uwv.{k}' in custom:

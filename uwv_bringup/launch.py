@@ -340,10 +340,12 @@ def check_params_files(files: list[Path]) -> dict:
     ``scenario`` group as the files give it, the later file winning (for the disk check)."""
     import yaml
 
+    from uwv_dynamics.paramfile import safe_load
+
     scenario: dict = {}
     for path in files:
         try:
-            doc = yaml.safe_load(path.read_text())
+            doc = safe_load(path.read_text())
         except OSError as exc:
             raise UsageError(f'{path}: cannot read the params file ({exc.strerror})') from None
         except yaml.YAMLError as exc:
@@ -499,12 +501,13 @@ def _json_after(prefix: str, lines: list[str]) -> dict | None:
 
 def bag_counts(bag: Path) -> dict[str, int] | None:
     """Messages per topic from the bag's metadata.yaml (None if the bag was not closed)."""
-    import yaml
+
+    from uwv_dynamics.paramfile import safe_load
 
     meta = bag / 'metadata.yaml'
     if not meta.exists():
         return None
-    info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+    info = safe_load(meta.read_text())['rosbag2_bagfile_information']
     return {t['topic_metadata']['name']: int(t['message_count']) for t in info.get('topics_with_message_count', [])}
 
 

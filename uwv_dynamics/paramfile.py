@@ -16,7 +16,17 @@ import yaml
 
 from .errors import ConfigError
 
-__all__ = ['load_params_file', 'merge', 'nest']
+__all__ = ['load_params_file', 'merge', 'nest', 'safe_load']
+
+# libyaml's parser when PyYAML has it (the wheels do): the same documents as yaml.safe_load,
+# about 9x faster (the ten params files: 90 ms -> 10 ms; test_params checks they agree). Every
+# node, the run's supervisor and each Dask worker read these files at start.
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def safe_load(text: str) -> Any:
+    """``yaml.safe_load``, with libyaml's parser when there is one."""
+    return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
 
 
 def merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
@@ -47,7 +57,7 @@ def load_params_file(path: str | Path) -> dict[str, Any]:
     """The merged ``ros__parameters`` of a ROS 2 params file, as nested dicts."""
     p = Path(path)
     try:
-        doc = yaml.safe_load(p.read_text())
+        doc = safe_load(p.read_text())
     except FileNotFoundError:
         raise ConfigError(f'{p}: params file not found') from None
     except yaml.YAMLError as exc:

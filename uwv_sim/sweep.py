@@ -56,6 +56,7 @@ import numpy as np
 import yaml
 
 from uwv_dynamics.errors import ConfigError, UWVError
+from uwv_dynamics.paramfile import safe_load
 from uwv_dynamics.validation import as_seconds
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
@@ -365,7 +366,7 @@ def run_sweep(spec_doc: Mapping[str, Any], out: Path, workers: int | None = None
     out.mkdir(parents=True, exist_ok=True)
     spec_file = out / 'spec.yaml'
     if spec_file.exists():
-        if _canonical(yaml.safe_load(spec_file.read_text())) != _canonical(spec_doc):
+        if _canonical(safe_load(spec_file.read_text())) != _canonical(spec_doc):
             raise ConfigError(f'{out}: holds a sweep of another spec ({spec_file}); use another --out')
     else:
         spec_file.write_text(yaml.safe_dump(dict(spec_doc), sort_keys=False))
@@ -561,7 +562,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         try:
-            doc = yaml.safe_load(args.spec.read_text())
+            doc = safe_load(args.spec.read_text())
         except OSError as exc:
             raise ConfigError(f'{args.spec}: cannot read the spec ({exc.strerror})') from None
         except yaml.YAMLError as exc:

@@ -89,3 +89,22 @@ def test_a_bad_duration_is_named_with_what_was_given(value):
     with pytest.raises(ConfigError) as err:
         as_seconds(value, 'scenario.timeout')
     assert str(err.value) == f'scenario.timeout: expected a number of seconds > 0, got {value!r}'
+
+
+def test_the_fast_yaml_parser_reads_every_params_file_as_pyyaml_does():
+    """safe_load uses libyaml's parser (about 9x faster): it must give the same documents as
+    yaml.safe_load for every params file and the examples, floats and their exact values
+    included, and the wheels must have it (else the speed-up is silently gone)."""
+    import yaml
+
+    from test.conftest import ROOT
+    from uwv_dynamics.paramfile import _LOADER, safe_load
+
+    assert _LOADER is yaml.CSafeLoader
+    files = sorted(PARAMS.glob('*.yaml')) + sorted((ROOT / 'examples').rglob('*.yaml'))
+    assert len(files) >= 10
+    for f in files:
+        text = f.read_text()
+        assert safe_load(text) == yaml.safe_load(text), f
+    odd = 'a: [1e3, .5, -0.0, 0x1f, 1_000, ~, yes, "x: y", 2026-12-16]\n'
+    assert repr(safe_load(odd)) == repr(yaml.safe_load(odd))
