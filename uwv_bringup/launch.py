@@ -538,11 +538,12 @@ def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict 
     return problems
 
 
-def preload() -> float:
-    """The shared warm-up before forking the nodes (README, "Start-up"): import every node's
-    module, the type support of every message and service a node uses, and numba's own
-    registries (numba imports them, scipy.linalg among them, when a process loads its first
-    cached kernel: 1.1 s of CPU in each of five nodes), once, here, so that the children
+def preload(nodes: tuple[str, ...] | None = None) -> float:
+    """The shared warm-up before forking the nodes (README, "Start-up"): import the module of
+    every node (of ``nodes``, the names of those to start: run_vehicle.sh's six), the type
+    support of every message and service a node uses, and numba's own registries (numba
+    imports them, scipy.linalg among them, when a process loads its first cached kernel: 1.1 s
+    of CPU in each of five nodes), once, here, so that the children
     inherit them instead of doing it all on two cores at the same time. Our kernels are
     left for each node to load in its own process, in parallel: loading all of them here
     first was measured no faster for one process per node and 0.3 s slower composed. Nothing
@@ -551,8 +552,9 @@ def preload() -> float:
     import importlib
 
     t0 = time.monotonic()
-    for _name, _exe, module, _nice in NODES:
-        importlib.import_module(module)
+    for name, _exe, module, _nice in NODES:
+        if nodes is None or name in nodes:
+            importlib.import_module(module)
     importlib.import_module('uwv_bringup.composed')
     from numba.core.registry import cpu_target
     from rclpy.type_support import check_for_type_support
@@ -643,8 +645,9 @@ class ForkedNode:
     """A node process forked from the supervisor, with the part of ``subprocess.Popen``'s
     interface the supervisor uses (pid, poll, wait, send_signal, returncode)."""
 
-    def __init__(self, pid: int) -> None:
+    def __init__(self, pid: int, args: list[str]) -> None:
         self.pid = pid
+        self.args = args  # the node's argv (as Popen.args; /proc shows the supervisor's)
         self.returncode: int | None = None
 
     @classmethod
@@ -663,7 +666,7 @@ class ForkedNode:
         pid = os.fork()
         if pid:
             os.close(log_fd)
-            return cls(pid)
+            return cls(pid, ['nice', '-n', str(nice), *argv] if nice else list(argv))
         code = 1
         try:  # the child: never returns into the supervisor's code
             os.setpgid(0, 0)  # a process group of its own, as the exec path (see start())
@@ -721,6 +724,9 @@ class ForkedNode:
         if self.poll() is None:
             os.kill(self.pid, sig)
 
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
 
 class Processes:
     """What both supervisors (this one and run_vehicle.sh's) keep of the processes they start:
@@ -745,8 +751,12 @@ class Processes:
         return dict(env, **{heartbeat.ENV: str(path)})
 
     def started(self) -> None:
-        """Every process is started: write their pids, watch their heartbeats."""
+        """Every process is started: write their pids and commands (a forked node's argv, which
+        /proc does not show: to start one again by hand), watch their heartbeats."""
+        import shlex
+
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
+        (self.logs / 'commands').write_text(''.join(f'{n} {shlex.join(p.args)}\n' for n, p in self.procs.items()))
         self.stalls = heartbeat.StallWatch({n: (p.pid, self.logs / f'{n}.heartbeat') for n, p in self.procs.items()})
 
     def proc_of(self, node: str) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -317,8 +318,12 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert drivers == 'after' or result['ticks_before_ready'] > 50  # the sensors ran before the loop
         assert proc.poll() is None, err.read_text()
         if drivers == 'before':
-            observer = Path(f'/proc/{_pids(bag)["uwv_observer"]}/cmdline').read_bytes().split(b'\0')
-            assert b'command_timeout:=0.3' in observer, observer
+            # the argv the observer was started with (forked from the supervisor, its /proc
+            # cmdline is the supervisor's): the supervisor's record of each process's command
+            commands = dict(ln.split(' ', 1) for ln in (Path(f'{bag}.logs') / 'commands').read_text().splitlines())
+            assert set(commands) == set(_pids(bag)), commands
+            observer = shlex.split(commands['uwv_observer'])
+            assert observer[0].endswith('uwv-observer') and 'command_timeout:=0.3' in observer, observer
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
         text = err.read_text()
