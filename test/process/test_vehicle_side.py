@@ -304,6 +304,8 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
     if drivers == 'before':
         extra += ('--command-timeout', '0.3')
     vehicle_env = dict(ros_env, PYTHONPATH=str(ROOT / 'examples')) if composed else ros_env
+    if drivers == 'before':  # and the nodes started as fresh executables, not forked (the default)
+        vehicle_env = dict(vehicle_env, UWV_START='exec')
     proc, bag, err = _start_vehicle(vehicle_env, tmp_path, *extra)
     try:
         if early is None:
@@ -318,12 +320,15 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
         assert drivers == 'after' or result['ticks_before_ready'] > 50  # the sensors ran before the loop
         assert proc.poll() is None, err.read_text()
         if drivers == 'before':
-            # the argv the observer was started with (forked from the supervisor, its /proc
-            # cmdline is the supervisor's): the supervisor's record of each process's command
+            # the argv the observer was started with: the supervisor's record of each process's
+            # command (a forked node's /proc cmdline is the supervisor's), here of fresh
+            # executables, so the record must be what /proc shows
             commands = dict(ln.split(' ', 1) for ln in (Path(f'{bag}.logs') / 'commands').read_text().splitlines())
             assert set(commands) == set(_pids(bag)), commands
             observer = shlex.split(commands['uwv_observer'])
             assert observer[0].endswith('uwv-observer') and 'command_timeout:=0.3' in observer, observer
+            cmdline = Path(f'/proc/{_pids(bag)["uwv_observer"]}/cmdline').read_bytes().decode().split('\0')[:-1]
+            assert cmdline[1:] == observer, (cmdline, observer)  # [0]: the python of the console script
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
         text = err.read_text()
