@@ -121,6 +121,9 @@ _UNSTARTED = dict(_STATES, R='its process is running: still starting (imports, k
 # itself in a dead loop (~100 % of a core)
 STARVED_SHARE = 0.1
 CPU_WINDOW = 0.2  # [s] how long a runnable process's CPU time is watched to tell which
+# ... and its state looked at this many times meanwhile: a starved process is runnable in
+# nearly every look, one that sleeps and wakes to look for something (a wait that polls) in few
+STATE_SAMPLES = 10
 
 
 def _cpu_seconds(pid: int) -> float | None:
@@ -134,16 +137,26 @@ def _cpu_seconds(pid: int) -> float | None:
 
 def process_state(pid: int, *, started: bool = True) -> str:
     """What ``/proc/<pid>/stat`` says of the process's main thread, in words (``started``:
-    its loop has run once). A runnable one is watched for CPU_WINDOW: busy (a dead loop, or
-    still starting) or starved by other work."""
+    its loop has run once). A runnable one is watched for CPU_WINDOW, its state looked at
+    STATE_SAMPLES times: runnable in most looks, it is busy (a dead loop, or still starting)
+    or, with little CPU, starved by other work; runnable in few, it was caught awake in a
+    wait that polls (a loop of short sleeps), and its usual state is the one named. (One look
+    made such a wait 'starved' when a busy machine kept it runnable a moment after each sleep:
+    the start-limit test failed so beside the other tests.)"""
     state = _state(pid)
     if state is None:
         return 'its process is gone'
     if state == 'R' and pid != os.getpid():  # (this process, asking, is busy doing so)
-        before = _cpu_seconds(pid)
-        time.sleep(CPU_WINDOW)
-        after = _cpu_seconds(pid)
-        if before is not None and after is not None and (share := (after - before) / CPU_WINDOW) < STARVED_SHARE:
+        t0, before = time.monotonic(), _cpu_seconds(pid)
+        seen = [state]
+        for _ in range(STATE_SAMPLES - 1):
+            time.sleep(CPU_WINDOW / (STATE_SAMPLES - 1))
+            if (now := _state(pid)) is not None:
+                seen.append(now)
+        after, elapsed = _cpu_seconds(pid), time.monotonic() - t0
+        if 2 * seen.count('R') < len(seen):  # mostly not runnable: what it mostly was
+            state = max(set(seen), key=seen.count)
+        elif before is not None and after is not None and (share := (after - before) / elapsed) < STARVED_SHARE:
             return f'its process is runnable but had {100 * share:.0f} % of a core: starved by other work?'
     return (_STATES if started else _UNSTARTED).get(state, f'its process is in state {state}')
 

@@ -215,18 +215,21 @@ def test_a_plugin_law_in_a_dead_loop_is_named_with_where_it_hangs(start_run, han
 @pytest.mark.parametrize('composed', [False, True])
 def test_a_constructor_that_never_returns_stops_the_run_at_the_start_limit(start_run, hanging_plugin, composed):
     """A plugin law whose constructor never returns: its process never reaches its loop, and
-    every other node waits for it. At UWV_START_LIMIT (3 s here; 30 s by default) the
+    every other node waits for it. At UWV_START_LIMIT (5 s here; 30 s by default) the
     supervisor stops the run naming that process alone, in its state, with where it hangs
     (the plugin's __init__), instead of the simulator's start timeout 120 s later naming the
     five nodes that waited. The hung process ignores SIGTERM (its loop would act on it), so it
-    is killed after the stop grace."""
+    is killed after the stop grace. (At a limit of 3 s, beside the other tests, the controller
+    was once still starting then, named "starved by other work?"; it reaches the plugin in
+    about 1 s when quiet.)"""
     proc = 'uwv_composed' if composed else 'uwv_controller'
+    limit = 5.0
     t0 = time.monotonic()
     run = start_run('nominal', 'hang_init:HangingInit', '--duration', '5', *(('--composed',) * composed),
-                    env_extra=dict(hanging_plugin, UWV_START_LIMIT='3'))
+                    env_extra=dict(hanging_plugin, UWV_START_LIMIT=f'{limit:g}'))
     rc = run.wait(timeout=120)
     assert rc == 1, run.stderr
-    assert time.monotonic() - t0 < 3.0 + 4.0 + 8.0  # the limit, the stop grace, the start and slack
+    assert time.monotonic() - t0 < limit + 4.0 + 8.0  # the limit, the stop grace, the start and slack
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith(f'run_scenario: FAILED: {proc} has not reached its loop '), run.stderr
     assert ' s after its start (its process is waiting in a call that does not return, a deadlock?); bag up to' in last

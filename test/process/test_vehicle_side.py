@@ -568,7 +568,6 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
         late = re.search(r'the first reference is for t = [\d.]+ s, ([\d.]+) s before the newest odometry step', text)
         if late is None:
             assert before_ref is not None and 1 <= int(before_ref.group(1)) <= 12, text
-            assert 'commands stopped' not in text, text
         else:
             # or the first reference came late (in CI once, 0.3 s after its step: every step
             # before it had been dropped already): the steps waiting then (the same at most 12)

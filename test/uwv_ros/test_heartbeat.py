@@ -48,7 +48,14 @@ CHILD = textwrap.dedent("""
     def wait_for_ever():        # a call that never returns (a deadlock)
         threading.Event().wait()
 
-    {'dead_loop': spin_for_ever, 'blocked': wait_for_ever}[kind]()
+    def poll_for_ever():        # waits for something that never comes, looking every 50 ms
+        while True:             # (each look costs 10 ms of CPU: caught runnable in about 1 of 6)
+            time.sleep(0.05)
+            end = time.perf_counter() + 0.01
+            while time.perf_counter() < end:
+                pass
+
+    {'dead_loop': spin_for_ever, 'blocked': wait_for_ever, 'polling': poll_for_ever}[kind]()
 """)
 
 
@@ -202,6 +209,27 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
         assert int(state.split(' had ')[1].split(' %')[0]) < 10
         assert is_starved(state) and not is_starved('its process is running: a callback that does not return, '
                                                     'a dead loop?')
+
+
+def test_a_wait_that_polls_is_named_waiting_whenever_it_is_caught_awake(child):
+    """A constructor that waits for something that never comes, looking every 50 ms (as the
+    plugin of test_reliability's start-limit test), caught runnable at one of its looks (10 ms
+    of CPU each here, about 1 look in 6): its CPU share is low, yet it is neither starved nor
+    in a dead loop. It is runnable in few of the STATE_SAMPLES looks, so it is named by the
+    state it mostly is in: waiting. Before, one look at a runnable moment named it 'starved by
+    other work?' (under 10 % of a core) or 'a dead loop?' (the start-limit test failed so once
+    beside the other tests). 40 looks: the old rule fails this with probability 1 - (5/6)^40,
+    above 99.9 %; a look that finds it asleep costs nothing."""
+    import random
+
+    p, _path = child('polling')
+    rng = random.Random(1)
+    states = []
+    for _ in range(40):
+        time.sleep(rng.uniform(0.0, 0.06))  # looks spread over the 60 ms of its cycle
+        states.append(process_state(p.pid, started=False))
+    waiting = 'its process is waiting in a call that does not return, a deadlock?'
+    assert all(s == waiting for s in states), states
 
 
 def test_a_pulse_beats_only_once_a_period_has_passed(tmp_path):
