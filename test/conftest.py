@@ -53,3 +53,29 @@ def busy_cores(n: int):
         for h in hogs:
             h.kill()
             h.wait()
+
+
+def once_per_run(tmp_path_factory, name: str, produce):
+    """``produce()`` once for the whole test run, in whichever pytest-xdist worker asks first:
+    the others wait for it and read its pickled result (pytest-xdist's recipe for a fixture
+    that runs once). A module fixture otherwise runs once in every worker that gets one of
+    the module's tests, and ``--dist worksteal`` splits a module over both: the paper table
+    (13-15 s) and the 40 s realism run were computed twice in every suite. Without xdist it
+    is ``produce()``. A worker whose producer failed finds no result and produces its own."""
+    import fcntl
+    import os
+    import pickle
+
+    if not os.environ.get('PYTEST_XDIST_WORKER'):
+        return produce()
+    root = tmp_path_factory.getbasetemp().parent  # shared by the workers of this run
+    path = root / f'{name}.pickle'
+    with open(root / f'{name}.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        value = produce()
+        tmp = path.with_suffix('.part')
+        tmp.write_bytes(pickle.dumps(value))
+        tmp.replace(path)
+        return value

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from test.conftest import once_per_run
 from test.process.conftest import ROOT, node_cmd, reserve_domain
 from uwv_analysis.bagio import read_bag
 from uwv_sim import load_case, run_case
@@ -51,6 +52,10 @@ def raw_messages(bag):
 @pytest.fixture(scope='module')
 def two_runs(tmp_path_factory):
     """Two lockstep runs of the same case and seed, on domains of their own."""
+    return once_per_run(tmp_path_factory, 'node_graph_two_runs', lambda: _two_runs(tmp_path_factory))
+
+
+def _two_runs(tmp_path_factory):
     runs = []
     for i in range(2):
         bag = tmp_path_factory.mktemp(f'run{i}') / 'bag'

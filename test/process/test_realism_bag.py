@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from test.conftest import once_per_run
 from uwv_analysis.bagio import read_bag
 from uwv_wire import cdr
 
@@ -26,6 +27,10 @@ STEPS = int(DURATION / 0.01)
 
 @pytest.fixture(scope='module')
 def parametric_abs(tmp_path_factory):
+    return once_per_run(tmp_path_factory, 'realism_parametric_abs', lambda: _run(tmp_path_factory))
+
+
+def _run(tmp_path_factory):
     bag = tmp_path_factory.mktemp('realism') / 'bag'
     with reserve_domain(61) as dom:
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(dom))

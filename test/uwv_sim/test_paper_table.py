@@ -7,6 +7,7 @@ params (seed 1).
 import numpy as np
 import pytest
 
+from test.conftest import once_per_run
 from uwv_analysis.paper_data import PAPER
 from uwv_sim.batch import paper_rows
 
@@ -14,8 +15,9 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope='module')
-def table():
-    return {(r['scenario'], r['controller']): r for r in paper_rows()}
+def table(tmp_path_factory):
+    return once_per_run(tmp_path_factory, 'paper_table',
+                        lambda: {(r['scenario'], r['controller']): r for r in paper_rows()})
 
 
 @pytest.mark.parametrize('scenario', ['parametric', 'load_drop'])
