@@ -670,7 +670,7 @@ class ForkedNode:
         code = 1
         try:  # the child: never returns into the supervisor's code
             os.setpgid(0, 0)  # a process group of its own, as the exec path (see start())
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in STOP_SIGNALS:  # the supervisor's handlers are not the node's (SIGHUP included)
                 signal.signal(sig, signal.SIG_DFL)
             die_with_parent(parent)
             for fd in close:
