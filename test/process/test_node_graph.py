@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import time
@@ -78,6 +79,14 @@ def test_all_seven_processes_exit_zero_and_metrics_printed(two_runs):
     for key in ('RMSE_z', 'RMSE_psi', 'INT_z', 'INT_psi', str(bag)):
         assert key in out.stdout
     assert (bag / 'metadata.yaml').exists() and len(list(bag.glob('*.mcap'))) == 1
+    # each forked process's command line, which /proc does not show: its console script, the
+    # params files, its own arguments (the recorder at its nice level, writing this bag)
+    commands = dict(line.split(' ', 1) for line in (bag.parent / 'bag.logs' / 'commands').read_text().splitlines())
+    assert set(commands) == set(codes), commands
+    recorder = shlex.split(commands['uwv_recorder'])
+    assert recorder[:3] == ['nice', '-n', '10'] and recorder[3].endswith('/uwv-recorder'), recorder
+    assert f'output:={bag}' in recorder and '--params-file' in recorder, recorder
+    assert shlex.split(commands['uwv_sim'])[0].endswith('/uwv-sim'), commands['uwv_sim']
 
 
 def test_bag_has_every_design_topic_with_its_type(two_runs):
