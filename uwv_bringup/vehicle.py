@@ -419,8 +419,9 @@ class VehicleSupervisor(Processes):
 
     def start(self) -> None:
         """Start the processes: forked from this one after a shared warm-up of the modules
-        they run (the default, as run_scenario.sh: connected 0.5-2.3 s after the start instead of
-        3.1-3.6 s, 9-14 s of CPU for a short run on the stand-in drivers instead of 16-24), or each
+        they run (the default, as run_scenario.sh: connected 1.3-2.3 s after the start instead of
+        4.7-6.6 s, 7.6-10.2 s of CPU for a short run on the stand-in drivers instead of 15.8-20.0,
+        docs/performance.md "Session 22"), or each
         a fresh executable (``UWV_START=exec``). The supervisor's own ROS watcher starts after
         this (supervise), so no thread of DDS exists when it forks."""
         self.logs.mkdir(parents=True, exist_ok=True)
