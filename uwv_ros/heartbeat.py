@@ -127,7 +127,24 @@ STATE_SAMPLES = 10
 
 
 def _cpu_seconds(pid: int) -> float | None:
-    """The CPU time (user + system, every thread) of the process so far, or None (gone)."""
+    """The CPU time of every thread of the process so far [s], or None (gone): the scheduler's
+    own nanosecond count of each thread (``/proc/<pid>/task/*/schedstat``). The tick counts of
+    ``/proc/<pid>/stat`` (utime + stime, the fallback) charge a whole 10 ms tick to whichever
+    task runs at the tick, so over the 0.2 s window a starved loop that ran in short bursts
+    could count as 10 % or more of a core: a dead loop (once in CI)."""
+    try:
+        tids = os.listdir(f'/proc/{pid}/task')
+    except OSError:
+        return None
+    total, read = 0, False
+    for tid in tids:
+        try:
+            total += int(Path(f'/proc/{pid}/task/{tid}/schedstat').read_text().split()[0])
+            read = True
+        except (OSError, ValueError, IndexError):  # a thread that ended meanwhile, or no schedstat
+            continue
+    if read:
+        return total * 1e-9
     try:
         fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     except OSError:

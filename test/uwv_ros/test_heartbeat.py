@@ -201,7 +201,10 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
     at nice 0, alone, is busy (the parametrised test above)."""
     p, _path = child('dead_loop')
     os.setpriority(os.PRIO_PROCESS, p.pid, 19)
-    with busy_cores(os.cpu_count() or 1):
+    # one busy process more than there are cores: every core keeps one while the scheduler
+    # moves them (with exactly one per core the loop had a core to itself for a moment, once in
+    # CI, and was 'a dead loop')
+    with busy_cores((os.cpu_count() or 1) + 1):
         time.sleep(0.5)
         state = process_state(p.pid)
         assert state.startswith('its process is runnable but had ') and state.endswith(
