@@ -501,7 +501,6 @@ def _json_after(prefix: str, lines: list[str]) -> dict | None:
 
 def bag_counts(bag: Path) -> dict[str, int] | None:
     """Messages per topic from the bag's metadata.yaml (None if the bag was not closed)."""
-
     from uwv_dynamics.paramfile import safe_load
 
     meta = bag / 'metadata.yaml'

@@ -401,15 +401,22 @@ class VehicleSupervisor(Processes):
         return own.get(name, [])
 
     def argv(self, proc: str) -> list[str]:
-        """The command of a process: a node's console script, or the composed loop."""
+        """The argv a process's main takes (:meth:`target`): a node's console script's, or the
+        composed loop's (argv[0] its name, as run_scenario.sh's forked start)."""
         members = self.members[proc]
         if proc != COMPOSED:
             exe = {n: e for n, e, _m, _nice in NODES}[proc]
             return [str(Path(sys.executable).parent / exe), *self.ros_args(), *self.node_args(proc)]
         modules = {n: m for n, _e, m, _nice in NODES}
         own = {n: ['--ros-args', *args] for n in members if (args := self.node_args(n))}
-        return [sys.executable, '-m', 'uwv_bringup.composed', ','.join(modules[n] for n in members),
-                json.dumps(own), *self.ros_args()]
+        return [COMPOSED, ','.join(modules[n] for n in members), json.dumps(own), *self.ros_args()]
+
+    @staticmethod
+    def target(proc: str) -> str:
+        """The ``module:function`` a forked process runs with :meth:`argv`."""
+        if proc == COMPOSED:
+            return 'uwv_bringup.composed:main'
+        return next(f'{m}:main' for n, _e, m, _nice in NODES if n == proc)
 
     def node_logs(self) -> dict[str, list[str]]:
         """Each node of the loop -> the lines of its process's log (a composed log holds all five;
@@ -419,26 +426,24 @@ class VehicleSupervisor(Processes):
 
     def start(self) -> None:
         """Start the processes: forked from this one after a shared warm-up of the modules
-        they run (the default, as run_scenario.sh: connected 1.3-2.3 s after the start instead of
-        4.7-6.6 s, 7.6-10.2 s of CPU for a short run on the stand-in drivers instead of 15.8-20.0,
-        docs/performance.md "Session 22"), or each
-        a fresh executable (``UWV_START=exec``). The supervisor's own ROS watcher starts after
-        this (supervise), so no thread of DDS exists when it forks."""
+        they run (the default, as run_scenario.sh: connected 1.3-2.3 s after the start instead
+        of 4.7-6.6 s, 7.6-10.2 s of CPU for a short run on the stand-in drivers instead of
+        15.8-20.0, docs/performance.md "Session 22"), or each a fresh executable
+        (``UWV_START=exec``). The supervisor's own ROS watcher starts after this (supervise),
+        so no thread of DDS exists when it forks."""
         self.logs.mkdir(parents=True, exist_ok=True)
         nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
         forked = os.environ.get('UWV_START', 'fork') != 'exec'
         if forked:
             preload(VEHICLE_NODES)
-        modules = {n: m for n, _e, m, _nice in NODES}
         for name in self.members:
-            cmd = self.argv(name)
+            argv = self.argv(name)
             env = self.heartbeat_env(self.env, name)
             log_path = self.logs / f'{name}.log'
-            if forked:  # the argv a node's main takes: its console script's, or the composed loop's
-                target, argv = ((f'{modules[name]}:main', cmd) if name != COMPOSED else
-                                ('uwv_bringup.composed:main', [COMPOSED, *cmd[3:]]))
-                self.procs[name] = ForkedNode.start(target, argv, log_path, env, nice.get(name, 0))
+            if forked:
+                self.procs[name] = ForkedNode.start(self.target(name), argv, log_path, env, nice.get(name, 0))
                 continue
+            cmd = [sys.executable, '-m', 'uwv_bringup.composed', *argv[1:]] if name == COMPOSED else argv
             if nice.get(name):
                 cmd = ['nice', '-n', str(nice[name]), *cmd]
             with open(log_path, 'wb') as log:

@@ -121,13 +121,12 @@ class ControllerNode(UwvNode):
             if older:  # realtime: the estimator began a step or two before the trajectory
                 self.get_logger().info(f'the first reference is for t = {ns * 1e-9:.2f} s: '
                                        f'{len(older)} earlier odometry step(s) without one skipped')
-            elif self.odom and max(self.odom) - ns > self.ref_timeout_ns:
+            elif self.odom and (behind := max(self.odom) - ns) > self.ref_timeout_ns:
                 # it came late (in CI once 0.3 s after its step, with every step before it already
                 # dropped as "no reference yet"): the waiting steps then go without a command until
                 # their own references come (the reference_timeout guard), never a backlog at once
                 self.get_logger().warning(f'the first reference is for t = {ns * 1e-9:.2f} s, '
-                                          f'{(max(self.odom) - ns) * 1e-9:.3f} s before the newest odometry '
-                                          'step: it came late')
+                                          f'{behind * 1e-9:.3f} s before the newest odometry step: it came late')
         self.ref[ns] = (p, v, a)
         if self.latest_ref_ns is None or ns >= self.latest_ref_ns:
             self.latest_ref, self.latest_ref_ns = (p, v, a), ns
