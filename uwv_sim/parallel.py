@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from typing import Any
 
 __all__ = ['client', 'map_ordered', 'default_workers', 'call_in_child', 'ChildFailed', 'CaseFailed', 'warm_once']
@@ -43,8 +43,8 @@ def warm_once() -> None:
 
 def default_workers(runs: int) -> int:
     """Worker processes for ``runs`` runs when the user did not say: the cores, or 1 (this
-    process, no cluster) for a handful of runs, where starting the cluster (about 2-4 s here,
-    each worker loading the compiled kernels) costs more than it saves."""
+    process, no cluster) for a handful of runs, where starting the cluster (about 3 s here,
+    its fork server loading the compiled kernels) costs more than it saves."""
     return 1 if runs < 24 else (os.cpu_count() or 1)
 
 
@@ -56,6 +56,7 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
     from distributed import Client, LocalCluster
 
     cluster = c = None
+    forked = ExitStack()
     try:
         if scheduler:
             try:
@@ -69,6 +70,7 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
         else:
             from ._dask_workers import QuietNanny  # workers that leave Ctrl-C to this process
 
+            forked.enter_context(_forked_workers())  # for the cluster's life: a lost worker is restarted the same way
             with _interrupt_deferred():  # a Ctrl-C amid the start: once it is over (then the close below)
                 cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                        processes=True, dashboard_address=':0', worker_class=QuietNanny)
@@ -80,6 +82,31 @@ def client(workers: int | None = None, scheduler: str | None = None) -> Iterator
                 c.close()
             if cluster is not None:
                 cluster.close()
+            forked.close()
+
+
+# What the fork server of a local cluster imports before it forks the workers (see _forked_workers)
+FORKSERVER_PRELOAD = ('distributed', 'uwv_sim._forkserver')
+
+
+@contextmanager
+def _forked_workers() -> Iterator[None]:
+    """The local cluster's worker processes forked from one warm process (multiprocessing's fork
+    server, Dask's ``distributed.worker.multiprocessing-method: forkserver``) instead of each
+    started afresh (``spawn``, Dask's default), which imported Python, ``distributed`` and the
+    core and loaded every compiled kernel in each worker: 3.5-4 s with two workers on two
+    cores before the first case. The fork server does that once (:mod:`uwv_sim._forkserver`),
+    and stays for the command's life, so a second cluster in the same process (the tests; a
+    search then its check) forks its workers at once. A worker still starts with Ctrl-C
+    blocked: the fork server is started from the nanny's thread that blocks it
+    (``QuietNanny``) and passes its signal mask on to every worker it forks."""
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+        # distributed sets its own preload list on its first call, once per process: ours after it
+        get_mp_context().set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        yield
 
 
 @contextmanager

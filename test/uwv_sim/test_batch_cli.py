@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -172,15 +173,18 @@ def test_a_bad_case_timeout_is_a_one_line_error(bad):
     (['-m', 'uwv_sim.batch', '--paper', '--seeds', '1-8', '--workers', '2'], 'running'),
     (['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'], 'running'),
     (['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'], 'workers_starting'),
+    (['-m', 'uwv_sim.sweep', 'SPEC', '--out', 'OUT', '--workers', '2', '--no-progress'], 'fork_server_starting'),
 ])
 def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command, when):
     """Ctrl-C in a terminal sends SIGINT to the whole foreground process group: the Dask workers
     too. Each of them printed its own KeyboardInterrupt traceback (69 lines for two workers) and
     uwv-batch added its own. Now the workers leave it to the command: exit 130, one line of
     its own (after the progress lines), no traceback, nothing left running. The signal goes to
-    the group once the cases run (the first progress line), or while the worker processes are
-    still in their imports (``workers_starting``). (uwv-tune and uwv-sensitivity take
-    the same path, uwv_sim.parallel, and the same one-line handler.)"""
+    the group once the cases run (the first progress line), while the worker processes are
+    starting (``workers_starting``: forked, not yet workers), or while the fork server that forks
+    them is still in its imports and warm-up (``fork_server_starting``, about 3 s here).
+    (uwv-tune and uwv-sensitivity take the same path, uwv_sim.parallel, and the same one-line
+    handler.)"""
     import os
     import signal
     import time
@@ -199,13 +203,22 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command, 
     try:
         first = proc.stderr.readline() if 'uwv_sim.sweep' not in command else None
         if when == 'workers_starting':
-            # the worker processes exist, still in their imports (about a second): they start
-            # with SIGINT blocked (QuietNanny) and discard it; before, each printed a
+            # the worker processes exist (the fork server's children), not yet workers: they
+            # start with SIGINT blocked (QuietNanny) and discard it; before, each printed a
             # KeyboardInterrupt traceback from its imports (19-74 lines, at 0.1-0.5 s)
             end = time.monotonic() + 60
-            while time.monotonic() < end and len(_family(proc.pid)) < 3:  # the tracker, two workers
-                time.sleep(0.01)
-            time.sleep(0.2)
+            while time.monotonic() < end and 2 not in _family(proc.pid).values():
+                time.sleep(0.005)
+            time.sleep(0.05)
+        elif when == 'fork_server_starting':
+            # the fork server exists, in its preload (uwv_sim._forkserver): it too has SIGINT
+            # blocked, from the nanny's thread that started it, and then ignores it
+            end = time.monotonic() + 60
+            while time.monotonic() < end and not any(
+                    'multiprocessing.forkserver' in _cmdline(p) for p in _family(proc.pid)):
+                time.sleep(0.005)
+            time.sleep(0.5)
+            assert 2 not in _family(proc.pid).values(), 'the workers were forked already'
         elif first is None:  # the sweep prints no progress without its bar: its journal says when
             end = time.monotonic() + 90
             journal = tmp_path / 'out' / 'results.jsonl'
@@ -227,6 +240,13 @@ def test_ctrl_c_in_a_terminal_ends_the_command_with_one_line(tmp_path, command, 
         assert not _left_running(family)
     finally:
         _kill(proc.pid, *family)
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+    except OSError:
+        return ''
 
 
 def test_the_case_timeout_gives_the_same_bits():

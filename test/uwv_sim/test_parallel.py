@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,6 +38,28 @@ def test_an_error_in_a_task_is_raised_to_the_caller():
 
     with pytest.raises(ValueError, match='bad case 2'):
         map_ordered(boom, [(1,), (2,), (3,)], workers=2)
+
+
+def _where_am_i() -> tuple[int, str, bool, int]:
+    from uwv_sim import parallel
+
+    parent = os.getppid()
+    cmdline = Path(f'/proc/{parent}/cmdline').read_bytes().replace(b'\0', b' ').decode()
+    return parent, cmdline, bool(parallel._WARM), os.getpid()
+
+
+def test_the_workers_are_forked_from_one_warm_fork_server_kept_for_the_next_cluster():
+    """A local cluster's workers are children of multiprocessing's fork server, which loaded the
+    kernels before it forked them (each worker had loaded them itself: 3.5-4 s on two cores
+    before the first case); a second cluster in the same process forks its workers from the
+    same server."""
+    first = map_ordered(_where_am_i, [()] * 4, workers=2)
+    second = map_ordered(_where_am_i, [()] * 4, workers=2)
+    servers = {parent for parent, *_ in first + second}
+    assert len(servers) == 1 and servers != {os.getpid()}, (first, second)
+    assert all('multiprocessing.forkserver' in cmd and 'uwv_sim._forkserver' in cmd for _, cmd, *_ in first)
+    assert all(warm for *_, warm, _pid in first + second)  # before any task of theirs warmed up
+    assert not {pid for *_, pid in first} & {pid for *_, pid in second}  # new workers, the same server
 
 
 def test_a_handful_of_runs_stays_in_this_process():
