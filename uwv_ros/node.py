@@ -511,6 +511,20 @@ def warm_log_callers() -> None:
     inspect.getframeinfo(inspect.currentframe())
 
 
+def freeze_start_up() -> None:
+    """Move everything the start made (the modules, the loaded kernels, the nodes and rclpy's
+    objects: about 134,000 objects in a node's process) to the garbage collector's permanent
+    generation (``gc.freeze``), so that a full collection during the loop looks only at what
+    the loop made since. Measured in a forked node's process: a full collection took 64-94 ms
+    (25-27 ms in a faster hour), 6-9 control periods at 100 Hz, long enough for the realtime
+    guards to drop commands; 0.2-1.1 ms once frozen. No full collection came in a 60 s run, but
+    a vehicle's run lasts hours. The start's own garbage stays with the frozen objects (a
+    collection first would cost each node that 64-94 ms at its start)."""
+    import gc
+
+    gc.freeze()
+
+
 def run(node_factory, args=None) -> None:
     """Main loop of a node in a process of its own: init, spin, clean exit with the node's
     exit code. See :func:`serve`."""
@@ -563,6 +577,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
         warm_log_callers()
+        freeze_start_up()  # the last thing before the loop: what the start made is permanent
         beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)
         if beat is not None:
             nodes[0].steady_timer(BEAT_PERIOD, beat.beat)
