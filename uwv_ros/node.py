@@ -349,6 +349,8 @@ class UwvNode(Node):
         self.exit_code = code
         self.finished = True
         _ENDED.append(self)
+        if _LOOP:  # the loop runs: it ends after this callback if this was the last node, or failed
+            _LOOP[0].check()
 
     def fail(self, message: str, code: int = 3) -> None:
         """Log one line and end the node with a non-zero exit code."""
@@ -409,7 +411,29 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
-_ENDED: list = []  # nodes that called finish() since the main loop last looked
+_ENDED: list = []  # nodes that called finish() (before the loop: the loop looks at its start)
+_LOOP: list = []  # the running serve() loop's _LoopEnd
+
+
+class _LoopEnd:
+    """The end of :func:`serve`'s loop: a future that the executor spins until. A signal
+    completes it, and so does a node's :meth:`UwvNode.finish` once every node of the process
+    has finished or one has failed."""
+
+    def __init__(self, nodes: list) -> None:
+        from rclpy.task import Future
+
+        self.future = Future()
+        self.nodes = nodes
+
+    def check(self) -> None:
+        nodes = self.nodes
+        if any(n.exit_code for n in nodes if n.finished) or all(n.finished for n in nodes):
+            self.stop()
+
+    def stop(self) -> None:
+        if not self.future.done():
+            self.future.set_result(None)
 SHUTDOWN_WAIT = 1.0  # [s] how long the exit waits for rclpy's shutdown before leaving anyway
 
 
@@ -553,6 +577,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
 
     def on_signal(signum, _frame):
         stop.append(signum)
+        if _LOOP:
+            _LOOP[0].stop()
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -582,19 +608,21 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         if beat is not None:
             nodes[0].steady_timer(BEAT_PERIOD, beat.beat)
             _BEATS.append(beat)  # and every input's callback pulses it: a backlog is work, not a stall
-        # the executor runs the callbacks (subscriptions and timers); the loop only watches
-        # for the end (every node finished, one failed, or a signal, noticed within 0.1 s)
-        # (this loop runs once per wake-up, about once per callback in lockstep: its test must
-        # cost next to nothing; measured, the scan of every node's state it replaces slowed
-        # composed lockstep by 15 %. One spin_once runs every callback already queued, 200 in
-        # one call measured, which is why the heartbeat is pulsed from the callbacks, not here)
-        spin_once = executor.spin_once
-        while not stop:
-            spin_once(timeout_sec=0.1)
-            if _ENDED:
-                _ENDED.clear()
-                if any(n.exit_code for n in nodes if n.finished) or all(n.finished for n in nodes):
-                    break
+        # the executor runs the callbacks (subscriptions and timers) in its own loop until the
+        # end: every node finished, one failed (UwvNode.finish), or a signal. Before, this loop
+        # called spin_once, which returned to Python after about every callback in lockstep
+        # (49,213 calls in a 20 s composed run, each also calling Context.ok): measured,
+        # alternating 30 s lockstep runs, 4.29-4.47x against 4.75-4.93x real time one process
+        # per node and 4.81-5.53x against 5.72-6.13x composed. (The 0.1 s timeout returns to
+        # Python when no callback comes, so that a signal's handler runs.)
+        end = _LoopEnd(nodes)
+        _LOOP[:] = [end]
+        if stop:
+            end.stop()
+        if _ENDED:
+            end.check()
+        while not end.future.done():
+            executor.spin_until_future_complete(end.future, timeout_sec=0.1)
         failed = [n for n in nodes if n.finished and n.exit_code]
         code = failed[0].exit_code if failed else 0
         if stop and not all(n.finished for n in nodes):
@@ -612,6 +640,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         print(f'{name}: crashed: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True)
         code = 1
     finally:
+        _LOOP.clear()
         for node in nodes:
             try:
                 node.close()
