@@ -348,7 +348,6 @@ class UwvNode(Node):
     def finish(self, code: int = 0) -> None:
         self.exit_code = code
         self.finished = True
-        _ENDED.append(self)
         if _LOOP:  # the loop runs: it ends after this callback if this was the last node, or failed
             _LOOP[0].check()
 
@@ -411,7 +410,6 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
-_ENDED: list = []  # nodes that called finish() (before the loop: the loop looks at its start)
 _LOOP: list = []  # the running serve() loop's _LoopEnd
 
 
@@ -434,6 +432,8 @@ class _LoopEnd:
     def stop(self) -> None:
         if not self.future.done():
             self.future.set_result(None)
+
+
 SHUTDOWN_WAIT = 1.0  # [s] how long the exit waits for rclpy's shutdown before leaving anyway
 
 
@@ -619,7 +619,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         _LOOP[:] = [end]
         if stop:
             end.stop()
-        if _ENDED:
+        if any(n.finished for n in nodes):  # a node that finished before the loop began
             end.check()
         while not end.future.done():
             executor.spin_until_future_complete(end.future, timeout_sec=0.1)
