@@ -1059,9 +1059,7 @@ class Supervisor(Processes):
         self.stalls.track_pauses(now, STALL_NOTE, names=running)
         if late := self.stalls.stalled(now, self.stall_limit, names=running):
             return late[0][0], self.stalls.describe(*late[0])
-        if late := self.stalls.unstarted(now, self.start_limit, names=running):
-            return late[0][0], self.stalls.describe_unstarted(*late[0])
-        return None
+        return self.stalls.unstarted_cause(now, self.start_limit, names=running)
 
     def failsafe_line(self, lines: dict[str, list[str]]) -> str:
         """The failsafe's FAILED line, with the pauses that may explain it."""

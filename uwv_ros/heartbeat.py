@@ -21,6 +21,7 @@ parent-death signal of a forked child (:func:`die_with_parent`).
 from __future__ import annotations
 
 import faulthandler
+import math
 import os
 import signal
 import struct
@@ -124,6 +125,7 @@ CPU_WINDOW = 0.2  # [s] how long a runnable process's CPU time is watched to tel
 # ... and its state looked at this many times meanwhile: a starved process is runnable in
 # nearly every look, one that sleeps and wakes to look for something (a wait that polls) in few
 STATE_SAMPLES = 10
+STARVED_RELOOK = 1.0  # [s] an unstarted process found starved is looked at again after this
 
 
 def _cpu_seconds(pid: int) -> float | None:
@@ -218,6 +220,7 @@ class StallWatch:
         self.t0 = time.monotonic() if t0 is None else t0
         self.paused: list[tuple[str, float, float]] = []  # (name, start after t0, length) of ended pauses
         self._open: dict[str, float] = {}  # name -> the last beat before a pause still going on
+        self._starved_until: dict[str, float] = {}  # name -> when an unstarted, starved process is looked at again
 
     def track_pauses(self, now: float, threshold: float, names=None) -> None:
         """Note every pause of a loop longer than ``threshold``, from its last beat before to
@@ -261,6 +264,23 @@ class StallWatch:
         waiting = [n for n in (self.files if names is None else names)
                    if n in self.files and last_beat(self.files[n][1]) is None]
         return [(n, now - self.t0) for n in waiting]
+
+    def unstarted_cause(self, now: float, limit: float, names=None) -> tuple[str, str] | None:
+        """(name, description) of the first process that has not reached its loop ``limit``
+        after ``t0`` and is not starved, or None. One that is runnable but given almost no CPU
+        is slow, not hung (a niced recorder still in its imports on a busy machine: it made the
+        start-limit test name it instead of the plugin's constructor that never returned), and
+        it is seldom a cause, so it is given more time, looked at again STARVED_RELOOK later
+        (each look at a runnable process takes CPU_WINDOW). The simulator's start timeout still
+        bounds a start that only ever starves."""
+        for name, age in self.unstarted(now, limit, names):
+            if now < self._starved_until.get(name, -math.inf):
+                continue
+            what = self.describe_unstarted(name, age)
+            if not is_starved(what):
+                return name, what
+            self._starved_until[name] = time.monotonic() + STARVED_RELOOK
+        return None
 
     def describe(self, name: str, age: float) -> str:
         pid = self.files[name][0]

@@ -16,9 +16,11 @@ import pytest
 
 from test.conftest import busy_cores
 from uwv_ros.heartbeat import (
+    CPU_WINDOW,
     DUMP_SIGNAL,
     ENV,
     PERIOD,
+    STARVED_RELOOK,
     Heartbeat,
     StallWatch,
     catches,
@@ -212,6 +214,38 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
         assert int(state.split(' had ')[1].split(' %')[0]) < 10
         assert is_starved(state) and not is_starved('its process is running: a callback that does not return, '
                                                     'a dead loop?')
+
+
+def test_the_start_limit_names_the_process_that_waits_not_the_starved_one_beside_it(child, tmp_path):
+    """Two processes that have not reached their loop at the start limit: a nice-19 one that is
+    runnable but starved (the niced recorder still in its imports beside a busy machine) and
+    one waiting in a call that never returns (a plugin's constructor). The cause is the one
+    that waits, even with the starved one first in the supervisor's order; the starved one
+    alone is no cause, and it is looked at again only STARVED_RELOOK later (a look at a
+    runnable process takes CPU_WINDOW of the supervisor's loop). Before, the first in order
+    was named: the start-limit test of test_reliability named the recorder so, twice, when
+    test/process ran side by side."""
+    starved, _ = child('dead_loop')
+    os.setpriority(os.PRIO_PROCESS, starved.pid, 19)
+    hung, _ = child('blocked')
+    never = tmp_path / 'no_beat_yet'  # neither has beaten: both unstarted
+    watch = StallWatch({'uwv_recorder': (starved.pid, never), 'uwv_controller': (hung.pid, never)},
+                       t0=time.monotonic() - 6.0)
+    assert watch.unstarted_cause(time.monotonic(), 10.0) is None  # before the limit
+    with busy_cores((os.cpu_count() or 1) + 1):  # as in the test above
+        time.sleep(0.5)
+        t = time.monotonic()
+        name, what = watch.unstarted_cause(t, 5.0)
+        assert name == 'uwv_controller' and what.startswith('uwv_controller has not reached its loop ')
+        assert what.endswith(' s after its start (its process is waiting in a call that does not return, a deadlock?)')
+        assert time.monotonic() - t >= CPU_WINDOW  # the recorder was looked at (and found starved)
+        t = time.monotonic()
+        assert watch.unstarted_cause(t, 5.0, names=['uwv_recorder']) is None
+        assert time.monotonic() - t < CPU_WINDOW / 2  # not looked at again so soon
+        time.sleep(STARVED_RELOOK)
+        t = time.monotonic()
+        assert watch.unstarted_cause(t, 5.0, names=['uwv_recorder']) is None  # looked at: still starved
+        assert time.monotonic() - t >= CPU_WINDOW
 
 
 def test_a_wait_that_polls_is_named_waiting_whenever_it_is_caught_awake(child):
