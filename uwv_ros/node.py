@@ -89,7 +89,7 @@ class GraphPublisher:
     to the time it publishes (filled by :func:`_share_clock`: the simulator's own clock, with
     no /clock reader)."""
 
-    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph')
+    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph', 'tap')
 
     def __init__(self, topic: str, pub, expected: int = 0, readers: tuple[str, ...] = (), graph=None) -> None:
         self.topic = topic
@@ -101,6 +101,7 @@ class GraphPublisher:
         self.waiting = expected > 0  # until every expected reader has been matched once
         self.readers = readers  # the node names of the expected readers (graph.TOPICS)
         self.graph = graph  # the node whose view of the graph names them
+        self.tap = None  # composed: the recorder of this process, handed each message (see tap_to)
 
     def all_matched(self) -> bool:
         """Every expected reader is matched: as many matched readers as expected, and each
@@ -127,6 +128,17 @@ class GraphPublisher:
             self._note_early()
         self.pub.publish(msg)
         self.count += 1
+        if self.tap is not None:
+            self.tap(msg)
+
+    def tap_to(self, reader: str, callback) -> None:
+        """Hand every message from now on to ``callback`` as well, in place of the DDS reader
+        of node ``reader`` in this process, no longer expected among the matched readers."""
+        self.tap = callback
+        if reader in self.readers:
+            self.readers = tuple(r for r in self.readers if r != reader)
+            self.expected -= 1
+            self.waiting = self.waiting and self.expected > 0
 
     def get_subscription_count(self) -> int:
         return self.pub.get_subscription_count()
@@ -509,6 +521,39 @@ def _share_clock(nodes) -> None:
         target.append(node.get_clock())
 
 
+TAPPED = 'recording'  # the log line of _tap_recorder: 'recording N topics from their publishers ...'
+
+
+def _tap_recorder(nodes) -> None:
+    """Composed, with the recorder among the nodes: each other node's publisher hands its
+    messages to the recorder directly (:meth:`GraphPublisher.tap_to`), and the recorder drops its
+    DDS reader of that topic (``RecorderNode.take_from``), as rclcpp's intra-process
+    communication hands a message to a subscription of the same process without the middleware.
+    The recorder then gets the very bytes published, in the order published; each of those
+    deliveries was a DDS write to a reader, an executor event and a Python callback (13.5 a
+    lockstep step, half of the process's deliveries). /clock and the latched topics keep their
+    readers (the recorder's /clock reader may set the process's clocks; a latched sample can be
+    published before this). ``UWV_RECORDER_TAP=0``: every topic through DDS, as before."""
+    recorders = [n for n in nodes if callable(getattr(n, 'take_from', None))]
+    if len(nodes) < 2 or len(recorders) != 1:
+        return
+    rec = recorders[0]
+    taken = []
+    for node in nodes:
+        if node is rec:
+            continue
+        for topic, pub in node._graph_pubs.items():
+            if topic == '/clock' or graph.qos_for(topic) is graph.LATCHED_QOS:
+                continue
+            callback = rec.take_from(topic)
+            if callback is not None:
+                pub.tap_to(rec.node_name, callback)
+                taken.append(topic)
+    if taken:
+        rec.get_logger().info(f'{TAPPED} {len(taken)} topics from their publishers in this process: '
+                              f'{" ".join(sorted(taken))}')
+
+
 def _pulsing(callback):
     """``callback``, then a pulse of the process's heartbeat (a beat if one is due): a loop
     that works through a backlog of inputs is seen running, although its beat timer waits
@@ -600,6 +645,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             nodes.append(node)
             executor.add_node(node)
             node.steady_timer(TICK_PERIOD, node.tick)
+        if os.environ.get('UWV_RECORDER_TAP', '1') != '0':
+            _tap_recorder(nodes)
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
         warm_log_callers()

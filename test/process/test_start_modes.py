@@ -64,9 +64,30 @@ def test_composed_recorder_through_its_pipe_or_its_own_process_gives_the_same_ba
     assert a.t.size == 150
     _same(a, b)
     _same(a, c)
+    # in the loop's process the recorder takes 13 topics from their publishers' hands (not /clock
+    # nor the latched status); a recorder of its own reads them all over DDS: the same bytes
+    tapped, dds = _raw(pipe.bag), _raw(own.bag)
+    assert sorted(tapped) == sorted(dds) and len(tapped) == 15
+    for topic in tapped:
+        if topic != '/uwv/sim/status':  # its summary holds the wall time
+            assert tapped[topic] == dds[topic], topic
+    log = (pipe.logs / 'uwv_composed.log').read_text()
+    assert 'recording 13 topics from their publishers in this process: /uwv/controller/tau_eta ' in log
+    assert 'from their publishers' not in (own.logs / 'uwv_recorder.log').read_text()
     assert 'uwv_recorder: the bag writer wrote 2' in (pipe.logs / 'uwv_recorder.log').read_text()
     assert 'uwv_recorder: written {' in (pipe.logs / 'uwv_composed.log').read_text()
     assert 'uwv_recorder: written {' in (own.logs / 'uwv_recorder.log').read_text()
+
+
+def _raw(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """topic -> (log time, serialised bytes) of every message of the bag, in the bag's order."""
+    from rosbags.rosbag2 import Reader
+
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with Reader(bag) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, bytes(raw)))
+    return out
 
 
 def _kill_mid_composed_run(start_run, proc: str):

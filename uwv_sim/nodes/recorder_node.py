@@ -69,6 +69,7 @@ class RecorderNode(UwvNode):
         self.to_disk = DiskFlush(self.writer)  # a SIGKILL loses at most DISK_PERIOD of the bag
         store = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
+        self._callbacks = {}  # topic -> the callback that records it
         self.clock_ns = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
         self.written: dict[str, int] = {}
@@ -79,7 +80,19 @@ class RecorderNode(UwvNode):
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
-            self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True, qos=qos)
+            cb = self._make_cb(topic, conn, stamped, topic == '/clock')
+            self._callbacks[topic] = cb
+            self.graph_subscription(topic, cb, raw=True, qos=qos)
+
+    def take_from(self, topic: str):
+        """Composed: the callback that records ``topic``, for its publisher in this process to
+        call with each message it publishes (uwv_ros.node._tap_recorder); this node's DDS reader
+        of the topic goes. None for a topic not recorded, or already taken."""
+        sub = self._graph_subs.pop(topic, None)
+        if sub is None or topic not in self._callbacks:
+            return None
+        self.destroy_subscription(sub)
+        return self._callbacks[topic]
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
