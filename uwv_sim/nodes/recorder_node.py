@@ -67,7 +67,9 @@ class RecorderNode(UwvNode):
         self.writer.set_custom_data('uwv.observer', observer)
         self.writer.open()
         self.to_disk = DiskFlush(self.writer)  # a SIGKILL loses at most DISK_PERIOD of the bag
-        store = get_typestore(Stores.ROS2_JAZZY)
+        # the message definitions of the bag's channels; through the pipe, the bag writer's
+        # process has its own (building the store here took 0.2 s of the composed start)
+        store = None if isinstance(self.writer, PipeBagWriter) else get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
         self._callbacks = {}  # topic -> the callback that records it
         self.clock_ns = 0
