@@ -530,8 +530,8 @@ def _tap_recorder(nodes) -> None:
     DDS reader of that topic (``RecorderNode.take_from``), as rclcpp's intra-process
     communication hands a message to a subscription of the same process without the middleware.
     The recorder then gets the very bytes published, in the order published; each of those
-    deliveries was a DDS write to a reader, an executor event and a Python callback (13.5 a
-    lockstep step, half of the process's deliveries). /clock and the latched topics keep their
+    deliveries was a DDS write to a reader, an executor event and a Python callback (12.5 a
+    lockstep step, of 25 deliveries). /clock and the latched topics keep their
     readers (the recorder's /clock reader may set the process's clocks; a latched sample can be
     published before this). ``UWV_RECORDER_TAP=0``: every topic through DDS, as before."""
     recorders = [n for n in nodes if callable(getattr(n, 'take_from', None))]
