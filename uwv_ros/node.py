@@ -89,7 +89,7 @@ class GraphPublisher:
     to the time it publishes (filled by :func:`_share_clock`: the simulator's own clock, with
     no /clock reader)."""
 
-    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph', 'tap')
+    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph', 'taps')
 
     def __init__(self, topic: str, pub, expected: int = 0, readers: tuple[str, ...] = (), graph=None) -> None:
         self.topic = topic
@@ -101,7 +101,7 @@ class GraphPublisher:
         self.waiting = expected > 0  # until every expected reader has been matched once
         self.readers = readers  # the node names of the expected readers (graph.TOPICS)
         self.graph = graph  # the node whose view of the graph names them
-        self.tap = None  # composed: the recorder of this process, handed each message (see tap_to)
+        self.taps: tuple = ()  # composed: readers of this process handed each message (see tap_to)
 
     def all_matched(self) -> bool:
         """Every expected reader is matched: as many matched readers as expected, and each
@@ -128,13 +128,17 @@ class GraphPublisher:
             self._note_early()
         self.pub.publish(msg)
         self.count += 1
-        if self.tap is not None:
-            self.tap(msg)
+        for tap in self.taps:
+            tap(msg)
 
     def tap_to(self, reader: str, callback) -> None:
         """Hand every message from now on to ``callback`` as well, in place of the DDS reader
         of node ``reader`` in this process, no longer expected among the matched readers."""
-        self.tap = callback
+        self.taps += (callback,)
+        self.drop_reader(reader)
+
+    def drop_reader(self, reader: str) -> None:
+        """Node ``reader`` no longer reads this topic over DDS: not an expected reader."""
         if reader in self.readers:
             self.readers = tuple(r for r in self.readers if r != reader)
             self.expected -= 1
@@ -182,6 +186,7 @@ class UwvNode(Node):
         self.trace: list | None = [] if os.environ.get('UWV_TRACE') else None
         self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: dict[str, object] = {}
+        self._graph_callbacks: dict[str, object] = {}  # topic -> the wrapped callback of a raw input
         self._clock_feed: list | None = None  # clocks our /clock subscription sets (_share_clock)
         self._stamp_feed: list = []  # our clock, when the stamps of our inputs set it (_share_clock)
         self._announced = False
@@ -226,10 +231,22 @@ class UwvNode(Node):
             callback = self._feeding_clocks(callback)
         elif raw and type_name not in _UNSTAMPED:
             callback = self._stamp_clocked(callback)
-        sub = self.create_subscription(graph.msg_class(type_name), topic, _pulsing(callback),
-                                       qos or graph.qos_for(topic), raw=raw)
+        wrapped = _pulsing(callback)
+        sub = self.create_subscription(graph.msg_class(type_name), topic, wrapped, qos or graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
+        self._graph_callbacks[topic] = wrapped if raw else None
         return sub
+
+    def take_input(self, topic: str):
+        """Composed: the callback of this node's input ``topic`` (raw bytes), for a publisher of
+        this process to hand its messages to directly; this node's DDS reader of the topic goes.
+        None if the node has no such raw input."""
+        callback = self._graph_callbacks.get(topic)
+        if callback is None:
+            return None
+        self.destroy_subscription(self._graph_subs.pop(topic))
+        del self._graph_callbacks[topic]
+        return callback
 
     def _feeding_clocks(self, callback):
         """The /clock callback, which first sets the ROS time of the clocks in ``_clock_feed``
@@ -373,7 +390,14 @@ class UwvNode(Node):
         """A timer on the wall clock (steady), whatever ``use_sim_time`` says."""
         from rclpy.clock import Clock, ClockType
 
-        return self.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        direct = _DIRECT
+
+        def timed() -> None:
+            callback()
+            if direct and direct[0].queue:
+                direct[0].drain()  # what the callback published to this process's nodes (composed)
+
+        return self.create_timer(period, timed, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def tick(self) -> None:
         """Housekeeping, on a steady TICK_PERIOD timer: announce readiness once every endpoint
@@ -522,6 +546,88 @@ def _share_clock(nodes) -> None:
 
 
 TAPPED = 'recording'  # the log line of _tap_recorder: 'recording N topics from their publishers ...'
+DIRECT = 'delivering'  # the log line of _deliver_directly
+
+
+class _Direct:
+    """Composed: the deliveries between the nodes of this process, without the middleware. A
+    publish puts (callback, message) for each reader of the process in one FIFO queue; the
+    queue is worked through after the executor's callback that published returns (see
+    :func:`_pulsing` and :meth:`UwvNode.steady_timer`), in the order published, as the events
+    executor works through the deliveries of Fast DDS's intra-process path, and a callback run
+    from the queue that publishes only adds to it (no callback runs inside another)."""
+
+    __slots__ = ('queue', 'busy')
+
+    def __init__(self) -> None:
+        from collections import deque
+
+        self.queue = deque()
+        self.busy = False
+
+    def tap(self, callbacks):
+        """The tap of a publisher whose readers in this process are ``callbacks``."""
+        put = self.queue.append
+        cbs = tuple(callbacks)
+
+        def queued(msg) -> None:
+            for cb in cbs:
+                put((cb, msg))
+
+        return queued
+
+    def drain(self) -> None:
+        if self.busy:
+            return
+        self.busy = True
+        q = self.queue
+        try:
+            while q:
+                cb, msg = q.popleft()
+                cb(msg)
+        except BaseException:
+            q.clear()  # the process ends: nothing half-delivered is run later
+            raise
+        finally:
+            self.busy = False
+
+
+_DIRECT: list[_Direct] = []  # composed: this process's deliveries between its nodes
+
+
+def _deliver_directly(nodes) -> None:
+    """Composed: every graph input of a node that another node of this process publishes is
+    handed over through :class:`_Direct` instead of Fast DDS (its DDS reader is destroyed before
+    the loop), as rclcpp's intra-process communication does. Except the thruster commands that
+    the simulator reads: through DDS each lockstep step returns to the executor (its timers,
+    the end of the loop) before the next begins. The latched topics keep their readers too.
+    ``UWV_DIRECT=0``: every input through DDS, as before."""
+    if len(nodes) < 2:
+        return
+    publishers: dict[str, list] = {}
+    for node in nodes:
+        for topic, pub in node._graph_pubs.items():
+            publishers.setdefault(topic, []).append(pub)
+    direct = _Direct()
+    readers: dict[str, list] = {}
+    for node in nodes:
+        for topic in list(node._graph_subs):
+            if topic not in publishers or graph.qos_for(topic) is graph.LATCHED_QOS:
+                continue
+            if topic == '/uwv/thrusters/cmd' and node.node_name == graph.SIM:
+                continue
+            callback = node.take_input(topic)
+            if callback is not None:
+                readers.setdefault(topic, []).append((node.node_name, callback))
+    for topic, subs in readers.items():
+        for pub in publishers[topic]:
+            pub.taps += (direct.tap([cb for _name, cb in subs]),)
+            for name, _cb in subs:
+                pub.drop_reader(name)
+    if readers:
+        _DIRECT[:] = [direct]
+        nodes[0].get_logger().info(f'{DIRECT} {sum(len(v) for v in readers.values())} inputs of '
+                                   f'{len(readers)} topics inside this process: {" ".join(sorted(readers))}')
 
 
 def _tap_recorder(nodes) -> None:
@@ -559,11 +665,14 @@ def _pulsing(callback):
     that works through a backlog of inputs is seen running, although its beat timer waits
     behind the backlog in the executor's queue (uwv_ros.heartbeat.Heartbeat)."""
     beats = _BEATS
+    direct = _DIRECT
 
     def pulsed(msg) -> None:
         callback(msg)
         if beats:
             beats[0].pulse()
+        if direct and direct[0].queue:
+            direct[0].drain()  # what the callback published to this process's nodes (composed)
 
     return pulsed
 
@@ -647,6 +756,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             node.steady_timer(TICK_PERIOD, node.tick)
         if os.environ.get('UWV_RECORDER_TAP', '1') != '0':
             _tap_recorder(nodes)
+        if os.environ.get('UWV_DIRECT', '1') != '0':
+            _deliver_directly(nodes)
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
         warm_log_callers()

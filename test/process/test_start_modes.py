@@ -46,6 +46,11 @@ def test_fork_exec_and_composed_give_the_same_lockstep_bag(start_run):
     log = (comp.logs / 'uwv_composed.log').read_text()
     for node in ('uwv_sim', 'uwv_estimator', 'uwv_trajectory', 'uwv_observer', 'uwv_controller', 'uwv_allocator'):
         assert f'{node}: published ' in log
+    # every input from a node of the process comes directly, but the simulator's commands
+    # (and the latched status): /clock to the estimator, the trajectory and the recorder, the
+    # sensors, the odometry to two nodes, the reference, the estimate, the two wrenches
+    assert ('delivering 11 inputs of 8 topics inside this process: /clock /uwv/disturbance_estimate /uwv/odom '
+            '/uwv/reference /uwv/sensors/depth /uwv/sensors/imu /uwv/wrench_allocated /uwv/wrench_cmd') in log
     assert len(fork.pids()) == 7
 
 
