@@ -637,9 +637,13 @@ def _tap_recorder(nodes) -> None:
     communication hands a message to a subscription of the same process without the middleware.
     The recorder then gets the very bytes published, in the order published; each of those
     deliveries was a DDS write to a reader, an executor event and a Python callback (12.5 a
-    lockstep step, of 25 deliveries). /clock and the latched topics keep their
-    readers (the recorder's /clock reader may set the process's clocks; a latched sample can be
-    published before this). ``UWV_RECORDER_TAP=0``: every topic through DDS, as before."""
+    lockstep step, of 25 deliveries). /clock and the latched topics keep their readers: a
+    latched sample can be published before this, and the recorder's /clock reader may set the
+    process's clocks; :func:`_deliver_directly` then hands /clock over in the order published
+    (the recorder stamps an unstamped message with the latest /clock, which must come first).
+    ``UWV_RECORDER_TAP=0``: every topic through DDS, as before. The recorder's callbacks are
+    called as the message is published, never from the queue of :class:`_Direct`: a pulse's
+    drain inside a publish would run one node's callback inside another's."""
     recorders = [n for n in nodes if callable(getattr(n, 'take_from', None))]
     if len(nodes) < 2 or len(recorders) != 1:
         return

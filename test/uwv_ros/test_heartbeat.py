@@ -216,6 +216,7 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
                                                     'a dead loop?')
 
 
+@pytest.mark.alone  # five busy processes, and a share of CPU measured: beside another test, both would suffer
 def test_the_start_limit_names_the_process_that_waits_not_the_starved_one_beside_it(child, tmp_path):
     """Two processes that have not reached their loop at the start limit: a nice-19 one that is
     runnable but starved (the niced recorder still in its imports beside a busy machine) and
@@ -224,7 +225,9 @@ def test_the_start_limit_names_the_process_that_waits_not_the_starved_one_beside
     alone is no cause, and it is looked at again only STARVED_RELOOK later (a look at a
     runnable process takes CPU_WINDOW of the supervisor's loop). Before, the first in order
     was named: the start-limit test of test_reliability named the recorder so, twice, when
-    test/process ran side by side."""
+    test/process ran side by side. Two busy processes per core and one more (with one more than
+    the cores only, beside the other tests, the loop was once given a core for a moment: 'still
+    starting', named); the loop is first seen starved, up to five looks, before the test."""
     starved, _ = child('dead_loop')
     os.setpriority(os.PRIO_PROCESS, starved.pid, 19)
     hung, _ = child('blocked')
@@ -232,8 +235,13 @@ def test_the_start_limit_names_the_process_that_waits_not_the_starved_one_beside
     watch = StallWatch({'uwv_recorder': (starved.pid, never), 'uwv_controller': (hung.pid, never)},
                        t0=time.monotonic() - 6.0)
     assert watch.unstarted_cause(time.monotonic(), 10.0) is None  # before the limit
-    with busy_cores((os.cpu_count() or 1) + 1):  # as in the test above
+    with busy_cores(2 * (os.cpu_count() or 1) + 1):
         time.sleep(0.5)
+        for _ in range(5):
+            if is_starved(state := process_state(starved.pid, started=False)):
+                break
+        else:
+            pytest.fail(f'the nice-19 loop beside the busy cores was never starved: {state}')
         t = time.monotonic()
         name, what = watch.unstarted_cause(t, 5.0)
         assert name == 'uwv_controller' and what.startswith('uwv_controller has not reached its loop ')

@@ -94,7 +94,8 @@ class RecorderNode(UwvNode):
         if sub is None or topic not in self._callbacks:
             return None
         self.destroy_subscription(sub)
-        return self._callbacks[topic]
+        self._graph_callbacks.pop(topic, None)
+        return self._callbacks[topic]  # not the pulsed one of the reader: see uwv_ros.node._tap_recorder
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
