@@ -21,7 +21,6 @@ parent-death signal of a forked child (:func:`die_with_parent`).
 from __future__ import annotations
 
 import faulthandler
-import math
 import os
 import signal
 import struct
@@ -274,7 +273,7 @@ class StallWatch:
         (each look at a runnable process takes CPU_WINDOW). The simulator's start timeout still
         bounds a start that only ever starves."""
         for name, age in self.unstarted(now, limit, names):
-            if now < self._starved_until.get(name, -math.inf):
+            if now < self._starved_until.get(name, 0.0):
                 continue
             what = self.describe_unstarted(name, age)
             if not is_starved(what):

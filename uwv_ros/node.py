@@ -186,7 +186,7 @@ class UwvNode(Node):
         self.trace: list | None = [] if os.environ.get('UWV_TRACE') else None
         self._skip: dict[str, tuple[str, ...]] = {}
         self._graph_subs: dict[str, object] = {}
-        self._graph_callbacks: dict[str, object] = {}  # topic -> the wrapped callback of a raw input
+        self._graph_callbacks: dict[str, tuple] = {}  # topic -> (own, wrapped) callback of a raw input
         self._clock_feed: list | None = None  # clocks our /clock subscription sets (_share_clock)
         self._stamp_feed: list = []  # our clock, when the stamps of our inputs set it (_share_clock)
         self._announced = False
@@ -225,6 +225,7 @@ class UwvNode(Node):
     def graph_subscription(self, topic: str, callback, raw: bool = False, qos=None):
         """A subscription to a topic of the graph, with the graph's QoS unless ``qos`` is given."""
         type_name = graph.TOPICS[topic][0]
+        own = callback
         if self.trace is not None:
             callback = self._traced(topic, callback)
         if topic == '/clock' and raw and self._clock_feed is None:
@@ -234,19 +235,20 @@ class UwvNode(Node):
         wrapped = _pulsing(callback)
         sub = self.create_subscription(graph.msg_class(type_name), topic, wrapped, qos or graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
-        self._graph_callbacks[topic] = wrapped if raw else None
+        if raw:
+            self._graph_callbacks[topic] = (own, wrapped)
         return sub
 
-    def take_input(self, topic: str):
+    def take_input(self, topic: str, own: bool = False):
         """Composed: the callback of this node's input ``topic`` (raw bytes), for a publisher of
         this process to hand its messages to directly; this node's DDS reader of the topic goes.
-        None if the node has no such raw input."""
-        callback = self._graph_callbacks.get(topic)
-        if callback is None:
+        The callback as the reader had it (its heartbeat pulse, the clock it sets), or with
+        ``own`` the node's own, bare. None if the node has no such raw input (or it was taken)."""
+        callbacks = self._graph_callbacks.pop(topic, None)
+        if callbacks is None:
             return None
         self.destroy_subscription(self._graph_subs.pop(topic))
-        del self._graph_callbacks[topic]
-        return callback
+        return callbacks[0] if own else callbacks[1]
 
     def _feeding_clocks(self, callback):
         """The /clock callback, which first sets the ROS time of the clocks in ``_clock_feed``
@@ -633,7 +635,7 @@ def _deliver_directly(nodes) -> None:
 def _tap_recorder(nodes) -> None:
     """Composed, with the recorder among the nodes: each other node's publisher hands its
     messages to the recorder directly (:meth:`GraphPublisher.tap_to`), and the recorder drops its
-    DDS reader of that topic (``RecorderNode.take_from``), as rclcpp's intra-process
+    DDS reader of that topic (:meth:`UwvNode.take_input`), as rclcpp's intra-process
     communication hands a message to a subscription of the same process without the middleware.
     The recorder then gets the very bytes published, in the order published; each of those
     deliveries was a DDS write to a reader, an executor event and a Python callback (12.5 a
@@ -644,7 +646,7 @@ def _tap_recorder(nodes) -> None:
     ``UWV_RECORDER_TAP=0``: every topic through DDS, as before. The recorder's callbacks are
     called as the message is published, never from the queue of :class:`_Direct`: a pulse's
     drain inside a publish would run one node's callback inside another's."""
-    recorders = [n for n in nodes if callable(getattr(n, 'take_from', None))]
+    recorders = [n for n in nodes if n.node_name == graph.RECORDER]
     if len(nodes) < 2 or len(recorders) != 1:
         return
     rec = recorders[0]
@@ -655,7 +657,7 @@ def _tap_recorder(nodes) -> None:
         for topic, pub in node._graph_pubs.items():
             if topic == '/clock' or graph.qos_for(topic) is graph.LATCHED_QOS:
                 continue
-            callback = rec.take_from(topic)
+            callback = rec.take_input(topic, own=True)
             if callback is not None:
                 pub.tap_to(rec.node_name, callback)
                 taken.append(topic)

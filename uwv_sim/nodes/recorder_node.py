@@ -71,7 +71,6 @@ class RecorderNode(UwvNode):
         # process has its own (building the store here took 0.2 s of the composed start)
         store = None if isinstance(self.writer, PipeBagWriter) else get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
-        self._callbacks = {}  # topic -> the callback that records it
         self.clock_ns = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
         self.written: dict[str, int] = {}
@@ -82,20 +81,7 @@ class RecorderNode(UwvNode):
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
-            cb = self._make_cb(topic, conn, stamped, topic == '/clock')
-            self._callbacks[topic] = cb
-            self.graph_subscription(topic, cb, raw=True, qos=qos)
-
-    def take_from(self, topic: str):
-        """Composed: the callback that records ``topic``, for its publisher in this process to
-        call with each message it publishes (uwv_ros.node._tap_recorder); this node's DDS reader
-        of the topic goes. None for a topic not recorded, or already taken."""
-        sub = self._graph_subs.pop(topic, None)
-        if sub is None or topic not in self._callbacks:
-            return None
-        self.destroy_subscription(sub)
-        self._graph_callbacks.pop(topic, None)
-        return self._callbacks[topic]  # not the pulsed one of the reader: see uwv_ros.node._tap_recorder
+            self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True, qos=qos)
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
