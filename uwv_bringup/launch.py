@@ -540,10 +540,10 @@ def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict 
 def preload(nodes: tuple[str, ...] | None = None) -> float:
     """The shared warm-up before forking the nodes (README, "Start-up"): import the module of
     every node (of ``nodes``, the names of those to start: run_vehicle.sh's six), the type
-    support of every message and service a node uses, and numba's own registries (numba
-    imports them, scipy.linalg among them, when a process loads its first cached kernel: 1.1 s
-    of CPU in each of five nodes), once, here, so that the children
-    inherit them instead of doing it all on two cores at the same time. Our kernels are
+    support of every message and service a node uses, inspect's table of module files, and
+    numba's own registries (numba imports them, scipy.linalg among them, when a process loads
+    its first cached kernel: 1.1 s of CPU in each of five nodes), once, here, so that the
+    children inherit them instead of doing it all on two cores at the same time. Our kernels are
     left for each node to load in its own process, in parallel: loading all of them here
     first was measured no faster for one process per node and 0.3 s slower composed. Nothing
     here starts a thread (rclpy is not initialised), so forking afterwards is safe. Returns
@@ -576,6 +576,13 @@ def preload(nodes: tuple[str, ...] | None = None) -> float:
                                                           'SetParametersAtomically')}
     for cls in classes:
         check_for_type_support(cls)
+    # inspect's table of module files (uwv_ros.node.warm_log_callers), for every module loaded
+    # so far: each node then maps only what it imports after the fork. Measured 2026-12-17, a
+    # forked observer: 175 ms of CPU for its own warm-up without this, 1 ms with it (130 ms
+    # here, once, against about 150 ms in each of seven processes of a run)
+    from uwv_ros.node import warm_log_callers
+
+    warm_log_callers()
     return time.monotonic() - t0
 
 
