@@ -43,13 +43,12 @@ def cdr_stamp_ns(raw: bytes) -> int:
 
 class LogTime:
     """The log time of an unstamped message (``/uwv/observer/gains``, ``/uwv/sim/status``) on
-    sim time: the newest stamp of the node that published it (``/clock`` until that node has
-    sent a stamped message). The observer publishes the estimate stamped t_k and then the gains
-    of that step, and one node's messages reach the recorder in the order it sent them. The
-    latest ``/clock`` put the gains a step off both ways, one process per node: early when they
-    came before the simulator's ``/clock`` t_k (1 of 500 in a 5 s run, 2026-12-17), late when
-    the estimate's publish woke the controller first and the loop had gone round to ``/clock``
-    t_k+1 before the observer published its gains (step 19 of 300 in CI, the same day)."""
+    sim time: the newest stamp among ``/clock`` and the stamped topics of the node that
+    published it. The observer publishes the estimate stamped t_k and then the gains of that
+    step; with the latest ``/clock`` alone, the gains were logged one step early whenever the
+    observer's messages reached the recorder before the simulator's ``/clock`` t_k (1 of 500
+    in a 5 s run, one process per node, 2026-12-17; never composed), and tools that align
+    topics by log time put them beside the previous step."""
 
     def __init__(self, topics: dict[str, tuple[str, str, tuple[str, ...]]]) -> None:
         self.publisher = {topic: spec[1] for topic, spec in topics.items()}
@@ -64,7 +63,7 @@ class LogTime:
             self.newest[node] = ns
 
     def unstamped(self, topic: str) -> int:
-        return self.newest.get(self.publisher[topic], self.clock_ns)
+        return max(self.clock_ns, self.newest.get(self.publisher[topic], 0))
 
 
 class RecorderNode(UwvNode):
