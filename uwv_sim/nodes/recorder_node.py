@@ -4,7 +4,7 @@ The bag is ``output`` (a folder that must not exist yet): ``metadata.yaml`` plus
 ``.mcap`` file, CDR-serialised, each channel with its message definition (ros2msg) so that
 other tools can decode it. Messages are stored as received (raw bytes, no decode), with the
 log time taken from the message's header stamp (sim time), or for unstamped types
-(``Float64MultiArray``, ``String``) the step it was published in (:class:`LogTime`). After the simulator's ``done`` it
+(``Float64MultiArray``, ``String``) the latest ``/clock``. After the simulator's ``done`` it
 goes on recording until every node has drained (announced what it published, once all its
 samples were acknowledged) and the bag holds all of it, then closes the bag and exits 0
 (after ``uwv_ros.node.DRAIN_TIMEOUT`` at most; the run's supervisor names any shortfall).
@@ -41,31 +41,6 @@ def cdr_stamp_ns(raw: bytes) -> int:
     return sec * 1_000_000_000 + nsec
 
 
-class LogTime:
-    """The log time of an unstamped message (``/uwv/observer/gains``, ``/uwv/sim/status``) on
-    sim time: the newest stamp among ``/clock`` and the stamped topics of the node that
-    published it. The observer publishes the estimate stamped t_k and then the gains of that
-    step; with the latest ``/clock`` alone, the gains were logged one step early whenever the
-    observer's messages reached the recorder before the simulator's ``/clock`` t_k (1 of 500
-    in a 5 s run, one process per node, 2026-12-17; never composed), and tools that align
-    topics by log time put them beside the previous step."""
-
-    def __init__(self, topics: dict[str, tuple[str, str, tuple[str, ...]]]) -> None:
-        self.publisher = {topic: spec[1] for topic, spec in topics.items()}
-        self.clock_ns = 0
-        self.newest: dict[str, int] = {}  # publishing node -> newest stamp it sent
-
-    def stamped(self, topic: str, ns: int) -> None:
-        if topic == '/clock':
-            self.clock_ns = ns
-        node = self.publisher[topic]
-        if ns > self.newest.get(node, -1):
-            self.newest[node] = ns
-
-    def unstamped(self, topic: str) -> int:
-        return max(self.clock_ns, self.newest.get(self.publisher[topic], 0))
-
-
 class RecorderNode(UwvNode):
     NODE_NAME = graph.RECORDER
 
@@ -96,7 +71,7 @@ class RecorderNode(UwvNode):
         # process has its own (building the store here took 0.2 s of the composed start)
         store = None if isinstance(self.writer, PipeBagWriter) else get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
-        self.log_time = LogTime(graph.TOPICS)
+        self.clock_ns = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
         self.written: dict[str, int] = {}
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
@@ -106,17 +81,16 @@ class RecorderNode(UwvNode):
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
-            self.graph_subscription(topic, self._make_cb(topic, conn, stamped), raw=True, qos=qos)
+            self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True, qos=qos)
 
-    def _make_cb(self, topic, conn, stamped):
-        log_time = self.log_time
-
+    def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
             if stamped:
                 ns = cdr_stamp_ns(raw)
-                log_time.stamped(topic, ns)
+                if is_clock:
+                    self.clock_ns = ns
             else:  # the time of the step (on the wall clock, with no /clock: now)
-                ns = log_time.unstamped(topic) if self.sim_time else self.get_clock().now().nanoseconds
+                ns = self.clock_ns if self.sim_time else self.get_clock().now().nanoseconds
             self.writer.write(conn, ns, raw)
             self.written[topic] = self.written.get(topic, 0) + 1
         return cb
