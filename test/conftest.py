@@ -14,6 +14,19 @@ ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'params'
 
 
+def pytest_configure(config) -> None:
+    """A terminal's SIGINT for the commands the tests start. A shell without job control starts
+    a background command (``cmd &`` in a script, or in a subshell) with SIGINT ignored, and
+    that is inherited through every fork and exec: each command the tests started then ignored
+    the Ctrl-C they send it and ran to their 60 s limit (the four Ctrl-C tests of uwv-batch,
+    uwv-sweep and uwv_sim.parallel, seen on 2026-12-17 in two runs of the suite started so).
+    The Python default handler here, and so SIG_DFL in every child, as from a terminal."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
