@@ -203,10 +203,15 @@ def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
     at nice 0, alone, is busy (the parametrised test above)."""
     p, _path = child('dead_loop')
     os.setpriority(os.PRIO_PROCESS, p.pid, 19)
-    # one busy process more than there are cores: every core keeps one while the scheduler
-    # moves them (with exactly one per core the loop had a core to itself for a moment, once in
-    # CI, and was 'a dead loop')
-    with busy_cores((os.cpu_count() or 1) + 1):
+    # the loop and two busy processes pinned to one core: it never has that core to itself.
+    # Spread over the cores, with one busy process more than there are cores, the loop was
+    # still given a core for a moment beside another test, and named 'a dead loop' (CI once,
+    # and the fresh-clone suite of 2026-12-17, 1 run of 3)
+    cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(p.pid, {cpu})
+    with busy_cores(2) as hogs:
+        for h in hogs:
+            os.sched_setaffinity(h.pid, {cpu})
         time.sleep(0.5)
         state = process_state(p.pid)
         assert state.startswith('its process is runnable but had ') and state.endswith(
