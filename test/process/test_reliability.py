@@ -276,8 +276,8 @@ def _other_domain(ros_domain: int):
 def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros_domain):
     dom, fh = _other_domain(ros_domain)
     try:
-        a = start_run('parametric', 'abs', '--duration', '5', '--seed', '3', bag='a')
-        b = start_run('parametric', 'abs', '--duration', '5', '--seed', '3', bag='b',
+        a = start_run('parametric', 'abs', '--duration', '2', '--seed', '3', bag='a')
+        b = start_run('parametric', 'abs', '--duration', '2', '--seed', '3', bag='b',
                       env_extra={'ROS_DOMAIN_ID': str(dom)})
         rcs = [a.wait(), b.wait()]
     finally:
@@ -285,7 +285,7 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
     for run, rc in zip((a, b), rcs):
         assert rc == 0, run.stderr
         counts = read_bag(run.bag).counts
-        assert {t: counts.get(t, 0) for t in PER_STEP} == {t: 500 for t in PER_STEP}
+        assert {t: counts.get(t, 0) for t in PER_STEP} == {t: 200 for t in PER_STEP}
     assert json.loads((a.logs / 'run.json').read_text())['ros_domain_id'] != json.loads(
         (b.logs / 'run.json').read_text())['ros_domain_id']
 
@@ -410,7 +410,7 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     its own nice level back with the SIGTERM (where it may: root or CAP_SYS_NICE)."""
     from test.test_unnice import _may_lower_nice
 
-    run = start_run('nominal', 'bs', '--duration', '10',
+    run = start_run('nominal', 'bs', '--duration', '4',
                     # (the stall limit above the stepping: on a loaded machine the 10 s of the run
                     # took longer than its default 10 s, which then named the stopped recorder first)
                     env_extra={'UWV_ACK_TIMEOUT': '0.5', 'UWV_DRAIN_TIMEOUT': '1', 'UWV_AFTER_RUN': '2',
@@ -426,8 +426,8 @@ def test_a_node_that_does_not_finish_after_the_run_is_stopped_and_the_bag_check_
     assert 'FAILED: uwv_recorder did not finish within 2 s after the run ended' in run.stderr, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith('run_scenario: FAILED: bag does not match the publishers: '), run.stderr
-    got = re.search(r'/uwv/odom: (\d+) of 1000 messages in the bag \(published by uwv_estimator\)', last)
-    assert got and 0 < int(got.group(1)) < 1000, last
+    got = re.search(r'/uwv/odom: (\d+) of 400 messages in the bag \(published by uwv_estimator\)', last)
+    assert got and 0 < int(got.group(1)) < 400, last
     assert run.exit_codes()['uwv_recorder'] == '143'  # it acted on its SIGTERM
     # closed, indexed, readable; its steps (from the simulator's topics) and the odometry the
     # recorder got before it stopped may differ by the step in flight
@@ -502,7 +502,7 @@ def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
 @pytest.mark.alone  # a busy process per core: beside another test, both would be starved
 def test_a_run_beside_work_that_holds_every_core_completes_with_its_bag(start_run):
     """Other work holding every core (a busy process per core, at nice 0, from before the start
-    to the end): the default 30 s run completes, exit 0, its bag complete. Before session 20 it
+    to the end): a 20 s run (longer than the 10 s stall limit) completes, exit 0, its bag complete. Before session 20 it
     failed in two ways. The recorder at nice 19 got about 1.5 % of a core: the nodes waited
     17-25 s at the start for its readers, and its bag came out short. And a recorder behind the
     loop was taken for a stalled one, 'uwv_recorder has not run its loop for 10.0 s (... a dead
@@ -510,14 +510,14 @@ def test_a_run_beside_work_that_holds_every_core_completes_with_its_bag(start_ru
     executor's queue. The recorder now runs at nice 10, and every input's callback pulses the
     heartbeat (uwv_ros.heartbeat.Heartbeat.pulse)."""
     with busy_cores(os.cpu_count() or 2):
-        run = start_run('nominal', 'anlpd', '--duration', '30')
+        run = start_run('nominal', 'anlpd', '--duration', '20')
         rc = run.wait(timeout=240)
     assert rc == 0, run.stderr
     assert 'has not run its loop for' not in run.stderr, run.stderr
     ready = float(re.search(r'all nodes ready after ([\d.]+) s', (run.logs / 'uwv_sim.log').read_text()).group(1))
     assert ready < 10.0, ready  # 2-3 s measured at nice 10; 17-25 s at 19
     bag = read_bag(run.bag)
-    assert bag.t.size == 3000 and not bag.incomplete
+    assert bag.t.size == 2000 and not bag.incomplete
 
 
 def test_a_second_run_on_a_bag_still_starting_is_refused_and_the_first_keeps_its_logs(start_run):
@@ -548,7 +548,7 @@ def test_runs_started_at_once_with_the_default_name_get_a_bag_each(ros_env):
     failed on 'exists already' (measured before the claim); now they get _2, _3."""
     import shutil
 
-    procs = [subprocess.Popen(['bash', str(SCRIPT), 'nominal', 'abs', '--seed', str(seed), '--duration', '2'],
+    procs = [subprocess.Popen(['bash', str(SCRIPT), 'nominal', 'abs', '--seed', str(seed), '--duration', '0.5'],
                               env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               stdin=subprocess.DEVNULL) for seed in (1, 2, 3)]
     outs = [p.communicate(timeout=180) for p in procs]
@@ -562,7 +562,7 @@ def test_runs_started_at_once_with_the_default_name_get_a_bag_each(ros_env):
             assert p.returncode == 0, err
         assert len(set(bags)) == 3 and all(b.parent == ROOT / 'bags' for b in bags), bags
         for bag in bags:
-            assert read_bag(bag).t.size == 200
+            assert read_bag(bag).t.size == 50
             assert json.loads((Path(f'{bag}.logs') / 'run.json').read_text())['bag'] == str(bag)
     finally:
         for bag in bags:

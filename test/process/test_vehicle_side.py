@@ -589,7 +589,8 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
             fh.close()
 
 
-HUNG_S = 4.0  # [s] the recorder stopped (SIGSTOP) while the loop runs
+HUNG_S = 3.0  # [s] the recorder stopped (SIGSTOP) while the loop runs
+HUNG_STEPS = 600  # the drivers' ticks: 1 s before the stop, the stop, 2 s after
 
 
 @ALONE
@@ -616,7 +617,7 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
     driver = None
     try:
         driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', '800', '--wait-for', ','.join(LOOP)],
+                                   '--wall', '--steps', str(HUNG_STEPS), '--wait-for', ','.join(LOOP)],
                                   env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         _wait_for_text(err, 'connected after', proc, 60)
@@ -640,7 +641,7 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
         code = proc.wait(timeout=60)
         text = err.read_text()
         if history == 'bounded':
-            assert len(cmds) >= 0.9 * 800, f'{len(cmds)} commands'
+            assert len(cmds) >= 0.9 * HUNG_STEPS, f'{len(cmds)} commands'
             # (15-23 ms on a quiet machine, 242 ms once beside three busy processes; a publish
             # that waits for the recorder, the keep_all case, is > 1 s late)
             assert delays.max() < 500.0, f'a command {delays.max():.0f} ms late while the recorder hung'
