@@ -5,7 +5,9 @@ Two fresh processes with the observer node's modules loaded each time their firs
 warning: one cold, one after the warm-up. Measured here: 51-52 ms cold (the first
 ``inspect.getframeinfo`` maps every loaded module to its file), 4 ms warm. The test asks for a
 ratio of at least 4 between the two (the best cold of two against the worst warm of two),
-measured in one run."""
+measured in one run, in CPU time: the work the call does, not the moments the process waited
+for a core (in a suite of 2026-12-17 the worst warm call took 25.8 ms of wall time against a
+cold one's 93 ms, a ratio of 3.6)."""
 
 from __future__ import annotations
 
@@ -25,10 +27,10 @@ from uwv_ros.node import warm_log_callers
 if sys.argv[1] == 'warm':
     warm_log_callers()
 log = RcutilsLogger('uwv_test_log_callers')
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 log.warning('first', throttle_duration_sec=1.0)
-first = time.perf_counter() - t
-print(json.dumps({'first_s': first, 'modules': len(sys.modules)}))
+first, cpu = time.perf_counter() - t, time.process_time() - c
+print(json.dumps({'first_s': first, 'cpu_s': cpu, 'modules': len(sys.modules)}))
 '''
 
 
@@ -40,6 +42,6 @@ def _first_warning(mode: str) -> dict:
 
 @pytest.mark.alone  # wall-clock timing of a few ms: beside another test, a warm first warning took 16 ms once in CI
 def test_the_first_warning_after_the_warm_up_is_cheap():
-    cold = min(_first_warning('cold')['first_s'] for _ in range(2))
-    warm = max(_first_warning('warm')['first_s'] for _ in range(2))
+    cold = min(_first_warning('cold')['cpu_s'] for _ in range(2))
+    warm = max(_first_warning('warm')['cpu_s'] for _ in range(2))
     assert cold >= 4 * warm, (cold, warm)
