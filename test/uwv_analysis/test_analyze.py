@@ -17,6 +17,9 @@ from uwv_analysis.analyze import main as analyze_main
 from uwv_analysis.bagio import BagError, read_bag
 from uwv_wire import cdr
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 STEPS = 6000
 T = np.arange(STEPS) * 0.01
 

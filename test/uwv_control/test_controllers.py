@@ -9,6 +9,9 @@ from uwv_control import CONTROLLERS, make_controller, nlpd_gain
 from uwv_dynamics import ConfigError
 from uwv_sim import load_case, run_case
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 EXACT = {
     # the plant is the nominal model, thrusters ideal (no lag, no dead band), no noise
     'realism': {'model': 'ideal'},

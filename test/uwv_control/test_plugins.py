@@ -21,6 +21,9 @@ from uwv_control.controllers import Controller, make_controller
 from uwv_control.registry import REGISTRY, controller_class, info
 from uwv_dynamics.errors import ConfigError
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

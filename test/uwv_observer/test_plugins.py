@@ -13,6 +13,9 @@ from uwv_sim import load_case, run_case
 
 from ..conftest import ROOT
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 LESO = 'linear_eso:LinearEso'
 
 

@@ -35,6 +35,7 @@ def test_bad_arguments_one_line_error(args, text):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.background  # computation only: beside the alone tests, at the idle CPU priority
 def test_paper_over_seeds_json_has_one_object_per_case_and_seed():
     """24 runs go to a local Dask cluster of one worker process per core by default; they give
     the same bits, in the same order, as the runs one after another in the command's process
@@ -71,6 +72,7 @@ def test_bad_seeds_are_one_line_errors(text):
     assert out.returncode == 2 and '--seeds: expected' in out.stderr and 'Traceback' not in out.stderr
 
 
+@pytest.mark.background  # computation only: beside the alone tests, at the idle CPU priority
 def test_paper_takes_the_params_files(tmp_path):
     """``--paper --params FILE`` runs the 12 cases on the merged parameters (it once ignored
     them): +1.6 N of trim error moves BS's nominal depth hold by 1.6 N over its depth

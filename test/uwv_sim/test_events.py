@@ -14,6 +14,9 @@ from uwv_sim.scenarios import EventSchedule
 
 from ..conftest import ROOT
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 EXAMPLE = ROOT / 'examples' / 'scenarios' / 'push_and_thruster_fault.yaml'
 
 

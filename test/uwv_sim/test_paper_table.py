@@ -11,7 +11,8 @@ from test.conftest import once_per_run
 from uwv_analysis.paper_data import PAPER
 from uwv_sim.batch import paper_rows
 
-pytestmark = pytest.mark.slow
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = [pytest.mark.slow, pytest.mark.background]
 
 
 @pytest.fixture(scope='module')

@@ -9,6 +9,9 @@ from uwv_dynamics.model import restoring
 from uwv_sim.runner import run_case
 from uwv_sim.scenarios import load_case
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 QUIET = {'realism': {'model': 'ideal'}, 'noise': {'eta_std': [0.0] * 6, 'nu_std': [0.0] * 6},
          'thrusters': {'time_constant': 0.0}}
 

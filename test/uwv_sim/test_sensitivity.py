@@ -19,6 +19,9 @@ from uwv_sim.sensitivity import (
     variant_rows,
 )
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 
 def test_coordinate_search_finds_the_optimum_of_a_separable_key():
     """On a separable key each coordinate's best level is found in the first pass, and the

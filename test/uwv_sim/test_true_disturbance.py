@@ -12,6 +12,9 @@ from uwv_sim import load_case, run_case
 from uwv_sim.plant import Plant, true_disturbance_force
 from uwv_sim.scenarios import LoadConfig
 
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
+
 
 def test_zero_when_the_plant_is_the_model_and_the_thrusters_are_ideal(vehicle, rng):
     """d = 0 to rounding when the true plant is the nominal model and the wrench acting is the

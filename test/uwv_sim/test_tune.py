@@ -2,7 +2,12 @@
 
 import math
 
+import pytest
+
 from uwv_sim import tune as tune_mod
+
+# computation only (no ROS, no clock): run beside the alone tests at the idle CPU priority (scripts/test.sh)
+pytestmark = pytest.mark.background
 
 
 def test_the_grid_gives_the_same_rows_in_process_and_on_two_workers(monkeypatch):
