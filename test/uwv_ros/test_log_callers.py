@@ -40,7 +40,7 @@ def _first_warning(mode: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.alone  # wall-clock timing of a few ms: beside another test, a warm first warning took 16 ms once in CI
+@pytest.mark.alone  # a few ms of CPU: beside another test, a warm first warning took 16 ms (wall) once in CI
 def test_the_first_warning_after_the_warm_up_is_cheap():
     cold = min(_first_warning('cold')['cpu_s'] for _ in range(2))
     warm = max(_first_warning('warm')['cpu_s'] for _ in range(2))
