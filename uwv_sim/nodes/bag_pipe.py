@@ -162,13 +162,13 @@ class PipeBagWriter:
 def write_bag(fd: int, ack_fd: int, path: Path) -> int:
     """Read frames from ``fd`` and write them to the bag ``path``; return the exit code."""
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
+
+    from uwv_wire import msgdefs
 
     term: list[float] = []
     signal.signal(signal.SIGTERM, lambda *_: term.append(time.monotonic()))
     signal.signal(signal.SIGINT, lambda *_: term.append(time.monotonic()))
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    store = get_typestore(Stores.ROS2_JAZZY)
     conns: dict[int, object] = {}
     opened = ended = False
     count = 0
@@ -206,8 +206,8 @@ def write_bag(fd: int, ack_fd: int, path: Path) -> int:
                 count += 1
             elif kind == b'C':
                 spec = json.loads(body)
-                conns[conn] = writer.add_connection(spec['topic'], spec['type'], typestore=store,
-                                                    serialization_format='cdr')
+                conns[conn] = writer.add_connection(spec['topic'], spec['type'], serialization_format='cdr',
+                                                    **msgdefs.connection_args(spec['type']))
             elif kind == b'D':
                 for key, value in json.loads(body).items():
                     writer.set_custom_data(key, value)

@@ -20,13 +20,13 @@ from pathlib import Path
 
 from rclpy.parameter import Parameter
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from uwv_dynamics.errors import ConfigError
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import declare, declare_sensor_qos
+from uwv_wire import msgdefs
 
 from .bag_pipe import DiskFlush, PipeBagWriter
 
@@ -67,9 +67,9 @@ class RecorderNode(UwvNode):
         self.writer.set_custom_data('uwv.observer', observer)
         self.writer.open()
         self.to_disk = DiskFlush(self.writer)  # a SIGKILL loses at most DISK_PERIOD of the bag
-        # the message definitions of the bag's channels; through the pipe, the bag writer's
-        # process has its own (building the store here took 0.2 s of the composed start)
-        store = None if isinstance(self.writer, PipeBagWriter) else get_typestore(Stores.ROS2_JAZZY)
+        # the message definitions of the bag's channels: rosbags' own text and hash of each type,
+        # kept in uwv_wire.msgdefs (building rosbags' Jazzy typestore for them took 0.25 s of
+        # CPU at every start); through the pipe, the bag writer's process adds them
         self.connections = {}
         self.clock_ns = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -77,7 +77,9 @@ class RecorderNode(UwvNode):
         for topic, (type_name, _pub, subs) in graph.TOPICS.items():
             if graph.RECORDER not in subs:
                 continue
-            conn = self.writer.add_connection(topic, type_name, typestore=store, serialization_format='cdr')
+            conn = self.writer.add_connection(topic, type_name, serialization_format='cdr',
+                                              **({} if isinstance(self.writer, PipeBagWriter)
+                                                 else msgdefs.connection_args(type_name)))
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
