@@ -749,7 +749,10 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
     if os.environ.get('UWV_PROFILE'):  # developer aid: UWV_PROFILE=DIR writes DIR/<node>.prof
         import cProfile
 
-        prof = cProfile.Profile()
+        # UWV_PROFILE_CLOCK=cpu: the process's CPU time (what a node costs on a loaded machine),
+        # else the wall clock (where it waits)
+        cpu = os.environ.get('UWV_PROFILE_CLOCK') == 'cpu'
+        prof = cProfile.Profile(time.process_time) if cpu else cProfile.Profile()
         prof.enable()
     try:
         end_limits()  # a bad UWV_ACK_TIMEOUT or UWV_DRAIN_TIMEOUT fails the start, named
