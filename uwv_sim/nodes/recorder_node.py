@@ -69,7 +69,7 @@ class RecorderNode(UwvNode):
         self.to_disk = DiskFlush(self.writer)  # a SIGKILL loses at most DISK_PERIOD of the bag
         # the message definitions of the bag's channels: rosbags' own text and hash of each type,
         # kept in uwv_wire.msgdefs (building rosbags' Jazzy typestore for them took 0.25 s of
-        # CPU at every start); through the pipe, the bag writer's process adds them
+        # CPU at every start); a PipeBagWriter sends only the type, its process adds them
         self.connections = {}
         self.clock_ns = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -78,8 +78,7 @@ class RecorderNode(UwvNode):
             if graph.RECORDER not in subs:
                 continue
             conn = self.writer.add_connection(topic, type_name, serialization_format='cdr',
-                                              **({} if isinstance(self.writer, PipeBagWriter)
-                                                 else msgdefs.connection_args(type_name)))
+                                              **msgdefs.connection_args(type_name))
             self.connections[topic] = conn
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
