@@ -123,9 +123,10 @@ CHECK_PERIOD = 0.05  # [s] how often the supervisor looks at its nodes and the w
 # none: 1.4-1.6 s). At 10 every vehicle-side test passes beside two hogs.
 STALL_TIMEOUT = 0.5  # [s] a topic of the loop silent this long (50 control periods) is reported
 # What the loop watch listens to: topic, who publishes it, the inputs (among these) it needs.
-# A silent topic whose inputs are live names its publisher; one whose input is silent too is
-# the input's consequence. (The observer and the controller go on without a fresh estimate or
-# reference, with the latest one: their silence is their own.)
+# A silent topic whose inputs are live names its publisher; one whose input is silent too, or
+# went silent less than half a timeout after it, is the input's consequence. (The observer
+# and the controller go on without a fresh estimate or reference, with the latest one: their
+# silence is their own.)
 WATCHED: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ('/uwv/sensors/imu', 'the drivers', ()),
     ('/uwv/sensors/depth', 'the drivers', ()),
@@ -311,8 +312,9 @@ def _say(msg: str) -> None:
 class LoopWatch:
     """Which node of the connected loop stopped publishing (no ROS here: the supervisor feeds
     it the arrival times). ``heard(topic, t)`` for each message; ``check(t)`` returns the lines
-    to say: a topic silent for ``timeout`` whose inputs are live names its publisher; its
-    recovery says how long it was silent. ``summary()`` the episodes at the end."""
+    to say: a topic silent for ``timeout`` whose inputs are live, and were still heard half a
+    timeout after its own last message, names its publisher; its recovery says how long it was
+    silent. ``summary()`` the episodes at the end."""
 
     def __init__(self, timeout: float, now: float, watched=WATCHED, explain=None) -> None:
         self.timeout = timeout
@@ -339,8 +341,11 @@ class LoopWatch:
                 self.episodes.setdefault(topic, []).append(gap)
                 out.append(f'{topic} again after {gap:.1f} s')
             elif (topic in quiet and topic not in self.silent_since and not quiet & set(inputs)
-                  and all(t - self.live_since[i] > self.timeout for i in inputs)):
-                # silent, and its inputs live for a timeout at least: not a consequence of theirs
+                  and all(t - self.live_since[i] > self.timeout and self.last[i] - self.last[topic] >= self.timeout / 2
+                          for i in inputs)):
+                # silent, its inputs live for a timeout at least and heard for half a timeout after
+                # its last message: not a consequence of theirs (an output that ended a little before
+                # its input, as when the loop's messages are delayed at a sensors' gap, is theirs)
                 self.silent_since[topic] = self.last[topic]
                 since = t - self.last[topic]
                 if not inputs:

@@ -870,6 +870,14 @@ def test_the_loop_watch_names_the_first_silent_link_and_only_it():
     assert said == ['/uwv/wrench_cmd again after 1.0 s'], said
     assert w.summary(5.0) == ('silences in the loop: /uwv/sensors/imu 1x, longest 1.0 s; '
                               '/uwv/wrench_cmd 1x, longest 1.0 s')
+    # the estimate ends 0.12 s before the odometry, which ends with the IMU (the loop's messages
+    # delayed at the start of a sensors' gap): the estimate's silence follows its input's, so
+    # only the IMU is named, although for 0.12 s the estimate is quiet and the odometry not yet
+    w = LoopWatch(0.3, now=0.0)
+    said = run(0.0, 1.0, set())
+    said += run(1.0, 1.12, {'/uwv/disturbance_estimate', '/uwv/wrench_cmd', '/uwv/thrusters/cmd'})
+    said += run(1.12, 2.0, set(topics) - {'/uwv/sensors/depth', '/uwv/reference'})
+    assert len(said) == 1 and said[0].startswith('no /uwv/sensors/imu for 0.3') and 'the drivers' in said[0], said
 
 
 @ALONE
