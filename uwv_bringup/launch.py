@@ -44,7 +44,7 @@ from uwv_control.registry import CONTROLLERS, _entry_point, info, label  # light
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER  # light: no numba, no numpy
 from uwv_ros import heartbeat  # stdlib only
 from uwv_ros.dds import write_profile  # light: no rclpy
-from uwv_ros.heartbeat import die_with_parent  # noqa: F401 - used here and by paper.py
+from uwv_ros.heartbeat import die_with_parent, name_process  # noqa: F401 - die_with_parent used here and by paper.py
 
 from . import diskspace
 
@@ -679,6 +679,7 @@ class ForkedNode:
             for sig in STOP_SIGNALS:  # the supervisor's handlers are not the node's (SIGHUP included)
                 signal.signal(sig, signal.SIG_DFL)
             die_with_parent(parent)
+            name_process(Path(argv[0]).name.replace('_', '-'))  # uwv-observer, ..., uwv-composed
             for fd in close:
                 os.close(fd)
             devnull = os.open(os.devnull, os.O_RDONLY)

@@ -291,6 +291,7 @@ class StallWatch:
 
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_PR_SET_NAME = 15
 
 
 def _libc_prctl():
@@ -318,3 +319,10 @@ def die_with_parent(parent: int, sig: int = signal.SIGTERM) -> None:
         _PRCTL(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
     if os.getppid() != parent:  # the parent died before the prctl took effect
         os.kill(os.getpid(), sig)
+
+
+def name_process(name: str) -> None:
+    """In a forked child: the name ``top``, ``ps -o comm``, ``pgrep`` and /proc/<pid>/comm show
+    for this process (the kernel keeps 15 bytes), instead of the supervisor's ``python``."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_NAME, name.encode()[:15], 0, 0, 0)

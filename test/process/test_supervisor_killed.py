@@ -77,6 +77,9 @@ def test_the_nodes_stop_when_run_scenario_is_killed(start_run, mode):
     time.sleep(0.5)
     pids = run.pids()
     assert len(pids) == (2 if mode == ('--composed',) else 7)
+    # each forked node named for top and ps (uwv_ros.heartbeat.name_process)
+    comm = {n: Path(f'/proc/{p}/comm').read_text().strip() for n, p in pids.items()}
+    assert comm == {n: n.replace('_', '-') for n in pids}, comm
     run.proc.kill()  # the supervisor (run_scenario.sh execs it)
     run.proc.wait(timeout=10)
     try:
