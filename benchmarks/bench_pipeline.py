@@ -21,6 +21,8 @@
    PM QoS: idle CPUs poll instead of halting; uwv_bringup/cpu_latency.py), the rings included,
    so that the ratios compare like with like. Left out without write access to
    /dev/cpu_dma_latency, or with ``--no-cpu-latency``.
+Each line ends with the machine's CPU time over its measurement, by kind (steal: the share
+the hypervisor gave to other virtual machines; idle; work), from /proc/stat.
 Not a timed test: the numbers are reported.
 """
 
@@ -40,6 +42,36 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ros_ring import ring  # noqa: E402
+
+
+class CpuShares:
+    """The machine's CPU time by kind (/proc/stat) between its creation and ``str()``: the
+    share that went to other virtual machines (steal), to waiting (idle) and to work. A slow
+    hour here shows as steal: the hypervisor ran someone else on our virtual CPUs. Empty off
+    Linux."""
+
+    KINDS = ('user', 'nice', 'system', 'idle', 'iowait', 'irq', 'softirq', 'steal')
+
+    def __init__(self) -> None:
+        self.start = self._read()
+
+    @staticmethod
+    def _read() -> list[int] | None:
+        try:
+            with open('/proc/stat') as f:
+                return [int(v) for v in f.readline().split()[1:9]]
+        except (OSError, ValueError):
+            return None
+
+    def __str__(self) -> str:
+        end = self._read()
+        if self.start is None or end is None:
+            return ''
+        d = dict(zip(self.KINDS, (b - a for a, b in zip(self.start, end))))
+        total = sum(d.values()) or 1
+        work = d['user'] + d['nice'] + d['system'] + d['irq'] + d['softirq']
+        return (f' [CPU: steal {100 * d["steal"] / total:.1f} %, idle {100 * (d["idle"] + d["iowait"]) / total:.0f} %, '
+                f'work {100 * work / total:.0f} %]')
 
 
 def start_case(bag: Path, *args: str, env_extra: dict | None = None) -> tuple[subprocess.Popen, float]:
@@ -68,6 +100,7 @@ def run_case(bag: Path, *args: str, env_extra: dict | None = None) -> dict:
 def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), tag: str = '') -> float:
     """Sections 1-3 (the rings, the lockstep runs, the realtime runs), every run given ``flags``;
     returns the stepping of one process per node [steps/s]."""
+    shares = CpuShares()
     cps = ring(3000, 'events', 'critical')
     header = ring(3000, 'events', 'header')
     five = ring(3000, 'events', 'pipeline')
@@ -75,7 +108,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
     print(f'{tag}rings (events executor): critical 4-process {cps:.0f} cycles/s (the yardstick), '
           f'Header 4-process {header:.0f}, pipeline 5-process {five:.0f}; '
           f'5-process paced at 100 Hz: round trip p50 {paced["p50_ms"]:.2f} ms, p99 {paced["p99_ms"]:.2f} ms, '
-          f'max {paced["max_ms"]:.2f} ms', flush=True)
+          f'max {paced["max_ms"]:.2f} ms{shares}', flush=True)
     per_node = 0.0
     # the composed recorder in a process of its own (UWV_RECORDER_PIPE=0), against its node in
     # the loop's process and its bag written through a pipe (the default; uwv_sim.nodes.bag_pipe)
@@ -83,6 +116,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
             ('one process per node', (), None),
             ('composed, the recorder a process of its own', ('--composed',), {'UWV_RECORDER_PIPE': '0'}),
             ('composed', ('--composed',), None))):
+        shares = CpuShares()
         s = run_case(tmp / f'{tag[:4]}lockstep{i}', 'nominal', 'anlpd', '--duration', duration, *extra, *flags,
                      env_extra=env_extra)
         stepping = s['steps'] / s['wall_time']
@@ -91,7 +125,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
         print(f'{tag}lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '
               f'steps/s = {stepping / cps:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
               f'{end_to_end:.0f} steps/s = {end_to_end / cps:.2f} x ring; stepping / 5-process ring '
-              f'{stepping / five:.2f}', flush=True)
+              f'{stepping / five:.2f}{shares}', flush=True)
     cases = [('one process per node', (), False), ('composed', ('--composed',), False)]
     if not quick:
         cases += [('one process per node, second run going', (), True),
@@ -100,6 +134,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
         other = start_case(tmp / f'{tag[:4]}load{i}', 'nominal', 'bs', '--duration', '60', *flags) if loaded else None
         if other is not None:
             time.sleep(4.0)  # the other run is stepping by now
+        shares = CpuShares()
         r = run_case(tmp / f'{tag[:4]}realtime{i}', 'nominal', 'anlpd', '--realtime', '--duration', '20', *extra,
                      *flags)
         if other is not None:
@@ -107,7 +142,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
             other[0].communicate(timeout=60)
         print(f'{tag}realtime 100 Hz, 20 s, {label}: sensors->command delay p50 {r["delay_p50_ms"]:.2f} ms, '
               f'p99 {r["delay_p99_ms"]:.2f} ms, max {r["delay_max_ms"]:.2f} ms; '
-              f'{r["commands_missing"]} of {r["steps"]} commands missing', flush=True)
+              f'{r["commands_missing"]} of {r["steps"]} commands missing{shares}', flush=True)
     return per_node
 
 
@@ -135,11 +170,12 @@ def main() -> None:
     from uwv_sim import run_case as run_inprocess
 
     run_inprocess(load_case('nominal', 'anlpd', duration=1.0))
+    shares = CpuShares()
     t0 = time.perf_counter()
     run_inprocess(load_case('nominal', 'anlpd', duration=float(duration)))
     per_s = float(duration) * 100 / (time.perf_counter() - t0)
     print(f'in-process, same case: {per_s:.0f} steps/s ({per_s / 100:.0f}x real time); '
-          f'ROS stepping / in-process = {stepping / per_s:.3f}')
+          f'ROS stepping / in-process = {stepping / per_s:.3f}{shares}')
 
 
 if __name__ == '__main__':
