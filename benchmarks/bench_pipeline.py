@@ -12,7 +12,8 @@
    process, its bag written through a pipe by a process of its own): the stepping (steps per
    wall second while stepping) and end to end (steps per
    wall second of the whole command, start-up, shutdown and metrics included), each divided
-   by the critical ring's cycles/s.
+   by the critical ring's cycles/s, measured again after each run: a run's ratio is to the
+   mean of the rings just before and just after it (the machine's speed drifts within minutes).
 3. Realtime runs at 100 Hz (20 s), one process per node and composed, quiet and with a
    second (lockstep) run going: the delay from the simulator publishing a step's sensor
    readings to it receiving the matching thruster command, p50 / p99 / max.
@@ -110,6 +111,7 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
           f'5-process paced at 100 Hz: round trip p50 {paced["p50_ms"]:.2f} ms, p99 {paced["p99_ms"]:.2f} ms, '
           f'max {paced["max_ms"]:.2f} ms{shares}', flush=True)
     per_node = 0.0
+    before = ring(3000, 'events', 'critical')  # right before the first run (the paced ring took 15 s)
     # the composed recorder in a process of its own (UWV_RECORDER_PIPE=0), against its node in
     # the loop's process and its bag written through a pipe (the default; uwv_sim.nodes.bag_pipe)
     for i, (label, extra, env_extra) in enumerate((
@@ -122,10 +124,16 @@ def measure(tmp: Path, duration: str, quick: bool, flags: tuple[str, ...] = (), 
         stepping = s['steps'] / s['wall_time']
         per_node = per_node or stepping
         end_to_end = s['steps'] / s['whole_time']
+        run_shares = str(shares)
+        # the yardstick again right after the run: the machine's speed drifts within minutes, so
+        # each run is judged against the mean of the rings just before and just after it
+        after = ring(3000, 'events', 'critical')
+        around = (before + after) / 2
         print(f'{tag}lockstep {duration} s, {label}: {s["realtime_factor"]:.2f}x real time; stepping {stepping:.0f} '
-              f'steps/s = {stepping / cps:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
-              f'{end_to_end:.0f} steps/s = {end_to_end / cps:.2f} x ring; stepping / 5-process ring '
-              f'{stepping / five:.2f}{shares}', flush=True)
+              f'steps/s = {stepping / around:.2f} x ring; whole command {s["whole_time"]:.1f} s, end to end '
+              f'{end_to_end:.0f} steps/s = {end_to_end / around:.2f} x ring (the ring {before:.0f} before, '
+              f'{after:.0f} after); stepping / 5-process ring {stepping / five:.2f}{run_shares}', flush=True)
+        before = after
     cases = [('one process per node', (), False), ('composed', ('--composed',), False)]
     if not quick:
         cases += [('one process per node, second run going', (), True),
