@@ -113,9 +113,13 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
         ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 120.0
-    if index == 0:  # wait until the whole ring is matched, then start
-        while time.monotonic() < deadline and (pub.get_subscription_count() < 1
-                                               or node.count_publishers('/ring/hop0') < 1):
+    if index == 0:  # wait until every hop of the ring has its writer and reader, then start
+        # (one ping circulates: sent before a downstream pair has matched, it is lost and the
+        # ring stops; seen once in a slow spell when only this process's own hops were awaited)
+        hops = [f'/ring/hop{i}' for i in range(n)]
+        while time.monotonic() < deadline and not (
+                pub.get_subscription_count() >= 1
+                and all(node.count_publishers(h) >= 1 and node.count_subscribers(h) >= 1 for h in hops)):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
         if paced:
@@ -161,7 +165,11 @@ def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', p
         exe = os.path.join(os.path.dirname(sys.executable), 'fastdds')  # segments of killed members
         if os.path.exists(exe):
             subprocess.run([exe, 'shm', 'clean'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=20)
-    result = json.loads(out.strip().splitlines()[-1])
+    lines = out.strip().splitlines()
+    if not lines:
+        raise RuntimeError(f'the {n}-process {kind} ring did not complete {cycles} cycles within 120 s '
+                           f'(ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}; member 0 exited {procs[0].returncode})')
+    result = json.loads(lines[-1])
     return result if paced else result['cycles_per_s']
 
 
