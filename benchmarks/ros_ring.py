@@ -137,6 +137,10 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
             ex.spin_once(timeout_sec=0.05)
     except Exception:  # noqa: BLE001 - terminated by the parent when the ring is done
         pass
+    if index == 0 and not state['done']:  # the deadline: say how far it got, and what it saw
+        seen = {h: [node.count_publishers(h), node.count_subscribers(h)] for h in (f'/ring/hop{i}' for i in range(n))}
+        print(f'ring member 0: {state["count"]} pings back before the deadline; writers and readers per hop: '
+              f'{json.dumps(seen)}', file=sys.stderr, flush=True)
     node.destroy_node()  # so that Fast DDS removes this process's shared-memory segments
     rclpy.try_shutdown()
     os._exit(0)
@@ -150,10 +154,10 @@ def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', p
     env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     procs = [subprocess.Popen([sys.executable, __file__, '--member', str(i), '--n', str(n), '--cycles', str(cycles),
                                '--executor', executor, '--types', kind, '--paced', str(paced)],
-                             env=env, stdout=subprocess.PIPE, text=True)
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE if i == 0 else None, text=True)
              for i in range(n)]
     try:
-        out, _ = procs[0].communicate(timeout=150)
+        out, err = procs[0].communicate(timeout=150)
     finally:
         for p in procs[1:]:
             p.terminate()
@@ -168,7 +172,8 @@ def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', p
     lines = out.strip().splitlines()
     if not lines:
         raise RuntimeError(f'the {n}-process {kind} ring did not complete {cycles} cycles within 120 s '
-                           f'(ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}; member 0 exited {procs[0].returncode})')
+                           f'(ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}; member 0 exited {procs[0].returncode}: '
+                           f'{err.strip()})')
     result = json.loads(lines[-1])
     return result if paced else result['cycles_per_s']
 
