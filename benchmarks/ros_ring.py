@@ -113,10 +113,10 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
         ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 120.0
+    hops = [f'/ring/hop{i}' for i in range(n)]
     if index == 0:  # wait until every hop of the ring has its writer and reader, then start
-        # (one ping circulates: sent before a downstream pair has matched, it is lost and the
-        # ring stops; seen once in a slow spell when only this process's own hops were awaited)
-        hops = [f'/ring/hop{i}' for i in range(n)]
+        # (one ping circulates: sent before a downstream pair has matched, it would be lost and
+        # the ring would stop)
         while time.monotonic() < deadline and not (
                 pub.get_subscription_count() >= 1
                 and all(node.count_publishers(h) >= 1 and node.count_subscribers(h) >= 1 for h in hops)):
@@ -138,7 +138,7 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
     except Exception:  # noqa: BLE001 - terminated by the parent when the ring is done
         pass
     if index == 0 and not state['done']:  # the deadline: say how far it got, and what it saw
-        seen = {h: [node.count_publishers(h), node.count_subscribers(h)] for h in (f'/ring/hop{i}' for i in range(n))}
+        seen = {h: [node.count_publishers(h), node.count_subscribers(h)] for h in hops}
         print(f'ring member 0: {state["count"]} pings back before the deadline; writers and readers per hop: '
               f'{json.dumps(seen)}', file=sys.stderr, flush=True)
     node.destroy_node()  # so that Fast DDS removes this process's shared-memory segments
