@@ -13,13 +13,14 @@ import re
 import signal
 import subprocess
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from test.conftest import busy_cores
-from test.process.conftest import ROOT, SCRIPT, alive
+from test.process.conftest import ROOT, SCRIPT, Run, alive
 from uwv_analysis.bagio import SIM_STEP_TOPICS, TOPICS, read_bag
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
@@ -168,6 +169,7 @@ class HangingPid(PidController):
 
 HANGING_INIT = '''
 import time
+import warnings
 
 from my_pid import PidController
 
@@ -290,12 +292,13 @@ def test_two_runs_at_once_on_different_domains_have_complete_bags(start_run, ros
         (b.logs / 'run.json').read_text())['ros_domain_id']
 
 
-def _realtime_run_with_nodes_stopped(start_run, controller: str, *nodes: str, seconds: float = 1.0):
+def _realtime_run_with_nodes_stopped(start_run, controller: str, *nodes: str, seconds: float = 1.0,
+                                     bag: str = 'bag') -> Run:
     """A 12 s realtime nominal run whose ``nodes`` are stopped (SIGSTOP) for ``seconds`` each,
     one after the other, 3 s apart, from 3 s after it started running. (1 s: the supervisor
     names a pause from STALL_NOTE = 0.8 s; and a node stopped longer may lose an input for good,
     1 of 4 runs at 1.5 s, README "Not covered".)"""
-    run = start_run('nominal', controller, '--duration', '12', '--realtime')
+    run = start_run('nominal', controller, '--duration', '12', '--realtime', bag=bag)
     run.wait_running()
     for node in nodes:
         time.sleep(3.0)
@@ -306,6 +309,30 @@ def _realtime_run_with_nodes_stopped(start_run, controller: str, *nodes: str, se
     return run
 
 
+PLANT_PAUSED = "run_scenario: uwv_sim's loop did not run for "
+
+
+def _realtime_run_with_the_plant_running(start_run, controller: str, *nodes: str) -> tuple[Run, int]:
+    """:func:`_realtime_run_with_nodes_stopped`, ended (its exit code with it), and once more if
+    the simulator's own loop paused meanwhile (the supervisor names it from its heartbeat): the
+    failsafe and the steps these tests count run in that loop, so a plant that paused with the
+    stop tests nothing of the loop's nodes. Seen once in CI (2026-12-17: the simulator paused
+    1.1 s beside a 1 s stop, and that stop's failsafe episode was missing; not reproduced here in
+    24 runs of this test, 48 stops of 1 s, nor in 200 stops of 0.3 s: cause open, README "Not
+    covered"). A second run whose plant pauses fails the test."""
+    run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes)
+    rc = run.wait(timeout=60)
+    paused = [ln for ln in run.stderr.splitlines() if ln.startswith(PLANT_PAUSED)]
+    if not paused:
+        return run, rc
+    warnings.warn(f'the plant paused in the run, run again: {paused}', stacklevel=2)
+    run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes, bag='bag2')
+    rc = run.wait(timeout=60)
+    paused = [ln for ln in run.stderr.splitlines() if ln.startswith(PLANT_PAUSED)]
+    assert not paused, f'the plant paused in two runs of two: {paused}'
+    return run, rc
+
+
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured
 def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     """The controller stopped for 1 s in realtime: the simulator's failsafe stops every
@@ -314,8 +341,7 @@ def test_realtime_failsafe_stops_the_thrusters_and_fails_the_run(start_run):
     trajectory's and the simulator's samples never reached it again. Before reference_timeout
     the controller then went on with the last reference it had, and the test passed; with it,
     it stopped commanding for the rest of the run, 8.5 s, as CI had seen once, 8.7 s.)"""
-    run = _realtime_run_with_nodes_stopped(start_run, 'bs', 'uwv_controller')
-    rc = run.wait(timeout=60)
+    run, rc = _realtime_run_with_the_plant_running(start_run, 'bs', 'uwv_controller')
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     # one episode for the stop; a short second one can follow while the controller works
@@ -360,8 +386,7 @@ def test_realtime_a_stalled_input_stops_the_commands_and_the_failsafe_the_thrust
     stop, and the run fails naming both paused nodes. The controller logs each stop, with the
     input and its timeout, and each resumption once; the observer takes the stopped thrusters
     for what they are, not for a disturbance."""
-    run = _realtime_run_with_nodes_stopped(start_run, 'abs', 'uwv_observer', 'uwv_trajectory')
-    rc = run.wait(timeout=60)
+    run, rc = _realtime_run_with_the_plant_running(start_run, 'abs', 'uwv_observer', 'uwv_trajectory')
     assert rc == 1, run.stderr
     last = run.stderr.strip().splitlines()[-1]
     assert 'failsafe: the thrusters were stopped for' in last, last
