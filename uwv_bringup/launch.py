@@ -750,6 +750,7 @@ class Processes:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stalls = heartbeat.StallWatch({})  # filled by started()
+        self.stacks_asked: set[tuple[str, float]] = set()  # (name, start) of the pauses whose stacks were asked for
 
     def heartbeat_env(self, env: dict[str, str], proc: str) -> dict[str, str]:
         """``env`` for the process ``proc``, with the file of its heartbeat (uwv_ros.heartbeat)."""
@@ -833,11 +834,22 @@ class Processes:
                 return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
         return []
 
+    def note_pauses(self, now: float, names: list[str]) -> None:
+        """Note the pauses of STALL_NOTE or more (``self.stalls.track_pauses``; every beat
+        period), and ask each paused process for its stacks as its pause is noted, while its
+        loop is still where it waits: a blocked call shows there (a stopped process is not
+        asked: it would answer once resumed, from somewhere else)."""
+        for name, start in self.stalls.track_pauses(now, STALL_NOTE, names=names):
+            if heartbeat.ask_for_stacks(self.procs[name].pid):
+                self.stacks_asked.add((name, start))
+
     def pause_lines(self) -> list[str]:
         """A line for every pause of a process's loop longer than STALL_NOTE that the run lived
         through (noted by ``self.stalls.track_pauses``; in lockstep the run waits for the paused
         node, in realtime the failsafe stops the thrusters meanwhile), from the heartbeats."""
         return [f"{name}'s loop did not run for {length:.1f} s, from {start:.1f} s after the start (its heartbeat)"
+                + (f'; its Python stacks {STALL_NOTE:g} s into it are in {self.logs / name}.log'
+                   * ((name, start) in self.stacks_asked))
                 for name, start, length in self.stalls.pauses(time.monotonic())]
 
     @staticmethod
@@ -1064,7 +1076,7 @@ class Supervisor(Processes):
         # not self.alive(): its poll would take the exit of a node that just ended from the
         # supervise loop, which then never names it
         running = [n for n in self.procs if n not in self.codes]
-        self.stalls.track_pauses(now, STALL_NOTE, names=running)
+        self.note_pauses(now, running)
         if late := self.stalls.stalled(now, self.stall_limit, names=running):
             return late[0][0], self.stalls.describe(*late[0])
         return self.stalls.unstarted_cause(now, self.start_limit, names=running)

@@ -69,7 +69,6 @@ from .launch import (
     PARAMS,
     RECORDER,
     SILENCE_NOTE,
-    STALL_NOTE,
     STOP_GRACE,
     STOP_SIGNALS,
     ForkedNode,
@@ -547,9 +546,10 @@ class VehicleSupervisor(Processes):
                     return 1
                 for name in self.poll():
                     return self.node_failed(name, self.codes[name])
-                # every pause of a loop of STALL_NOTE or more, from the heartbeats: a line each at the end
+                # every pause of a loop of STALL_NOTE or more, from the heartbeats (and where it was):
+                # a line each at the end
                 running_procs = [n for n in self.procs if n not in self.codes]
-                self.stalls.track_pauses(time.monotonic(), STALL_NOTE, names=running_procs)
+                self.note_pauses(time.monotonic(), running_procs)
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
                 while (now := time.monotonic()) < end:
                     executor.spin_once(timeout_sec=end - now)

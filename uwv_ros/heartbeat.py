@@ -203,6 +203,19 @@ def catches(pid: int, sig: int = DUMP_SIGNAL) -> bool:
     return False
 
 
+def ask_for_stacks(pid: int) -> bool:
+    """Send DUMP_SIGNAL to a live process that catches it, without waiting for its answer
+    (its faulthandler writes every thread's Python stack to its log). Not to a stopped
+    process, which would answer only once resumed, and never where it was. True if sent."""
+    if is_stopped(pid) or not catches(pid):
+        return False
+    try:
+        os.kill(pid, DUMP_SIGNAL)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 class StallWatch:
     """The supervisor's side: ``files`` maps a process name to (pid, heartbeat file), every
     process started by ``t0`` (monotonic; default: now).
@@ -221,10 +234,12 @@ class StallWatch:
         self._open: dict[str, float] = {}  # name -> the last beat before a pause still going on
         self._starved_until: dict[str, float] = {}  # name -> when an unstarted, starved process is looked at again
 
-    def track_pauses(self, now: float, threshold: float, names=None) -> None:
+    def track_pauses(self, now: float, threshold: float, names=None) -> list[tuple[str, float]]:
         """Note every pause of a loop longer than ``threshold``, from its last beat before to
         its first beat after (call it every beat period): what a run lived through, or what
-        explains a failsafe, for its end."""
+        explains a failsafe, for its end. Returns (name, start after t0) of the pauses noted
+        in this call, as :meth:`pauses` names them."""
+        begun = []
         for name in self.files if names is None else names:
             t = last_beat(self.files[name][1])
             if t is None:
@@ -236,6 +251,8 @@ class StallWatch:
                     del self._open[name]
             elif now - t > threshold:
                 self._open[name] = t
+                begun.append((name, t - self.t0))
+        return begun
 
     def pauses(self, now: float) -> list[tuple[str, float, float]]:
         """(name, start after t0, length) of every pause noted, those still going on to ``now``,

@@ -183,6 +183,25 @@ class HangingInit(PidController):
 '''
 
 
+PAUSING_PID = '''
+import time
+
+from my_pid import PidController
+
+
+class PausingPid(PidController):
+    """The example PID with a hiccup: its 151st step takes 1.5 s (a call that blocks, then returns)."""
+
+    calls = 0
+
+    def step(self, *args):
+        PausingPid.calls += 1
+        if PausingPid.calls == 151:
+            time.sleep(1.5)
+        return super().step(*args)
+'''
+
+
 @pytest.fixture
 def hanging_plugin(tmp_path):
     import shutil
@@ -192,6 +211,7 @@ def hanging_plugin(tmp_path):
     shutil.copy(ROOT / 'examples' / 'pid_controller.py', folder / 'my_pid.py')
     (folder / 'hang_pid.py').write_text(HANGING_PID)
     (folder / 'hang_init.py').write_text(HANGING_INIT)
+    (folder / 'pause_pid.py').write_text(PAUSING_PID)
     return {'PYTHONPATH': str(folder)}
 
 
@@ -212,6 +232,23 @@ def test_a_plugin_law_in_a_dead_loop_is_named_with_where_it_hangs(start_run, han
     assert stack and 'hang_pid.py", line ' in stack[0] and stack[0].endswith(' in step'), run.stderr
     assert 'no /uwv/thrusters/cmd stamped ' in run.stderr.strip().splitlines()[-1]
     assert not any(alive(p) for p in run.pids().values())
+
+
+def test_a_pause_of_a_live_loop_is_named_at_the_end_with_where_it_was(start_run, hanging_plugin):
+    """Lockstep: the law's 151st step blocks for 1.5 s, then the run goes on and passes. The
+    supervisor notes the pause (STALL_NOTE, 0.8 s, into it) and asks the controller for its
+    stacks then, while it is still in the call; the line on the pause, at the end, says where
+    they are, and they show the law's step."""
+    run = start_run('nominal', 'pause_pid:PausingPid', '--duration', '3', env_extra=hanging_plugin)
+    rc = run.wait(timeout=120)
+    assert rc == 0, run.stderr
+    head = "run_scenario: uwv_controller's loop did not run for "
+    [pause] = [ln for ln in run.stderr.splitlines() if ln.startswith(head)]
+    assert 1.4 <= float(pause.split(' for ')[1].split(' s')[0]) <= 2.5, pause
+    assert pause.endswith(f'; its Python stacks 0.8 s into it are in {run.logs / "uwv_controller"}.log'), pause
+    log = (run.logs / 'uwv_controller.log').read_text()
+    frames = [ln.strip() for ln in log.splitlines() if ln.lstrip().startswith('File ')]
+    assert any('pause_pid.py", line ' in f and f.endswith(' in step') for f in frames), log
 
 
 @pytest.mark.parametrize('composed', [False, True])
@@ -322,15 +359,23 @@ def _realtime_run_with_the_plant_running(start_run, controller: str, *nodes: str
     covered"). A second run whose plant pauses fails the test."""
     run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes)
     rc = run.wait(timeout=60)
-    paused = [ln for ln in run.stderr.splitlines() if ln.startswith(PLANT_PAUSED)]
-    if not paused:
+    if not (paused := _plant_pauses(run)):
         return run, rc
     warnings.warn(f'the plant paused in the run, run again: {paused}', stacklevel=2)
     run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes, bag='bag2')
     rc = run.wait(timeout=60)
-    paused = [ln for ln in run.stderr.splitlines() if ln.startswith(PLANT_PAUSED)]
-    assert not paused, f'the plant paused in two runs of two: {paused}'
+    assert not (paused := _plant_pauses(run)), f'the plant paused in two runs of two: {paused}'
     return run, rc
+
+
+def _plant_pauses(run: Run) -> list[str]:
+    """The supervisor's lines on the simulator's pauses, and where its threads were (the
+    stacks it asked for as each pause began, from the simulator's log)."""
+    paused = [ln for ln in run.stderr.splitlines() if ln.startswith(PLANT_PAUSED)]
+    if paused:
+        log = (run.logs / 'uwv_sim.log').read_text(errors='replace').splitlines()
+        paused += [ln.strip() for ln in log if ln.lstrip().startswith(('File ', 'Thread 0x', 'Current thread'))]
+    return paused
 
 
 @pytest.mark.alone  # realtime: paced by the wall clock, its silences measured

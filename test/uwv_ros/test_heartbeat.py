@@ -23,6 +23,7 @@ from uwv_ros.heartbeat import (
     STARVED_RELOOK,
     Heartbeat,
     StallWatch,
+    ask_for_stacks,
     catches,
     is_starved,
     is_stopped,
@@ -194,6 +195,34 @@ def test_a_pause_of_a_loop_is_noted_from_its_last_beat_before_to_its_first_after
     look_for(1.0)
     [(name, start, length)] = watch.pauses(time.monotonic())
     assert start == pytest.approx(t_stop, abs=2 * PERIOD) and length == pytest.approx(1.5, abs=3 * PERIOD)
+
+
+def test_a_pause_is_returned_once_as_it_begins_and_a_live_process_is_asked_for_its_stacks(child):
+    """``track_pauses`` returns each pause once, in the call that notes it, with the start
+    that ``pauses`` gives it: the supervisor then asks that process for its stacks while its
+    loop is still where it waits (a simulator paused beside another node's stop, once in CI,
+    said nothing of where). A live process blocked in a call answers with its Python stack; a
+    stopped one is not asked (it would answer only once resumed, from somewhere else)."""
+    p, path = child('blocked')
+    q, qpath = child('loop')
+    os.kill(q.pid, signal.SIGSTOP)
+    try:
+        watch = StallWatch({'blocked': (p.pid, path), 'stopped': (q.pid, qpath)})
+        begun = []
+        end = time.monotonic() + 1.5
+        while time.monotonic() < end:
+            begun += watch.track_pauses(time.monotonic(), 0.5)
+            time.sleep(PERIOD)
+        assert sorted(name for name, _start in begun) == ['blocked', 'stopped'], begun
+        assert sorted(begun) == sorted((n, start) for n, start, _length in watch.pauses(time.monotonic()))
+        assert not ask_for_stacks(q.pid)
+        assert ask_for_stacks(p.pid)
+        time.sleep(0.5)
+        p.kill()
+        _out, err = p.communicate(timeout=10)
+        assert 'in wait_for_ever' in err, err
+    finally:
+        os.kill(q.pid, signal.SIGCONT)
 
 
 def test_a_runnable_loop_starved_by_other_work_is_not_called_a_dead_loop(child):
