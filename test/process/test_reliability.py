@@ -355,8 +355,9 @@ def _realtime_run_with_the_plant_running(start_run, controller: str, *nodes: str
     failsafe and the steps these tests count run in that loop, so a plant that paused with the
     stop tests nothing of the loop's nodes. Seen once in CI (2026-12-17: the simulator paused
     1.1 s beside a 1 s stop, and that stop's failsafe episode was missing; not reproduced here in
-    24 runs of this test, 48 stops of 1 s, nor in 200 stops of 0.3 s: cause open, README "Not
-    covered"). A second run whose plant pauses fails the test."""
+    40 runs of this test, 80 stops of 1 s, nor in 200 stops of 0.3 s: cause open, README "Not
+    covered"). The supervisor's line on the pause says where the simulator's stacks are. A
+    second run whose plant pauses fails the test."""
     run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes)
     rc = run.wait(timeout=60)
     if not (paused := _plant_pauses(run)):
