@@ -834,13 +834,15 @@ class Processes:
                 return [ln for ln in _log_lines(log)[before:] if ln.strip()][:STACK_LINES]
         return []
 
-    def note_pauses(self, now: float, names: list[str]) -> None:
+    def note_pauses(self, now: float, names: list[str], running=lambda: True) -> None:
         """Note the pauses of STALL_NOTE or more (``self.stalls.track_pauses``; every beat
         period), and ask each paused process for its stacks as its pause is noted, while its
         loop is still where it waits: a blocked call shows there (a stopped process is not
-        asked: it would answer once resumed, from somewhere else)."""
+        asked: it would answer once resumed, from somewhere else). Only while ``running()``
+        says the run goes on: a node whose loop has ended may be in Python's finalization,
+        which gives SIGUSR1 back its default action (the end of the process)."""
         for name, start in self.stalls.track_pauses(now, STALL_NOTE, names=names):
-            if heartbeat.ask_for_stacks(self.procs[name].pid):
+            if running() and heartbeat.ask_for_stacks(self.procs[name].pid):
                 self.stacks_asked.add((name, start))
 
     def pause_lines(self) -> list[str]:
@@ -1076,7 +1078,7 @@ class Supervisor(Processes):
         # not self.alive(): its poll would take the exit of a node that just ended from the
         # supervise loop, which then never names it
         running = [n for n in self.procs if n not in self.codes]
-        self.note_pauses(now, running)
+        self.note_pauses(now, running, lambda: not self.stopping and not self.run_over())
         if late := self.stalls.stalled(now, self.stall_limit, names=running):
             return late[0][0], self.stalls.describe(*late[0])
         return self.stalls.unstarted_cause(now, self.start_limit, names=running)

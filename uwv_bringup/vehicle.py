@@ -549,7 +549,7 @@ class VehicleSupervisor(Processes):
                 # every pause of a loop of STALL_NOTE or more, from the heartbeats (and where it was):
                 # a line each at the end
                 running_procs = [n for n in self.procs if n not in self.codes]
-                self.note_pauses(time.monotonic(), running_procs)
+                self.note_pauses(time.monotonic(), running_procs, lambda: not self.interrupted)
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
                 while (now := time.monotonic()) < end:
                     executor.spin_once(timeout_sec=end - now)
