@@ -816,14 +816,9 @@ class Processes:
         faulthandler of uwv_ros.heartbeat writes them to its log on DUMP_SIGNAL); nothing for a
         stopped process, which cannot answer, nor for one that has no handler yet (still in its
         imports), which the signal would end."""
-        pid = self.procs[name].pid
-        if heartbeat.is_stopped(pid) or not heartbeat.catches(pid):
-            return []
         log = self.logs / f'{name}.log'
         before = len(_log_lines(log))
-        try:
-            self.procs[name].send_signal(heartbeat.DUMP_SIGNAL)
-        except ProcessLookupError:
+        if not heartbeat.ask_for_stacks(self.procs[name].pid):
             return []
         end = time.monotonic() + 1.0
         while time.monotonic() < end:

@@ -169,7 +169,6 @@ class HangingPid(PidController):
 
 HANGING_INIT = '''
 import time
-import warnings
 
 from my_pid import PidController
 
