@@ -89,7 +89,8 @@ class GraphPublisher:
     to the time it publishes (filled by :func:`_share_clock`: the simulator's own clock, with
     no /clock reader)."""
 
-    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph', 'taps')
+    __slots__ = ('topic', 'pub', 'count', 'feed', 'expected', 'early', 'waiting', 'readers', 'graph', 'taps',
+                 'ask_first')
 
     def __init__(self, topic: str, pub, expected: int = 0, readers: tuple[str, ...] = (), graph=None) -> None:
         self.topic = topic
@@ -102,6 +103,7 @@ class GraphPublisher:
         self.readers = readers  # the node names of the expected readers (graph.TOPICS)
         self.graph = graph  # the node whose view of the graph names them
         self.taps: tuple = ()  # composed: readers of this process handed each message (see tap_to)
+        self.ask_first = False  # composed: publish to DDS only while a reader is matched (_skip_unread)
 
     def all_matched(self) -> bool:
         """Every expected reader is matched: as many matched readers as expected, and each
@@ -126,7 +128,8 @@ class GraphPublisher:
             _set_clocks(self.feed, clock_ns(msg))
         if self.waiting:
             self._note_early()
-        self.pub.publish(msg)
+        if not self.ask_first or self.pub.get_subscription_count():
+            self.pub.publish(msg)
         self.count += 1
         for tap in self.taps:
             tap(msg)
@@ -549,6 +552,7 @@ def _share_clock(nodes) -> None:
 
 TAPPED = 'recording'  # the log line of _tap_recorder: 'recording N topics from their publishers ...'
 DIRECT = 'delivering'  # the log line of _deliver_directly
+UNREAD = 'writing to DDS'  # the log line of _skip_unread
 
 
 class _Direct:
@@ -666,6 +670,28 @@ def _tap_recorder(nodes) -> None:
                               f'{" ".join(sorted(taken))}')
 
 
+def _skip_unread(nodes) -> None:
+    """Composed: a publisher whose every reader of the graph is in this process, and handed its
+    messages there (:func:`_tap_recorder`, :func:`_deliver_directly`), writes to DDS only while
+    some other reader is matched (an operator's plot, ``ros2 topic echo``). Each write with no
+    reader still cost Fast DDS a sample: in a traced 20 s composed run the loop's 12.5
+    publishes of a step took 144 us with the writes and 100 us with the count asked first
+    (2026-12-17). A topic a node of another process reads (the simulator's thruster commands,
+    the recorder's /clock when it is its own process) is written as before, unasked.
+    ``UWV_SKIP_UNREAD=0``: every message written."""
+    if len(nodes) < 2:
+        return
+    asked = []
+    for node in nodes:
+        for topic, pub in node._graph_pubs.items():
+            if pub.taps and pub.expected == 0 and graph.qos_for(topic) is not graph.LATCHED_QOS:
+                pub.ask_first = True
+                asked.append(topic)
+    if asked:
+        nodes[0].get_logger().info(f'{UNREAD} {len(asked)} topics only while a reader outside this process '
+                                   f'is matched: {" ".join(sorted(asked))}')
+
+
 def _pulsing(callback):
     """``callback``, then a pulse of the process's heartbeat (a beat if one is due): a loop
     that works through a backlog of inputs is seen running, although its beat timer waits
@@ -769,6 +795,8 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
             _deliver_directly(nodes)
         if os.environ.get('UWV_SHARED_CLOCK', '1') != '0':
             _share_clock(nodes)
+        if os.environ.get('UWV_SKIP_UNREAD', '1') != '0':
+            _skip_unread(nodes)
         warm_log_callers()
         freeze_start_up()  # the last thing before the loop: what the start made is permanent
         beat = Heartbeat.from_env()  # the supervisor sees this loop run (uwv_ros.heartbeat)

@@ -7,8 +7,11 @@ the same numbers to the last bit. A composed process that dies fails the run nam
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -82,6 +85,49 @@ def test_composed_recorder_through_its_pipe_or_its_own_process_gives_the_same_ba
     assert 'uwv_recorder: the bag writer wrote 2' in (pipe.logs / 'uwv_recorder.log').read_text()
     assert 'uwv_recorder: written {' in (pipe.logs / 'uwv_composed.log').read_text()
     assert 'uwv_recorder: written {' in (own.logs / 'uwv_recorder.log').read_text()
+
+
+# an operator's plot, in another process: reads the odometry and the estimate raw, and prints
+# the stamps of the first 300 of each it got (or what it had after 30 s)
+LISTENER = """
+import json, time, rclpy
+from nav_msgs.msg import Odometry
+from geometry_msgs.msg import WrenchStamped
+from uwv_ros import graph
+from uwv_sim.nodes.recorder_node import cdr_stamp_ns
+rclpy.init(); n = rclpy.create_node('operator_plot')
+got = {'/uwv/odom': [], '/uwv/disturbance_estimate': []}
+for topic, cls in (('/uwv/odom', Odometry), ('/uwv/disturbance_estimate', WrenchStamped)):
+    n.create_subscription(cls, topic, lambda raw, t=topic: got[t].append(cdr_stamp_ns(raw)), graph.DATA_QOS, raw=True)
+end = time.monotonic() + 30
+while time.monotonic() < end and min(len(v) for v in got.values()) < 300:
+    rclpy.spin_once(n, timeout_sec=0.05)
+print(json.dumps(got), flush=True)
+"""
+
+
+def test_composed_writes_a_topic_to_dds_while_a_reader_outside_the_process_listens(start_run, ros_env):
+    """--composed: the topics whose readers are all in the loop's process are written to DDS
+    only while another reader is matched (uwv_ros.node._skip_unread). A reader that joins
+    during the run gets every step from then on, as it would without the skip."""
+    run = start_run('nominal', 'anlpd', '--duration', '60', '--composed')
+    run.wait_running()
+    log = (run.logs / 'uwv_composed.log').read_text()
+    assert ('writing to DDS 13 topics only while a reader outside this process is matched: /clock '
+            '/uwv/controller/tau_eta /uwv/disturbance_estimate /uwv/ground_truth/disturbance ') in log
+    assert '/uwv/thrusters/cmd' not in log.split('writing to DDS', 1)[1].splitlines()[0]  # the simulator reads it
+    # the listener joins the run's own DDS partition, as a plot started with the run's profile
+    env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(run.logs / 'fastdds_profile.xml'))
+    listener = subprocess.run([sys.executable, '-c', LISTENER], env=env, capture_output=True, text=True, timeout=120)
+    assert listener.returncode == 0, listener.stderr
+    run.proc.send_signal(signal.SIGINT)  # enough: the rest of the run is not needed
+    rc = run.wait(timeout=30)
+    got = json.loads(listener.stdout)
+    for topic, stamps in got.items():
+        assert len(stamps) >= 300, f'{topic}: {len(stamps)} messages reached a reader outside the process'
+        steps = np.diff(stamps[:300])
+        assert np.all(steps == 10_000_000), f'{topic}: steps of {sorted(set(steps.tolist()))} ns'
+    assert rc == 130, run.stderr  # stopped by the signal, not ended by itself
 
 
 def _raw(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
