@@ -3,7 +3,11 @@
     python benchmarks/ros_ring.py [--cycles N] [--executor events|single] [--types KIND]
 
 Process i receives on /ring/hop<i> and publishes on /ring/hop<i+1 mod n>; process 0 sends the
-next ping when the previous one has come back. Prints cycles per second. The message types
+next ping when the previous one has come back. Prints cycles per second. Each ping carries a
+sequence number (the stamp's seconds, or data[0] of a Float64MultiArray), and process 0 takes
+back only the one it sent last: until the first comes back it sends a new one every second,
+since a ping that reaches a hop whose writer has not yet matched its reader is lost (seen in
+a fresh clone's suite and twice in the bench: no ping back in 120 s). The message types
 (``--types``) are
 * ``critical`` (the default, issue 11's yardstick): 4 processes passing the critical path's
   types of the six-node graph, Odometry -> Odometry -> WrenchStamped -> Float64MultiArray,
@@ -55,6 +59,27 @@ def _filled(name: str):
     return msg
 
 
+def _seq(m) -> int:
+    """The sequence number a ping carries: its stamp's seconds, or data[0]."""
+    if hasattr(m, 'header'):
+        return m.header.stamp.sec
+    if hasattr(m, 'stamp'):  # std_msgs/Header itself
+        return m.stamp.sec
+    return int(m.data[0])  # std_msgs/Float64MultiArray
+
+
+def _set_seq(msg, seq: int) -> None:
+    if hasattr(msg, 'header'):
+        msg.header.stamp.sec = seq
+    elif hasattr(msg, 'stamp'):
+        msg.stamp.sec = seq
+    else:
+        msg.data[0] = float(seq)
+
+
+RESEND_S = 1.0  # [s] process 0 sends a new first ping until one has come back
+
+
 def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header', paced: float = 0.0) -> None:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -70,21 +95,28 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
     types = KINDS[kind]
     out_type = types[(index + 1) % n]
     pub = node.create_publisher(_cls(out_type), f'/ring/hop{(index + 1) % n}', qos)
-    state = {'count': 0, 't0': None, 'done': False}
+    state = {'count': 0, 't0': None, 'done': False, 'seq': 0, 'sent_first': 0, 'stale': 0, 'sent_at': {}}
     msg = _filled(out_type)
 
+    drop = [index == int(os.environ.get('UWV_RING_DROP_FIRST', '-1'))]  # a test's lost ping
+
     def on_msg(m) -> None:
+        if drop[0]:
+            drop[0] = False
+            return
         if index != 0:
             if kind == 'header':
                 pub.publish(m)
-            else:  # a new message of the next type, stamped as the one received
-                if hasattr(msg, 'header'):
-                    msg.header.stamp = getattr(m, 'header', msg.header).stamp
+            else:  # a new message of the next type, with the sequence number of the one received
+                _set_seq(msg, _seq(m))
                 pub.publish(msg)
             return
-        state['count'] += 1
-        if paced:  # one ping per period from a timer: note the round trip
-            state.setdefault('rtt', []).append(time.perf_counter() - state['sent'])
+        if paced:  # one ping per period from a timer: note the round trip of this one
+            sent = state['sent_at'].pop(_seq(m), None)
+            if sent is None:
+                return
+            state['count'] += 1
+            state.setdefault('rtt', []).append(time.perf_counter() - sent)
             if state['count'] >= cycles + 50:
                 import statistics
 
@@ -93,13 +125,23 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
                                   'p99_ms': r[int(0.99 * len(r))] * 1e3, 'max_ms': r[-1] * 1e3}), flush=True)
                 state['done'] = True
             return
+        if _seq(m) != state['seq']:  # a first ping sent again came back after all: not a cycle
+            state['stale'] += 1
+            return
+        state['count'] += 1
         if state['count'] == 50:
             state['t0'] = time.perf_counter()
         if state['count'] >= cycles + 50:
             dt = time.perf_counter() - state['t0']
-            print(json.dumps({'cycles': cycles, 'seconds': dt, 'cycles_per_s': cycles / dt}), flush=True)
+            print(json.dumps({'cycles': cycles, 'seconds': dt, 'cycles_per_s': cycles / dt,
+                              'first_pings': state['sent_first'], 'stale': state['stale']}), flush=True)
             state['done'] = True
             return
+        send()
+
+    def send() -> None:
+        state['seq'] += 1
+        _set_seq(msg, state['seq'])
         pub.publish(msg)
 
     node.create_subscription(_cls(types[index]), f'/ring/hop{index}', on_msg, qos)
@@ -115,23 +157,31 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
     deadline = time.monotonic() + 120.0
     hops = [f'/ring/hop{i}' for i in range(n)]
     if index == 0:  # wait until every hop of the ring has its writer and reader, then start
-        # (one ping circulates: sent before a downstream pair has matched, it would be lost and
-        # the ring would stop)
+        # (one ping circulates: sent before a downstream pair has matched, it is lost; seeing
+        # every endpoint in the graph is not every pair matched, so the first ping also goes
+        # out again each RESEND_S until one is back)
         while time.monotonic() < deadline and not (
                 pub.get_subscription_count() >= 1
                 and all(node.count_publishers(h) >= 1 and node.count_subscribers(h) >= 1 for h in hops)):
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
+        from rclpy.clock import Clock, ClockType
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if paced:
-            from rclpy.clock import Clock, ClockType
-
             def ping() -> None:
-                state['sent'] = time.perf_counter()
-                pub.publish(msg)
+                state['sent_at'][state['seq'] + 1] = time.perf_counter()  # the number send() gives it
+                send()
 
-            node.create_timer(1.0 / paced, ping, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            node.create_timer(1.0 / paced, ping, clock=steady)
         else:
-            pub.publish(msg)
+            def first() -> None:
+                if state['count'] == 0:
+                    state['sent_first'] += 1
+                    send()
+
+            first()
+            node.create_timer(RESEND_S, first, clock=steady)
     try:
         while not state['done'] and not stop and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
@@ -139,7 +189,8 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
         pass
     if index == 0 and not state['done']:  # the deadline: say how far it got, and what it saw
         seen = {h: [node.count_publishers(h), node.count_subscribers(h)] for h in hops}
-        print(f'ring member 0: {state["count"]} pings back before the deadline; writers and readers per hop: '
+        print(f'ring member 0: {state["count"]} pings back before the deadline ({state["sent_first"]} first '
+              f'pings sent, {state["stale"]} came back late); writers and readers per hop: '
               f'{json.dumps(seen)}', file=sys.stderr, flush=True)
     node.destroy_node()  # so that Fast DDS removes this process's shared-memory segments
     rclpy.try_shutdown()
@@ -149,6 +200,15 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
 def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', paced: float = 0.0):
     """Run the ring; return cycles per second, or with ``paced`` (pings per second from a
     wall-clock timer) the round-trip times {p50_ms, p99_ms, max_ms}."""
+    result = ring_result(cycles, executor, kind, paced)
+    return result if paced else result['cycles_per_s']
+
+
+def ring_result(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', paced: float = 0.0) -> dict:
+    """What member 0 reports: free-running {cycles, seconds, cycles_per_s, first_pings (sent
+    until one came back), stale (first pings back after a later one)}, or paced {cycles, p50_ms,
+    p99_ms, max_ms}. ``UWV_RING_DROP_FIRST=i`` in the environment: member i ignores the first
+    ping it gets, as if lost on the way."""
     n = len(KINDS[kind])
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -174,8 +234,7 @@ def ring(cycles: int = 3000, executor: str = 'events', kind: str = 'critical', p
         raise RuntimeError(f'the {n}-process {kind} ring did not complete {cycles} cycles within 120 s '
                            f'(ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}; member 0 exited {procs[0].returncode}: '
                            f'{err.strip()})')
-    result = json.loads(lines[-1])
-    return result if paced else result['cycles_per_s']
+    return json.loads(lines[-1])
 
 
 def main() -> None:

@@ -36,3 +36,13 @@ def test_the_five_process_ring_completes_its_cycles(ros_ring):
     assert out['cycles'] >= 50, out
     assert 0.0 < out['p50_ms'] <= out['p99_ms'] <= out['max_ms'] < 1000.0, out
 
+
+
+def test_a_ring_whose_first_ping_is_lost_sends_it_again_and_counts_only_its_own(ros_ring, monkeypatch):
+    """The first ping lost on the way (in a fresh clone's suite, 2026-12-17, no ping came back
+    in 120 s although every hop had its writer and reader in the graph): member 0 sends a new
+    one each second until one is back, and takes back only the one it sent last."""
+    monkeypatch.setenv('UWV_RING_DROP_FIRST', '2')
+    out = ros_ring.ring_result(300, 'events', 'pipeline')
+    assert out['cycles'] == 300 and out['first_pings'] >= 2, out
+    assert 20.0 < out['cycles_per_s'] < 100_000.0, out
