@@ -97,8 +97,7 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
     pub = node.create_publisher(_cls(out_type), f'/ring/hop{(index + 1) % n}', qos)
     state = {'count': 0, 't0': None, 'done': False, 'seq': 0, 'sent_first': 0, 'stale': 0, 'sent_at': {}}
     msg = _filled(out_type)
-
-    drop = [index == int(os.environ.get('UWV_RING_DROP_FIRST', '-1'))]  # a test's lost ping
+    drop = [index == int(os.environ.get('UWV_RING_DROP_FIRST', '-1'))]  # a test's lost ping (ring_result)
 
     def on_msg(m) -> None:
         if drop[0]:
