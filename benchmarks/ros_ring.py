@@ -95,13 +95,13 @@ def member(index: int, n: int, cycles: int, executor: str, kind: str = 'header',
     types = KINDS[kind]
     out_type = types[(index + 1) % n]
     pub = node.create_publisher(_cls(out_type), f'/ring/hop{(index + 1) % n}', qos)
-    state = {'count': 0, 't0': None, 'done': False, 'seq': 0, 'sent_first': 0, 'stale': 0, 'sent_at': {}}
+    state = {'count': 0, 't0': None, 'done': False, 'seq': 0, 'sent_first': 0, 'stale': 0, 'sent_at': {},
+             'drop': index == int(os.environ.get('UWV_RING_DROP_FIRST', '-1'))}  # a test's lost ping (ring_result)
     msg = _filled(out_type)
-    drop = [index == int(os.environ.get('UWV_RING_DROP_FIRST', '-1'))]  # a test's lost ping (ring_result)
 
     def on_msg(m) -> None:
-        if drop[0]:
-            drop[0] = False
+        if state['drop']:
+            state['drop'] = False
             return
         if index != 0:
             if kind == 'header':
