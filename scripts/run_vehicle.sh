@@ -9,7 +9,7 @@
 # set (drivers on another computer: SUBNET). The estimator, trajectory, observer, controller,
 # allocator and recorder each run as a process; the supervisor (python -m uwv_bringup.vehicle)
 # says when the loop is connected or what is missing, stops everything when a node fails,
-# and on Ctrl-C stops the loop before the recorder and checks the bag. See README "On a vehicle".
+# and on Ctrl-C stops the loop before the recorder and checks the bag. See docs/vehicle.md.
 source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 exec python -m uwv_bringup.vehicle "$@"

@@ -3,7 +3,7 @@
     python -m uwv_bringup.launch [SCENARIO] [CONTROLLER] [--duration S] [--seed N] [--realtime]
                                  [--bag DIR] [--timeout S] [--command-timeout S]
 
-What it guarantees (README, "Reliability"):
+What it guarantees (docs/reliability.md; the summary in the README, "Reliability"):
 
 * Every argument and the structure of every params file are checked before anything starts;
   a bad one is one line on stderr and exit code 2.
@@ -92,7 +92,7 @@ STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the 
 # 1 s stop is then always named (beats every 0.1 s, read every 0.1 s: it shows as 0.9-1.2 s;
 # at 1.0 s the failsafe test missed it in 2 of 9 runs), and 1 s is the longest stop the
 # realtime tests can make: Fast DDS's shared-memory port watch (1000 ms) may take a node
-# stopped longer for a dead one (README, "Not covered").
+# stopped longer for a dead one (docs/reliability.md, "Not covered").
 STALL_NOTE = 0.8
 START_NOTE = 10.0  # [s] a process not at its loop this long after its start: named beside a failure
 # [s] run_vehicle.sh: the loop of a node whose topic went silent (--stall-timeout, 0.5 s) not run
@@ -538,7 +538,7 @@ def completeness(bag: Path, published: dict[str, dict[str, int]], summary: dict 
 
 
 def preload(nodes: tuple[str, ...] | None = None) -> float:
-    """The shared warm-up before forking the nodes (README, "Start-up"): import the module of
+    """The shared warm-up before forking the nodes (docs/performance.md, "Start-up"): import the module of
     every node (of ``nodes``, the names of those to start: run_vehicle.sh's six), the type
     support of every message and service a node uses, inspect's table of module files, and
     numba's own registries (numba imports them, scipy.linalg among them, when a process loads

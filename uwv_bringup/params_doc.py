@@ -49,7 +49,7 @@ def markdown() -> str:
              '`test/test_docs.py` checks that this page is current. A plugin controller\'s or observer\'s gains',
              '(`controller.<NAME>.*`, `observer.<NAME>.*`) come from its own `Gains` dataclass. The nodes\'',
              'own parameters (`mode`, `start`, `prior`, `sensor_qos`, `writer_depth`, `controller`,',
-             '`observer`, ...) are in the README.', '']
+             '`observer`, ...) are in the README and docs/vehicle.md.', '']
     groups: dict[str, list[str]] = {}
     for key in schema:
         groups.setdefault(key.split('.')[0], []).append(key)

@@ -4,7 +4,7 @@
                                   [--scenario FILE] [--params FILE] [--bag DIR] [--ready-timeout S]
                                   [--writer-depth N] [--stall-timeout S] [--start connected|enter|topic]
 
-The six nodes of README "On a vehicle" (estimator in realtime, trajectory, observer, controller,
+The six nodes of docs/vehicle.md (estimator in realtime, trajectory, observer, controller,
 allocator, recorder), no simulator, against the vehicle's drivers. What it guarantees:
 
 * Every argument and the structure of every params file are checked before anything starts,
@@ -139,7 +139,7 @@ WATCHED: tuple[tuple[str, str, tuple[str, ...]], ...] = (
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
 
-The vehicle-side nodes against a vehicle's drivers (README "On a vehicle"), no simulator,
+The vehicle-side nodes against a vehicle's drivers (docs/vehicle.md), no simulator,
 until Ctrl-C. ROS_DOMAIN_ID must be the drivers' domain.
 
   CONTROLLER  anlpd (default) | nlpd | abs | bs | a plugin: module:Class or an entry-point name

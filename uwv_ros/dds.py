@@ -30,7 +30,7 @@ Every uwv process applies it (:func:`use_default_profile`, from ``uwv_ros.node.s
 profile is already named by ``FASTRTPS_DEFAULT_PROFILES_FILE`` or ``FASTDDS_DEFAULT_PROFILES_FILE``:
 the run supervisor writes one per run that adds a DDS partition (:func:`profile_xml` with a
 partition), and on a vehicle a user's own profile wins. Processes that are not uwv's (a
-vehicle's driver bridge) get it by exporting the variable (README, "On a vehicle").
+vehicle's driver bridge) get it by exporting the variable (docs/vehicle.md).
 """
 
 from __future__ import annotations

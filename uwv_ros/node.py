@@ -54,7 +54,7 @@ EARLY = 'published before every reader was matched'  # the line of GraphPublishe
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
-# the environment may set both (README, Reliability): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
+# the environment may set both (docs/reliability.md): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
 _BEATS: list[Heartbeat] = []  # this process's heartbeat, once serve() has made it: pulsed by the inputs' callbacks
 

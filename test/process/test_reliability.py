@@ -333,7 +333,7 @@ def _realtime_run_with_nodes_stopped(start_run, controller: str, *nodes: str, se
     """A 12 s realtime nominal run whose ``nodes`` are stopped (SIGSTOP) for ``seconds`` each,
     one after the other, 3 s apart, from 3 s after it started running. (1 s: the supervisor
     names a pause from STALL_NOTE = 0.8 s; and a node stopped longer may lose an input for good,
-    1 of 4 runs at 1.5 s, README "Not covered".)"""
+    1 of 4 runs at 1.5 s, docs/reliability.md, "Not covered".)"""
     run = start_run('nominal', controller, '--duration', '12', '--realtime', bag=bag)
     run.wait_running()
     for node in nodes:
@@ -354,7 +354,7 @@ def _realtime_run_with_the_plant_running(start_run, controller: str, *nodes: str
     failsafe and the steps these tests count run in that loop, so a plant that paused with the
     stop tests nothing of the loop's nodes. Seen once in CI (2026-12-17: the simulator paused
     1.1 s beside a 1 s stop, and that stop's failsafe episode was missing; not reproduced here in
-    40 runs of this test, 80 stops of 1 s, nor in 200 stops of 0.3 s: cause open, README "Not
+    40 runs of this test, 80 stops of 1 s, nor in 200 stops of 0.3 s: cause open, docs/reliability.md, "Not
     covered"). The supervisor's line on the pause says where the simulator's stacks are. A
     second run whose plant pauses fails the test."""
     run = _realtime_run_with_nodes_stopped(start_run, controller, *nodes)

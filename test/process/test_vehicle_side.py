@@ -70,7 +70,7 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
             procs[exe] = subprocess.Popen(_cmd(exe, *extra), env=ros_env, stdout=logs[exe],
                                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         out = tmp_path / 'driver.json'
-        # the drivers' bridge exports the nodes' Fast DDS profile, as README "On a vehicle" says
+        # the drivers' bridge exports the nodes' Fast DDS profile, as docs/vehicle.md says
         # (the nodes use it by themselves)
         driver_env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
         driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
@@ -764,7 +764,7 @@ def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hang
 
 
 # 1 s, not longer: a process stopped for more than about a second can lose its shared-memory
-# links for good (Fast DDS's port watch, README "Not covered"), and the run would then fail safe
+# links for good (Fast DDS's port watch, docs/reliability.md, "Not covered"), and the run would then fail safe
 OBSERVER_STOP_S = 1.0
 
 

@@ -8,7 +8,7 @@ keeps the recorder a process of its own). So with ``--composed`` the recorder no
 composed process, where every delivery stays inside the process, and hands what it receives,
 as received, through a pipe to the process of this module's :func:`main`, which writes
 the rosbag2/MCAP folder with rosbags on the other core. Measured, 60 s lockstep composed:
-see README, "What is measured".
+see docs/performance.md.
 
 :class:`PipeBagWriter` is the part of ``rosbags.rosbag2.Writer``'s interface the recorder
 uses, over the pipe. The frames are ``<1s H q I`` (kind, connection id, log time [ns],

@@ -5,7 +5,7 @@ each control step gets exactly one reference stamped with its time.
 
 ``time_origin`` (``zero``, the default, or ``first``): the /clock time at which the trajectory
 starts. The simulator's clock starts at 0; a vehicle's /clock (a bridge publishing the
-drivers' time, README "On a vehicle") does not, so there the trajectory starts at the first
+drivers' time, docs/vehicle.md) does not, so there the trajectory starts at the first
 /clock this node receives.
 
 On the wall clock (``use_sim_time:=false``, no /clock, as on a vehicle whose drivers stamp with
