@@ -253,3 +253,79 @@ def test_an_unwritable_root_is_named_and_an_unwritable_default_falls_back(tmp_pa
     folder = kc.configure(env, base=ROOT, announce=False)
     assert folder == tmp_path / 'tmp' / f'uwv-numba-cache-{os.getuid()}' / kc.source_hash(ROOT)
     assert folder.is_dir() and env['NUMBA_CACHE_DIR'] == str(folder)
+
+
+# Loading a cached kernel without numba's whole registry (uwv_dynamics._jit): a child process
+# imports what the supervisor's warm-up imports, loads every kernel of the warm-up from the
+# cache, runs a short case, and reports what it imported and the bits of the result.
+_LOAD_CHILD = r'''
+import hashlib, json, sys
+import numpy as np
+import uwv_dynamics._jit as J
+J.import_cached_code_modules()
+import uwv_control.registry, uwv_dynamics.model, uwv_sim.runner, uwv_sim.scenarios, uwv_thrusters.allocation
+from uwv_sim.warmup import warm_up
+before = {m for m in sys.modules if m.startswith('numba')}
+warm_up()
+loaded = {m for m in sys.modules if m.startswith('numba')} - before
+registry_after_load = 'numba.np.random.generator_methods' in sys.modules
+from numba.core.dispatcher import Dispatcher
+kernels = {id(v): v for name, mod in list(sys.modules.items()) if name.startswith('uwv_')
+           for v in vars(mod).values() if isinstance(v, Dispatcher)}
+misses = sum(sum(k._cache_misses.values()) for k in kernels.values())
+hits = sum(sum(k._cache_hits.values()) for k in kernels.values())
+from uwv_sim import run
+r = run('parametric', 'abs', seed=2, duration=3.0)
+bits = hashlib.sha256(np.ascontiguousarray(r.x_true).tobytes() + np.ascontiguousarray(r.f_cmd).tobytes()).hexdigest()
+# a kernel that is not in the cache still compiles, and the loaded ones still run beside it
+sys.path.insert(0, sys.argv[1])
+import fresh_kernel
+x = fresh_kernel.solve(np.array([[4.0, 1.0], [1.0, 3.0]]), np.array([1.0, 2.0]))
+print(json.dumps({'new_numba_modules': sorted(loaded), 'bits': bits, 'solve': x.tolist(),
+                  'registry_after_load': registry_after_load, 'misses': misses, 'hits': hits,
+                  'registry_after_compile': 'numba.np.random.generator_methods' in sys.modules}))
+'''
+_FRESH_KERNEL = '''
+import numpy as np
+from uwv_dynamics._jit import jit
+
+
+@jit
+def solve(A, b):
+    return np.linalg.solve(A, b)
+'''
+
+
+def _load_in_child(tmp_path: Path, refresh: bool) -> dict:
+    import json
+
+    folder = tmp_path / ('refresh' if refresh else 'lazy')
+    folder.mkdir()
+    (folder / 'fresh_kernel.py').write_text(_FRESH_KERNEL)
+    env = dict(os.environ, UWV_NUMBA_REFRESH='1' if refresh else '0')
+    out = subprocess.run([sys.executable, '-c', _LOAD_CHILD, str(folder)], env=env, capture_output=True,
+                         text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.background  # two child processes that only compute (no ROS, no clock)
+def test_cached_kernels_load_without_numbas_registry_and_give_the_same_bits(tmp_path):
+    """Our kernels load from the cache with only the modules their compiled code needs
+    (uwv_dynamics._jit.CACHED_CODE_MODULES, imported by the supervisor's warm-up): loading every
+    kernel of the warm-up then imports no other numba module, and numba's registry (its random
+    generators' implementations, 73 ms of import alone) is never loaded. The results are the same
+    bits as when numba refreshes its target first (UWV_NUMBA_REFRESH=1, which does load the
+    registry), and a kernel missing from the cache still compiles (its compile loads the
+    registry then) and gives the right answer."""
+    lazy = _load_in_child(tmp_path, refresh=False)
+    full = _load_in_child(tmp_path, refresh=True)
+    assert lazy['new_numba_modules'] == [], lazy['new_numba_modules']  # the list is complete
+    # the warm-up's kernels came from the cache (a miss would compile, and refresh)
+    assert lazy['misses'] == 0 and full['misses'] == 0 and lazy['hits'] == full['hits'] > 0, lazy
+    assert not lazy['registry_after_load']  # loaded without the registry ...
+    assert full['registry_after_load']  # ... which numba's own way loads first ...
+    assert lazy['bits'] == full['bits']  # ... with the same numbers
+    assert lazy['registry_after_compile']  # a compile still loads it
+    assert lazy['solve'] == pytest.approx([1.0 / 11.0, 7.0 / 11.0], abs=1e-12)
+    assert full['solve'] == lazy['solve']

@@ -541,8 +541,9 @@ def preload(nodes: tuple[str, ...] | None = None) -> float:
     """The shared warm-up before forking the nodes (docs/performance.md, "Start-up"): import the module of
     every node (of ``nodes``, the names of those to start: run_vehicle.sh's six), the type
     support of every message and service a node uses, inspect's table of module files, and
-    numba's own registries (numba imports them, scipy.linalg among them, when a process loads
-    its first cached kernel: 1.1 s of CPU in each of five nodes), once, here, so that the
+    numba's modules that loading our cached kernels imports (``uwv_dynamics._jit``, scipy.linalg
+    among them; numba's whole registry with ``UWV_NUMBA_REFRESH=1``, as before 2026-12-17:
+    1.1 s of CPU in each of five nodes when each imported it), once, here, so that the
     children inherit them instead of doing it all on two cores at the same time. Our kernels are
     left for each node to load in its own process, in parallel: loading all of them here
     first was measured no faster for one process per node and 0.3 s slower composed. Nothing
@@ -555,11 +556,13 @@ def preload(nodes: tuple[str, ...] | None = None) -> float:
         if nodes is None or name in nodes:
             importlib.import_module(module)
     importlib.import_module('uwv_bringup.composed')
-    from numba.core.registry import cpu_target
     from rclpy.type_support import check_for_type_support
 
-    cpu_target.target_context.refresh()
-    cpu_target.typing_context.refresh()
+    # (not `from uwv_dynamics._jit import`: that marks a file whose edits change the compiled
+    # kernels, uwv_dynamics._kernel_cache, and this one compiles none)
+    from uwv_dynamics import _jit
+
+    _jit.import_cached_code_modules()
     import rcl_interfaces.msg
     import rcl_interfaces.srv
     import rosgraph_msgs.msg
