@@ -986,3 +986,78 @@ def test_run_vehicle_starts_the_trajectory_on_a_message_from_any_publisher(ros_e
         assert "/uwv/start: 'joystick'" in log, log
     finally:
         _stop(proc, bag, driver)
+
+
+REFERENCE_LISTENER = """
+import json, sys, time, rclpy
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from uwv_ros import graph
+from uwv_sim.nodes.recorder_node import cdr_stamp_ns
+rclpy.init(); n = rclpy.create_node('reference_plot')
+got = []
+n.create_subscription(MultiDOFJointTrajectory, '/uwv/reference',
+                      lambda raw: got.append((cdr_stamp_ns(raw), time.time_ns())), graph.DATA_QOS, raw=True)
+end = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < end:
+    rclpy.spin_once(n, timeout_sec=0.01)
+print(json.dumps(got), flush=True)
+"""
+
+
+@ALONE
+def test_the_wall_clock_trajectory_sends_the_steps_a_hiccup_missed_back_to_its_catch_up(ros_env, tmp_path):
+    """On the wall clock the trajectory publishes each step's reference LEAD periods ahead. A
+    hiccup of its own (here SIGSTOP; in the suite, creating its /uwv/odom reader held its timer
+    for 18-51 ms) used to leave the steps of the gap without a reference of their own: the
+    controller then tracked an older set point for them, and the bag lacked them. Now the
+    steps missed in the last CATCH_UP_S (0.1 s) come late, and none older (no backlog after a
+    long stop). A 60 ms stop: every step has its reference. A 400 ms stop: the steps of its last
+    0.1 s have theirs, those older than that none."""
+    from uwv_sim.nodes.trajectory_node import CATCH_UP_S, LEAD
+
+    listener = subprocess.Popen([sys.executable, '-c', REFERENCE_LISTENER, '6'], env=ros_env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = open(tmp_path / 'uwv-trajectory.log', 'w')
+    traj = subprocess.Popen(_cmd('uwv-trajectory', '-p', 'use_sim_time:=false', '-p', 'time_origin:=first',
+                                 '-p', 'expect_recorder:=false'),
+                            env=ros_env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    stops = []
+    try:
+        _wait_for_text(tmp_path / 'uwv-trajectory.log', 'the trajectory starts at', traj, 60)
+        time.sleep(1.5)  # the listener matched and hearing it
+        for length in (0.06, 0.4):
+            t0 = time.time_ns()
+            traj.send_signal(signal.SIGSTOP)
+            time.sleep(length)
+            t1 = time.time_ns()
+            traj.send_signal(signal.SIGCONT)
+            stops.append((t0, t1))
+            time.sleep(1.0)
+        out, err = listener.communicate(timeout=60)
+        assert listener.returncode == 0, err
+    finally:
+        for p in (traj, listener):
+            if p.poll() is None:
+                p.send_signal(signal.SIGCONT)
+                p.kill()
+                p.wait(timeout=10)
+        log.close()
+    got = json.loads(out)
+    stamps = sorted({s for s, _ in got})
+    assert len(stamps) > 200, f'{len(stamps)} references heard'
+    have = set(stamps)
+    (a0, a1), (b0, b1) = stops
+    # the 60 ms stop: every step from the first heard to the second stop has its reference
+    short = [s for s in range(stamps[0], b0 // PERIOD * PERIOD, PERIOD) if s not in have]
+    assert short == [], f'{len(short)} steps without a reference around the 60 ms stop: {short[:5]}'
+    # some of them came late, after the stop (as a catch-up, not ahead of their step)
+    late = [s for s, arrived in got if a0 <= s <= a1 and arrived > s]
+    assert late, 'no reference of the 60 ms stop came after its step'
+    # the 400 ms stop: nothing was sent while stopped beyond what was ahead at its start; on
+    # resuming, the steps of its last CATCH_UP_S come late, and the older ones never
+    catch = round(CATCH_UP_S * 1e9 / PERIOD) * PERIOD
+    ahead = b0 // PERIOD * PERIOD + (LEAD + 1) * PERIOD  # sent before the stop took hold
+    missing_old = [s for s in range(ahead + PERIOD, b1 - catch - 2 * PERIOD, PERIOD) if s in have]
+    assert missing_old == [], f'{len(missing_old)} references older than the catch-up sent after the 400 ms stop'
+    recent = [s for s in range(b1 // PERIOD * PERIOD - catch + 2 * PERIOD, b1 // PERIOD * PERIOD, PERIOD)]
+    assert all(s in have for s in recent), [s for s in recent if s not in have][:5]

@@ -11,7 +11,8 @@ drivers' time, docs/vehicle.md) does not, so there the trajectory starts at the 
 On the wall clock (``use_sim_time:=false``, no /clock, as on a vehicle whose drivers stamp with
 ROS time) a steady timer publishes the reference of every control step (the multiples of the
 control period, the estimator's steps) up to ``LEAD`` steps ahead of now, so that it is there
-before the step's odometry; the trajectory starts at the node's first step (``time_origin:=first``:
+before the step's odometry (after a hiccup of this node, the steps of the last ``CATCH_UP_S``
+that it missed come late); the trajectory starts at the node's first step (``time_origin:=first``:
 start the node to start the run), which it logs.
 
 ``start`` (``now``, the default, or ``connected``, with ``time_origin:=first``): ``connected``
@@ -48,6 +49,7 @@ from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
 
 LEAD = 2  # wall clock: publish the references this many control periods ahead
+CATCH_UP_S = 0.1  # wall clock: after a hiccup, the steps missed in the last 0.1 s are sent late
 ORIGIN_WARN_Z = 0.05  # [m] origin_pose:=scenario: warn when the vehicle starts farther in depth
 ORIGIN_WARN_PSI = math.radians(10.0)  # [rad] ... or in heading from the trajectory's start
 
@@ -102,11 +104,18 @@ class TrajectoryNode(UwvNode):
             self.publish(ns)
 
     def on_wall(self) -> None:
-        """Wall clock: the references of the steps up to LEAD periods ahead of now."""
+        """Wall clock: the references of the steps up to LEAD periods ahead of now, and after a
+        hiccup of this node (its timer late by more than LEAD periods) those of the steps it
+        missed, late, back to CATCH_UP_S ago: the controller's default ``reference_timeout``,
+        beyond which it would not take them. Measured: creating the /uwv/odom reader when the
+        loop is connected held this timer for 18-51 ms beside busy idle-priority processes, and
+        before the catch-up the steps of that gap had no reference of their own (the
+        vehicle-side test failed so in a fresh clone's suite, 2026-12-17)."""
         step = self.period_ns
         now = self.get_clock().now().nanoseconds // step * step
         first = now if self.last_ns < 0 else self.last_ns + step
-        for ns in range(max(first, now - step), now + LEAD * step + 1, step):  # never a long-past step
+        oldest = now - max(1, round(CATCH_UP_S * 1e9 / step)) * step  # never a long-past step
+        for ns in range(max(first, oldest), now + LEAD * step + 1, step):
             self.publish(ns)
 
     def tick(self) -> None:
