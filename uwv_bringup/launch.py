@@ -541,10 +541,11 @@ def preload(nodes: tuple[str, ...] | None = None) -> float:
     """The shared warm-up before forking the nodes (docs/performance.md, "Start-up"): import the module of
     every node (of ``nodes``, the names of those to start: run_vehicle.sh's six), the type
     support of every message and service a node uses, inspect's table of module files, and
-    numba's modules that loading our cached kernels imports (``uwv_dynamics._jit``, scipy.linalg
-    among them; numba's whole registry with ``UWV_NUMBA_REFRESH=1``, as before 2026-12-17:
-    1.1 s of CPU in each of five nodes when each imported it), once, here, so that the
-    children inherit them instead of doing it all on two cores at the same time. Our kernels are
+    the modules of numba that loading our cached kernels imports, scipy.linalg among them, with
+    numba's runtime initialised (``uwv_dynamics._jit.import_cached_code_modules``; numba's whole
+    registry with ``UWV_NUMBA_REFRESH=1``), once, here, so that the children inherit them
+    instead of each importing them on two cores at the same time (1.1 s of CPU in each of five
+    nodes before this warm-up existed). Our kernels are
     left for each node to load in its own process, in parallel: loading all of them here
     first was measured no faster for one process per node and 0.3 s slower composed. Nothing
     here starts a thread (rclpy is not initialised), so forking afterwards is safe. Returns
