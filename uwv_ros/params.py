@@ -34,6 +34,9 @@ _TYPE_WORD = {D: 'a double (write 1.0, not 1)', DA: 'a list of doubles (write 1.
               SA: 'a list of strings', I: 'an integer', B: 'true or false'}
 
 SIX = ' [x y z phi theta psi]'
+#: [s] the controller's default ``reference_timeout``: how old the newest reference may be to
+#: stand in for a step's own; the wall-clock trajectory sends late the steps it missed this far back
+REFERENCE_TIMEOUT_S = 0.1
 SCHEMA: dict[str, tuple[Parameter.Type, str]] = {
     'vehicle.mass': (D, 'rigid-body mass m [kg]'),
     'vehicle.gravity': (D, 'gravitational acceleration g [m/s^2]'),

@@ -44,7 +44,7 @@ from uwv_dynamics.validation import sub_mapping
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare_controller, declare_groups, declare_timeout_ns
+from uwv_ros.params import REFERENCE_TIMEOUT_S, control_period, declare_controller, declare_groups, declare_timeout_ns
 from uwv_wire.codec import wire as cdr
 
 NO_REF_WINDOW_NS = 100_000_000  # [ns] before the first reference: the odometry kept waiting for one
@@ -71,7 +71,7 @@ class ControllerNode(UwvNode):
                                                   'stand in for a missing one before the commands stop', 0.1)
         self.ref_timeout_ns = declare_timeout_ns(self, 'reference_timeout',
                                                  'seconds the latest reference may stand in for a missing one '
-                                                 'before the commands stop', 0.1)
+                                                 'before the commands stop', REFERENCE_TIMEOUT_S)
         self.nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.law = make_controller(name, sub_mapping(doc, 'controller', ''), self.nominal.packed)
         # load the compiled kernels now, not in the first control cycle

@@ -44,12 +44,12 @@ from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.validation import as_vector, sub_mapping
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
-from uwv_ros.params import control_period, declare_choice, declare_groups, declare_start
+from uwv_ros.params import REFERENCE_TIMEOUT_S, control_period, declare_choice, declare_groups, declare_start
 from uwv_sim.trajectory import Trajectory
 from uwv_wire.codec import wire as cdr
 
 LEAD = 2  # wall clock: publish the references this many control periods ahead
-CATCH_UP_S = 0.1  # wall clock: after a hiccup, the steps missed in the last 0.1 s are sent late
+CATCH_UP_S = REFERENCE_TIMEOUT_S  # wall clock: after a hiccup, the steps missed this far back are sent late
 ORIGIN_WARN_Z = 0.05  # [m] origin_pose:=scenario: warn when the vehicle starts farther in depth
 ORIGIN_WARN_PSI = math.radians(10.0)  # [rad] ... or in heading from the trajectory's start
 
@@ -96,6 +96,7 @@ class TrajectoryNode(UwvNode):
                                   'on the wall clock use time_origin:=first')
             period = control_period(doc)
             self.period_ns = int(round(period * 1e9))
+            self.catch_up_ns = max(1, round(CATCH_UP_S / period)) * self.period_ns
             self.steady_timer(period / 2, self.on_wall)
 
     def on_clock(self, msg) -> None:
@@ -114,8 +115,7 @@ class TrajectoryNode(UwvNode):
         step = self.period_ns
         now = self.get_clock().now().nanoseconds // step * step
         first = now if self.last_ns < 0 else self.last_ns + step
-        oldest = now - max(1, round(CATCH_UP_S * 1e9 / step)) * step  # never a long-past step
-        for ns in range(max(first, oldest), now + LEAD * step + 1, step):
+        for ns in range(max(first, now - self.catch_up_ns), now + LEAD * step + 1, step):  # never a long-past step
             self.publish(ns)
 
     def tick(self) -> None:
