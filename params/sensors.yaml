@@ -23,6 +23,7 @@
         yaw_drift: 2.1e-5              # [rad/s] 0.0012 deg/s: MPU-6050 bias instability 4.3 deg/h
         gyro_noise_density: 8.7e-5     # [rad/s/sqrt(Hz)] 0.005 deg/s/sqrt(Hz) (MPU-6000)
         gyro_bias: [2.0e-4, -1.5e-4, 1.0e-4]   # [rad/s] left after the boot calibration
+        frame_id: base_link_frd        # FRD body axes, orientation to world_ned; the estimator refuses other frames
     estimator:
       accel_std: 2.0                   # [m/s^2] depth filter process noise: the vehicle's peak heave acceleration
       initial_depth: 0.0               # [m] prior before the first pressure reading

@@ -77,6 +77,11 @@ class ImuSpec:
                                       minimum=0.0, default=8.7e-5)
     gyro_bias: np.ndarray = param('gyro_bias', 'floats', 'rate bias left after the boot calibration, p q r',
                                   'rad/s', size=3, default=[2.0e-4, -1.5e-4, 1.0e-4])
+    frame_id: str = param('frame_id', 'str', 'header.frame_id of the readings: the body frame their rates are '
+                          'in, forward-starboard-down (FRD), with the orientation relative to world_ned. The '
+                          'estimator stops at a reading in any other frame: a REP 103 driver (FLU body, ENU '
+                          'world, frame base_link or imu_link) needs a conversion first (docs/vehicle.md)',
+                          default='base_link_frd')
 
     @property
     def gyro_std(self) -> float:
@@ -118,8 +123,12 @@ class SensorSpecs:
     def from_mapping(cls, d: dict[str, Any] | None, where: str = 'sensors') -> SensorSpecs:
         d = d or {}
         check_keys(d, (), ('depth', 'imu'), where)
-        return cls(build(DepthSensorSpec, sub_mapping(d, 'depth', where) if 'depth' in d else {}, f'{where}.depth'),
-                   build(ImuSpec, sub_mapping(d, 'imu', where) if 'imu' in d else {}, f'{where}.imu'))
+        depth = build(DepthSensorSpec, sub_mapping(d, 'depth', where) if 'depth' in d else {}, f'{where}.depth')
+        imu = build(ImuSpec, sub_mapping(d, 'imu', where) if 'imu' in d else {}, f'{where}.imu')
+        if not imu.frame_id or imu.frame_id != imu.frame_id.strip():
+            raise ConfigError(f'{where}.imu.frame_id: expected a frame name (no spaces around it), '
+                              f'got {imu.frame_id!r}')
+        return cls(depth, imu)
 
     def schedules(self, control_period: float, where: str = 'sensors') -> tuple[Schedule, Schedule]:
         """(depth, imu) schedules in control periods; rates and delays must be whole multiples."""

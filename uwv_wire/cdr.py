@@ -291,6 +291,29 @@ def fluid_pressure(raw: bytes, topic: str = '/uwv/sensors/depth') -> tuple[int, 
     return ns, float(_finite((p,), topic, 'fluid_pressure')[0])
 
 
+def header_frame_id(raw: bytes, topic: str) -> str:
+    """header.frame_id of a serialised message that begins with a std_msgs/Header."""
+    try:
+        r = CdrReader(raw)
+        r.stamp_ns()
+        n = r.u32()
+    except struct.error:
+        raise MessageError(f'{topic}: truncated message') from None
+    if n < 1 or r.pos + n > len(raw):
+        raise MessageError(f'{topic}: truncated message')
+    try:
+        return raw[r.pos:r.pos + n - 1].decode()
+    except UnicodeDecodeError:
+        raise MessageError(f'{topic}: header.frame_id is not UTF-8') from None
+
+
+def frame_prefix(frame: str) -> bytes:
+    """The bytes a little-endian message whose header names ``frame`` has at [4 + 8, ...): the
+    string's length (with its NUL) and the string; what :func:`header_frame_id` decodes."""
+    b = frame.encode()
+    return struct.pack('<I', len(b) + 1) + b + b'\0'
+
+
 def imu(raw: bytes, topic: str = '/uwv/sensors/imu') -> tuple[int, np.ndarray, np.ndarray]:
     """(stamp ns, orientation (x, y, z, w), angular_velocity) of a serialised sensor_msgs/Imu."""
     try:

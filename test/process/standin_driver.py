@@ -63,6 +63,7 @@ def main() -> None:
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
+    ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
     ap.add_argument('--after-commands', type=int, default=0,
                     help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
@@ -137,7 +138,7 @@ def main() -> None:
                 pub_clock.publish(Clock(clock=stamp(t)))
             return
         imu = Imu()
-        imu.header.stamp, imu.header.frame_id = stamp(sample), 'base_link_frd'
+        imu.header.stamp, imu.header.frame_id = stamp(sample), a.frame
         imu.orientation.w = math.cos(math.radians(a.yaw) / 2)  # a rotation about z (down): the heading
         imu.orientation.z = math.sin(math.radians(a.yaw) / 2)
         imu.linear_acceleration_covariance[0] = -1.0

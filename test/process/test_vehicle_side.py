@@ -763,6 +763,53 @@ def test_run_vehicle_says_which_process_never_reached_its_loop_and_where_it_hang
         _stop(proc, bag)
 
 
+@pytest.mark.parametrize('composed', [False, True])
+def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, tmp_path, composed):
+    """A driver of REP 103's conventions (body FLU, frame ``base_link``) on the vehicle: the
+    estimator refuses its first reading, naming the frame and ``sensors.imu.frame_id``, and the
+    script ends (exit 2, the estimator's line last) before any odometry or command has gone out.
+    Named in ``sensors.imu.frame_id`` (a params file), the same frame is taken (the loop connects)."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, *(('--composed',) if composed else ()))
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--wall', '--steps', '300', '--frame', 'base_link', '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        assert proc.wait(timeout=90) == 2, err.read_text()
+        text = err.read_text()
+        last = text.strip().splitlines()[-1]
+        assert "/uwv/sensors/imu: a reading in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)" \
+            in last and 'uwv_estimator' in last, text
+        assert not any(alive(p) for p in _pids(bag).values())
+        with AnyReader([bag]) as reader:  # the bag closed: the IMU readings in it, no state, no command
+            counts = {c.topic: c.msgcount for c in reader.connections}
+        assert counts.get('/uwv/sensors/imu', 0) > 0, counts
+        assert counts.get('/uwv/odom', 0) == 0 and counts.get('/uwv/thrusters/cmd', 0) == 0, counts
+    finally:
+        _stop(proc, bag, driver)
+    if composed:
+        return
+    own = tmp_path / 'frame.yaml'
+    own.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n        frame_id: base_link\n')
+    run2 = tmp_path / 'run2'
+    run2.mkdir()
+    proc, bag, err = _start_vehicle(ros_env, run2, '--params', str(own))
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--wall', '--steps', '100', '--frame', 'base_link', '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _wait_for_text(err, 'connected after', proc, 60)
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
+        assert proc.poll() is None, err.read_text()
+        assert json.loads(out.read_text())['commands'], 'no command came back'
+    finally:
+        _stop(proc, bag, driver)
+
+
 # 1 s, not longer: a process stopped for more than about a second can lose its shared-memory
 # links for good (Fast DDS's port watch, docs/reliability.md, "Not covered"), and the run would then fail safe
 OBSERVER_STOP_S = 1.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -94,3 +95,14 @@ def test_rates_and_delays_must_be_whole_control_periods():
         SensorSpecs.from_mapping({'imu': {'rate': 400.0}}).schedules(T)
     with pytest.raises(ConfigError, match=r'sensors\.depth\.nosie_std'):
         SensorSpecs.from_mapping({'depth': {'nosie_std': 0.1}})
+
+
+@pytest.mark.parametrize('value, text', [('', "expected a frame name (no spaces around it), got ''"),
+                                         (' base_link_frd', 'no spaces around it'),
+                                         (7, 'expected a string, got 7')])
+def test_a_bad_imu_frame_is_a_one_line_error_naming_it(value, text):
+    from uwv_dynamics.errors import ConfigError
+
+    assert SensorSpecs.from_mapping({}).imu.frame_id == 'base_link_frd'
+    with pytest.raises(ConfigError, match=rf'^sensors\.imu\.frame_id: .*{re.escape(text)}'):
+        SensorSpecs.from_mapping({'imu': {'frame_id': value}})

@@ -191,3 +191,25 @@ def test_float64_multiarray_blocks_find_the_data_that_rclpy_writes(rng, labels):
             assert len(ours) == len(raw)
             assert all(a == b or b == 0 for a, b in zip(raw, ours)), 'a difference outside the padding'
             assert deserialize_message(ours, Float64MultiArray) == msg
+
+
+@pytest.mark.parametrize('frame', ['base_link_frd', 'base_link', 'a', 'imu_link_0123456789'])
+def test_the_imu_frame_is_read_from_rclpys_bytes_and_its_prefix_matches_exactly_that_frame(frame):
+    """header.frame_id of an Imu that rclpy serialises, as the estimator reads it: the parse, and the
+    byte prefix it compares first (the same frame and no other: a name that begins the same is
+    another frame)."""
+    from sensor_msgs.msg import Imu
+
+    m = Imu()
+    m.header.frame_id = frame
+    m.orientation.w = 1.0
+    raw = serialize_message(m)
+    assert cdr.header_frame_id(raw, '/uwv/sensors/imu') == frame
+    prefix = cdr.frame_prefix(frame)
+    assert raw[12:12 + len(prefix)] == prefix
+    for other in (frame + 'x', frame[:-1], 'base_link_frd' if frame != 'base_link_frd' else 'base_link'):
+        p = cdr.frame_prefix(other)
+        assert raw[12:12 + len(p)] != p, other
+    for cut in (14, 16 + len(frame)):  # in the length, in the string
+        with pytest.raises(cdr.MessageError, match='/uwv/sensors/imu: truncated'):
+            cdr.header_frame_id(raw[:cut], '/uwv/sensors/imu')

@@ -67,6 +67,7 @@ from uwv_ros.params import (
     declare_sensor_qos,
     declare_start,
 )
+from uwv_wire.cdr import MessageError, frame_prefix, header_frame_id
 from uwv_wire.codec import wire as cdr
 
 
@@ -96,6 +97,11 @@ class EstimatorNode(UwvNode):
         period = control_period(doc)
         self.sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
         self.depth_schedule, self.imu_schedule = self.sensors.schedules(period)
+        # every IMU reading's header.frame_id is checked: a byte compare, a parse only when it differs
+        self.imu_frame = self.sensors.imu.frame_id
+        self.imu_frame_bytes = frame_prefix(self.imu_frame)
+        self.imu_frame_end = 12 + len(self.imu_frame_bytes)
+        self.wrong_frame = False
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
@@ -135,6 +141,8 @@ class EstimatorNode(UwvNode):
             self.process()
 
     def on_imu(self, msg) -> None:
+        if msg[12:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
+            return
         parsed = self.parse(cdr.imu, msg, '/uwv/sensors/imu')
         if parsed is not None:
             ns, q, w = parsed
@@ -144,6 +152,26 @@ class EstimatorNode(UwvNode):
             # tick: one delivery less than waiting for /clock)
             self._tick_of(ns, self.imu_schedule)
             self.process()
+
+    def _in_another_frame(self, msg: bytes) -> bool:
+        """Whether an IMU reading names another frame than ``sensors.imu.frame_id``: then the node
+        ends (exit 2) before that reading is used. The estimator takes forward-starboard-down body
+        rates and an orientation relative to world_ned; a driver of REP 103's conventions (FLU,
+        ENU) would turn every yaw and every yaw rate into something else, with no error."""
+        if self.wrong_frame:
+            return True
+        try:
+            frame = header_frame_id(msg, '/uwv/sensors/imu')
+        except MessageError:
+            return False  # malformed: the parse rejects it as such
+        if frame == self.imu_frame:  # (a big-endian reading: the same frame, other bytes)
+            return False
+        self.wrong_frame = True
+        self.fail(f'/uwv/sensors/imu: a reading in frame {frame!r}, expected {self.imu_frame!r} '
+                  '(sensors.imu.frame_id): the estimator takes forward-starboard-down body rates and an '
+                  'orientation relative to world_ned; convert the readings of a REP 103 driver (FLU body, '
+                  'ENU world) first, or name your FRD frame in sensors.imu.frame_id', code=2)
+        return True
 
     def _alive(self, sensor: str, stamp_ns: int) -> None:
         if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:

@@ -87,6 +87,7 @@ class SimNode(UwvNode):
         self.depth_variance = (d.water_density * d.gravity * d.noise_std) ** 2 + d.resolution ** 2 / 12.0
         self.att_variance = specs.imu.yaw_noise_std ** 2
         self.rate_variance = specs.imu.gyro_std ** 2
+        self.imu_frame = specs.imu.frame_id
         # load the compiled kernels now (on a throw-away plant)
         warm = Plant(true_vehicle, self.thrusters, sc.load, sc.plant_step, sc.initial_eta, sc.initial_nu, realism,
                      dead)
@@ -135,7 +136,7 @@ class SimNode(UwvNode):
             self.pub_depth.publish(cdr.write_fluid_pressure(r.stamp_ns, r.pressure, self.depth_variance))
         for r in imu:
             self.pub_imu.publish(cdr.write_imu(r.stamp_ns, r.quaternion, r.angular_velocity, self.att_variance,
-                                               self.rate_variance))
+                                               self.rate_variance, self.imu_frame))
         self.pub_clock.publish(cdr.write_clock(ns))
         if self.mode == 'realtime':
             # off the sensors -> command path: after the command (on_cmd), or before the plant
