@@ -366,6 +366,36 @@ class LoopWatch:
             f'{topic} {len(g)}x, longest {max(g):.1f} s' for topic, g in self.episodes.items())
 
 
+LOG_TAIL_BYTES = 65536  # of a node's log, read for its last warnings (a vehicle's log can be long)
+_LOG_LINE = re.compile(r'^\[(WARN|ERROR|FATAL)\] \[([\d.]+)\] \[uwv\.(\w+)\]: (.*)$')
+_SO_FAR = re.compile(r' \(\d+ so far\)$')
+
+
+def last_warnings(log: Path, node: str, n: int = 2, within: float = 5.0) -> list[str]:
+    """The last ``n`` distinct warnings or errors the node logged in the last ``within`` seconds
+    (its log's stamps are the system time), '[WARN] rejected: ...', the newest last; its lines
+    only, in a composed process's log; [] if none or no log."""
+    after = time.time() - within
+    try:
+        with open(log, 'rb') as fh:
+            fh.seek(max(0, fh.seek(0, os.SEEK_END) - LOG_TAIL_BYTES))
+            text = fh.read().decode(errors='replace')
+    except OSError:
+        return []
+    out: list[str] = []
+    for line in reversed(text.splitlines()):
+        m = _LOG_LINE.match(line)
+        if m and m.group(3) == node:
+            if float(m.group(2)) < after:
+                break
+            said = f'[{m.group(1)}] {_SO_FAR.sub("", m.group(4))}'  # a repeated line counts once
+            if said not in out:
+                out.append(said)
+                if len(out) == n:
+                    break
+    return out[::-1]
+
+
 class VehicleSupervisor(Processes):
     PROG = PROG
     def __init__(self, opts: VehicleOptions, env: dict[str, str]) -> None:
@@ -616,13 +646,17 @@ class VehicleSupervisor(Processes):
 
     def loop_state(self, who: str) -> str:
         """' (<process> has not run its loop for ...: its process is stopped ...)' when the process
-        of the node ``who`` is stopped, or has not beaten for SILENCE_NOTE (hung, not slow)."""
+        of the node ``who`` is stopped, or has not beaten for SILENCE_NOTE (hung, not slow); for
+        a node whose loop runs, the last warnings or errors it logged, which say why it went
+        silent (``(its log: [WARN] rejected: /uwv/sensors/depth: 1013.25 Pa is 10.26 m above the
+        surface ...)``)."""
         if who not in {n for members in self.members.values() for n in members}:
             return ''  # a driver, not ours
         proc = self.proc_of(who)
         age = self.stalls.ages(time.monotonic(), names=[proc]).get(proc)
         if age is None or not (heartbeat.is_stopped(self.procs[proc].pid) or age > SILENCE_NOTE):
-            return ''
+            said = last_warnings(self.logs / f'{proc}.log', who)
+            return f' (its log: {"; ".join(said)})' if said else ''
         self.stacks[proc] = self.stack(proc)  # where a live one hangs, printed after the line
         return f' ({self.stalls.describe(proc, age)})'
 

@@ -50,9 +50,25 @@ class DepthSensorSpec:
     gravity: float = param('gravity', 'float', 'gravitational acceleration', 'm/s^2', minimum=0.0,
                            strict_min=True, default=9.81)
 
+    #: [m] a reading that puts the sensor more than this above the surface is no vehicle's: the
+    #: weather moves the surface pressure by +-4 kPa (+-0.4 m); a pressure in hPa, mbar or kPa, a
+    #: gauge pressure (0 at the surface: 10.4 m above it), or an atmospheric_pressure of a place
+    #: some 900 m lower (10 kPa) is more (docs/vehicle.md)
+    ABOVE_SURFACE_LIMIT = 1.0
+
     def depth(self, pressure: float) -> float:
         """Depth [m] of an absolute pressure reading (hydrostatics)."""
         return (pressure - self.atmospheric_pressure) / (self.water_density * self.gravity)
+
+    def implausible(self, pressure: float) -> str | None:
+        """Why a reading cannot be a vehicle's (more than ABOVE_SURFACE_LIMIT above the surface),
+        or None."""
+        d = self.depth(pressure)
+        if d >= -self.ABOVE_SURFACE_LIMIT:
+            return None
+        return (f'{pressure:.6g} Pa is {-d:.2f} m above the surface (sensors.depth.atmospheric_pressure '
+                f'{self.atmospheric_pressure:.6g} Pa): FluidPressure is the absolute pressure in Pa; a reading '
+                'in hPa or kPa, a gauge pressure, or the surface pressure of another altitude?')
 
     def pressure(self, depth: float) -> float:
         return self.atmospheric_pressure + self.water_density * self.gravity * depth

@@ -64,6 +64,8 @@ def main() -> None:
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
+    ap.add_argument('--pressure-scale', type=float, default=1.0,
+                    help='the pressure readings times this (0.01: in hPa instead of Pa)')
     ap.add_argument('--after-commands', type=int, default=0,
                     help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
@@ -146,7 +148,7 @@ def main() -> None:
         if (k + before) % 2 == 0:
             p = FluidPressure()
             p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
-            p.fluid_pressure = P_ATM + RHO * G * DEPTH
+            p.fluid_pressure = (P_ATM + RHO * G * DEPTH) * a.pressure_scale
             pub_depth.publish(p)
         if not a.wall:
             pub_clock.publish(Clock(clock=stamp(t)))

@@ -783,9 +783,10 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
         assert "/uwv/sensors/imu: a reading in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)" \
             in last and 'uwv_estimator' in last, text
         assert not any(alive(p) for p in _pids(bag).values())
-        with AnyReader([bag]) as reader:  # the bag closed: the IMU readings in it, no state, no command
+        # the bag closed and readable: no state, no command in it (the first reading, refused, may
+        # have ended the loop before the recorder had it)
+        with AnyReader([bag]) as reader:
             counts = {c.topic: c.msgcount for c in reader.connections}
-        assert counts.get('/uwv/sensors/imu', 0) > 0, counts
         assert counts.get('/uwv/odom', 0) == 0 and counts.get('/uwv/thrusters/cmd', 0) == 0, counts
     finally:
         _stop(proc, bag, driver)
@@ -806,6 +807,29 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
         assert driver.wait(timeout=60) == 0, driver.stderr.read()
         assert proc.poll() is None, err.read_text()
         assert json.loads(out.read_text())['commands'], 'no command came back'
+    finally:
+        _stop(proc, bag, driver)
+
+
+def test_pressure_in_hpa_is_rejected_and_the_silence_line_says_why(ros_env, tmp_path):
+    """A driver that gives the pressure in hPa (1013 for 101325 Pa): each reading is more than
+    10 m above the surface, so the estimator rejects it, publishes no state (no command goes
+    out), and the script's line on the silent /uwv/odom quotes the estimator's own reason."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    driver = None
+    try:
+        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
+                                   '--wall', '--steps', '200', '--pressure-scale', '0.01',
+                                   '--wait-for', ','.join(LOOP)],
+                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        line = _wait_for_text(err, 'no /uwv/odom for', proc, 60).split('no /uwv/odom for')[1].splitlines()[0]
+        assert 'uwv_estimator stopped publishing it, with its inputs' in line, line
+        assert "(its log: " in line and '[WARN] rejected: /uwv/sensors/depth: ' in line, line
+        assert ' m above the surface (sensors.depth.atmospheric_pressure 101325 Pa)' in line, line
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
+        assert json.loads(out.read_text())['commands'] == [], 'a command went out on a state from hPa'
     finally:
         _stop(proc, bag, driver)
 
@@ -885,6 +909,31 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         assert row['longest_command_gap_s'] == pytest.approx(gaps.max(), abs=0.011)
     finally:
         _stop(proc, bag, driver)
+
+
+def test_the_silence_line_quotes_the_nodes_recent_warnings_only(tmp_path):
+    """last_warnings: the node's own warnings and errors (not another node's in a composed log),
+    a line repeated with its count once, at most two, the newest last, none older than the
+    window, nothing for no log."""
+    from uwv_bringup.vehicle import last_warnings
+
+    now = time.time()
+    log = tmp_path / 'uwv_composed.log'
+    log.write_text('\n'.join([
+        f'[WARN] [{now - 60:.9f}] [uwv.uwv_estimator]: an old warning',
+        f'[INFO] [{now - 3:.9f}] [uwv.uwv_estimator]: an info line',
+        f'[WARN] [{now - 2.5:.9f}] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (1 so far)',
+        f'[ERROR] [{now - 2:.9f}] [uwv.uwv_estimator]: odometry stopped: no depth reading yet',
+        f'[WARN] [{now - 1.5:.9f}] [uwv.uwv_observer]: the observer\'s own',
+        f'[WARN] [{now - 1:.9f}] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (52 so far)',
+    ]) + '\n')
+    assert last_warnings(log, 'uwv_estimator') == [
+        '[ERROR] odometry stopped: no depth reading yet', '[WARN] rejected: /uwv/sensors/depth: why']
+    assert last_warnings(log, 'uwv_observer') == ["[WARN] the observer's own"]
+    assert last_warnings(log, 'uwv_controller') == []
+    assert last_warnings(log, 'uwv_estimator', n=5)[0] == '[ERROR] odometry stopped: no depth reading yet'
+    assert last_warnings(log, 'uwv_estimator', n=5, within=100)[0] == '[WARN] an old warning'
+    assert last_warnings(tmp_path / 'none.log', 'uwv_estimator') == []
 
 
 def test_the_loop_watch_names_the_first_silent_link_and_only_it():

@@ -106,3 +106,16 @@ def test_a_bad_imu_frame_is_a_one_line_error_naming_it(value, text):
     assert SensorSpecs.from_mapping({}).imu.frame_id == 'base_link_frd'
     with pytest.raises(ConfigError, match=rf'^sensors\.imu\.frame_id: .*{re.escape(text)}'):
         SensorSpecs.from_mapping({'imu': {'frame_id': value}})
+
+
+def test_a_pressure_no_vehicle_gives_is_named_and_the_weather_is_not():
+    """DepthSensorSpec.implausible: more than 1 m above the surface. The weather's surface
+    pressure (96-105 kPa) is taken; a pressure in hPa or kPa, a gauge pressure, and a site
+    about 1000 m above the one atmospheric_pressure is for (89.9 kPa, ISA) are not."""
+    d = SensorSpecs.from_mapping({}).depth
+    for p in (96000.0, 101325.0, 105000.0, d.pressure(0.3), d.pressure(100.0), d.pressure(-0.99)):
+        assert d.implausible(p) is None, p
+    for p, above in ((1013.25, 10.26), (101.325, 10.35), (0.0, 10.36), (89875.0, 1.17)):
+        why = d.implausible(p)
+        assert why is not None and f'is {above:.2f} m above the surface' in why, (p, why)
+        assert 'sensors.depth.atmospheric_pressure 101325 Pa' in why and 'absolute pressure in Pa' in why

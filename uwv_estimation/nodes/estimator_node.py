@@ -132,13 +132,22 @@ class EstimatorNode(UwvNode):
             self.process()
 
     def on_depth(self, msg) -> None:
-        parsed = self.parse(cdr.fluid_pressure, msg, '/uwv/sensors/depth')
+        parsed = self.parse(self._depth_reading, msg)
         if parsed is not None:
             self.depth[parsed[0]] = DepthReading(*parsed)
             self._alive('depth', parsed[0])
             if self.mode == 'lockstep':
                 self._tick_of(parsed[0], self.depth_schedule)
             self.process()
+
+    def _depth_reading(self, msg) -> tuple[int, float]:
+        """(stamp, pressure) of a reading; MessageError (the reading rejected, counted and logged)
+        for one no vehicle gives: above the surface by more than a metre."""
+        ns, p = cdr.fluid_pressure(msg, '/uwv/sensors/depth')
+        why = self.sensors.depth.implausible(p)
+        if why is not None:
+            raise MessageError(f'/uwv/sensors/depth: {why}')
+        return ns, p
 
     def on_imu(self, msg) -> None:
         if msg[12:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
