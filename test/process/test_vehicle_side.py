@@ -259,6 +259,14 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
     raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
 
 
+def _driver(ros_env, out, *args: str) -> subprocess.Popen:
+    """The stand-in drivers (standin_driver.py) writing their record to ``out``, with the nodes'
+    Fast DDS profile, as a bridge on a vehicle would be started."""
+    return subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), *args],
+                            env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
 def _start_vehicle(ros_env, tmp_path: Path, *args: str, stdin=subprocess.DEVNULL,
                    controller: str = 'abs') -> tuple[subprocess.Popen, Path, Path]:
     bag, err = tmp_path / 'bag', tmp_path / 'run_vehicle.err'
@@ -539,11 +547,8 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
             procs[exe] = subprocess.Popen(_cmd(exe, *own.get(exe, ('-p', 'expect_recorder:=false')), *wall),
                                           env=ros_env, stdout=logs[exe], stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL)
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--steps', '3000', '--after-commands', '150', '--wall',
-                                   '--wait-for', 'uwv_estimator,uwv_observer'],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--steps', '3000', '--after-commands', '150', '--wall',
+                         '--wait-for', 'uwv_estimator,uwv_observer')
         # the loop runs with nothing to track (the controller says so at its first skip), for
         # half a second more, then the trajectory starts
         ctrl_log = tmp_path / 'uwv-controller.log'
@@ -622,10 +627,7 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
     proc, bag, err = _start_vehicle(env, tmp_path, '--writer-depth', depth)
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', str(HUNG_STEPS), '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--wall', '--steps', str(HUNG_STEPS), '--wait-for', ','.join(LOOP))
         _wait_for_text(err, 'connected after', proc, 60)
         ticking = Path(f'{out}.ticking')
         end = time.monotonic() + 60
@@ -678,11 +680,7 @@ def test_run_vehicle_shows_where_a_law_in_a_dead_loop_hangs(ros_env, tmp_path):
     proc, bag, err = _start_vehicle(env, tmp_path, controller='hang_pid:HangingPid')
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')),
-                                   str(tmp_path / 'driver.json'), '--wall', '--steps', '400',
-                                   '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, tmp_path / 'driver.json', '--wall', '--steps', '400', '--wait-for', ','.join(LOOP))
         text = _wait_for_text(err, 'no /uwv/wrench_cmd for', proc, 90)
         time.sleep(1.5)  # the stack, after the line
         proc.send_signal(signal.SIGINT)
@@ -773,10 +771,7 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
     proc, bag, err = _start_vehicle(ros_env, tmp_path, *(('--composed',) if composed else ()))
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', '300', '--frame', 'base_link', '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--frame', 'base_link', '--wait-for', ','.join(LOOP))
         assert proc.wait(timeout=90) == 2, err.read_text()
         text = err.read_text()
         last = text.strip().splitlines()[-1]
@@ -799,10 +794,7 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
     proc, bag, err = _start_vehicle(ros_env, run2, '--params', str(own))
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', '100', '--frame', 'base_link', '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--wall', '--steps', '100', '--frame', 'base_link', '--wait-for', ','.join(LOOP))
         _wait_for_text(err, 'connected after', proc, 60)
         assert driver.wait(timeout=60) == 0, driver.stderr.read()
         assert proc.poll() is None, err.read_text()
@@ -819,11 +811,8 @@ def test_pressure_in_hpa_is_rejected_and_the_silence_line_says_why(ros_env, tmp_
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', '200', '--pressure-scale', '0.01',
-                                   '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--wall', '--steps', '200', '--pressure-scale', '0.01',
+                         '--wait-for', ','.join(LOOP))
         line = _wait_for_text(err, 'no /uwv/odom for', proc, 60).split('no /uwv/odom for')[1].splitlines()[0]
         assert 'uwv_estimator stopped publishing it, with its inputs' in line, line
         assert "(its log: " in line and '[WARN] rejected: /uwv/sensors/depth: ' in line, line
@@ -849,10 +838,7 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--stall-timeout', '0.3')
     driver = None
     try:
-        driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                   '--wall', '--steps', '800', '--gap', '150-250', '--wait-for', ','.join(LOOP)],
-                                  env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        driver = _driver(ros_env, out, '--wall', '--steps', '800', '--gap', '150-250', '--wait-for', ','.join(LOOP))
         _wait_for_text(err, 'connected after', proc, 60)
         _wait_for_text(err, '/uwv/sensors/imu again after', proc, 30)
         time.sleep(1.0)
@@ -988,10 +974,7 @@ def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_pa
     nothing to track, so no command goes out; Enter starts the trajectory at its t = 0, and the
     commands follow; the bag check holds (exit 0)."""
     out = tmp_path / 'driver.json'
-    driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                               '--wall', '--start-now', '--steps', '500', '--wait-for', ','.join(LOOP)],
-                              env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    driver = _driver(ros_env, out, '--wall', '--start-now', '--steps', '500', '--wait-for', ','.join(LOOP))
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--start', 'enter', stdin=subprocess.PIPE)
     try:
         proc.stdin.write('\n')  # typed before the loop is connected: not a go
