@@ -64,6 +64,8 @@ def main() -> None:
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
+    ap.add_argument('--clock-offset', type=float, default=0.0,
+                    help="--wall: the drivers' clock this many seconds ahead of the host's (unsynchronised)")
     ap.add_argument('--pressure-scale', type=float, default=1.0,
                     help='the pressure readings times this (0.01: in hPa instead of Pa)')
     ap.add_argument('--after-commands', type=int, default=0,
@@ -107,7 +109,9 @@ def main() -> None:
     Path(a.out + '.ticking').write_text('')  # for a test that acts once the drivers run
     before = 0  # --start-now: the ticks before the nodes were ready (not counted in --steps)
 
-    grid0 = (time.time_ns() // PERIOD_NS) * PERIOD_NS + PERIOD_NS // 2  # --wall: the device's sample instants
+    offset_ns = int(round(a.clock_offset * 1e9))
+    # --wall: the device's sample instants, on its own clock
+    grid0 = ((time.time_ns() + offset_ns) // PERIOD_NS) * PERIOD_NS + PERIOD_NS // 2
     due = 0  # --wall: the device's samples sent so far
 
     def tick() -> None:
@@ -115,7 +119,7 @@ def main() -> None:
         if not a.wall:
             reading(None)
             return
-        now = time.time_ns()
+        now = time.time_ns() + offset_ns
         while k < steps and grid0 + due * PERIOD_NS <= now:
             reading(grid0 + due * PERIOD_NS)
             due += 1

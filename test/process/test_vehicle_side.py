@@ -823,6 +823,29 @@ def test_pressure_in_hpa_is_rejected_and_the_silence_line_says_why(ros_env, tmp_
         _stop(proc, bag, driver)
 
 
+def test_drivers_clock_ahead_stops_the_commands_and_the_silence_line_says_why(ros_env, tmp_path):
+    """Drivers on a computer whose clock runs 1 s ahead of this one (no chrony): every step is
+    stamped 1 s after the trajectory's newest reference, so the controller commands nothing
+    (reference_timeout), and the script's line on the silent /uwv/wrench_cmd quotes its reason,
+    with the clocks named."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    driver = None
+    try:
+        driver = _driver(ros_env, out, '--wall', '--steps', '200', '--clock-offset', '1.0',
+                         '--wait-for', ','.join(LOOP))
+        text = _wait_for_text(err, 'no /uwv/wrench_cmd for', proc, 60)
+        line = text.split('no /uwv/wrench_cmd for')[1].splitlines()[0]
+        assert 'uwv_controller stopped publishing it' in line and 'commands stopped: the newest /uwv/reference' in line
+        lead = float(re.search(r'the step is stamped ([\d.]+) s ahead of this node\'s clock', line).group(1))
+        assert 0.9 < lead < 1.1, line
+        assert "are the drivers' clock and this computer's synchronised (chrony, PTP)?" in line, line
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
+        assert json.loads(out.read_text())['commands'] == [], 'a command went out'
+    finally:
+        _stop(proc, bag, driver)
+
+
 # 1 s, not longer: a process stopped for more than about a second can lose its shared-memory
 # links for good (Fast DDS's port watch, docs/reliability.md, "Not covered"), and the run would then fail safe
 OBSERVER_STOP_S = 1.0

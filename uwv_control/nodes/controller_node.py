@@ -48,6 +48,9 @@ from uwv_ros.params import REFERENCE_TIMEOUT_S, control_period, declare_controll
 from uwv_wire.codec import wire as cdr
 
 NO_REF_WINDOW_NS = 100_000_000  # [ns] before the first reference: the odometry kept waiting for one
+# [ns] a step stamped this far after the node's clock was not sampled by a clock in step with
+# it: said with a stale reference (the trajectory's references follow the node's clock)
+CLOCK_LEAD_NS = 50_000_000
 
 
 def adaptation_dt(prev_ns: int | None, ns: int, period_ns: int) -> float:
@@ -146,8 +149,13 @@ class ControllerNode(UwvNode):
         """Why step ``ns`` must not go with the latest reference or estimate in place of its
         own (None: it may, or it has both)."""
         if not own_ref and ns - self.latest_ref_ns > self.ref_timeout_ns:
-            return (f'the newest /uwv/reference is {(ns - self.latest_ref_ns) * 1e-9:.3f} s old '
-                    f'(reference_timeout {self.ref_timeout_ns * 1e-9:g} s)')
+            why = (f'the newest /uwv/reference is {(ns - self.latest_ref_ns) * 1e-9:.3f} s old '
+                   f'(reference_timeout {self.ref_timeout_ns * 1e-9:g} s)')
+            lead = ns - self.get_clock().now().nanoseconds
+            if lead > CLOCK_LEAD_NS:  # the drivers' clock ahead of this computer's: no reference will come
+                why += (f'; the step is stamped {lead * 1e-9:.3f} s ahead of this node\'s clock, which the '
+                        'trajectory follows: are the drivers\' clock and this computer\'s synchronised (chrony, PTP)?')
+            return why
         if not own_dist:
             why = self._stale_estimate(ns)
             if why is not None:
