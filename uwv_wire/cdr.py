@@ -307,9 +307,12 @@ def header_frame_id(raw: bytes, topic: str) -> str:
         raise MessageError(f'{topic}: header.frame_id is not UTF-8') from None
 
 
+HEADER_FRAME_AT = 4 + 8  # the byte where a Header's frame_id begins: after the encapsulation and the stamp
+
+
 def frame_prefix(frame: str) -> bytes:
-    """The bytes a little-endian message whose header names ``frame`` has at [4 + 8, ...): the
-    string's length (with its NUL) and the string; what :func:`header_frame_id` decodes."""
+    """The bytes a little-endian message whose header names ``frame`` has at HEADER_FRAME_AT:
+    the string's length (with its NUL) and the string; what :func:`header_frame_id` decodes."""
     b = frame.encode()
     return struct.pack('<I', len(b) + 1) + b + b'\0'
 

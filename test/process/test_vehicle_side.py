@@ -803,24 +803,31 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
         _stop(proc, bag, driver)
 
 
-def test_pressure_in_hpa_is_rejected_and_the_silence_line_says_why(ros_env, tmp_path):
-    """A driver that gives the pressure in hPa (1013 for 101325 Pa): each reading is more than
-    10 m above the surface, so the estimator rejects it, publishes no state (no command goes
-    out), and the script's line on the silent /uwv/odom quotes the estimator's own reason."""
+def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: str) -> str:
+    """run_vehicle.sh on stand-in drivers started with ``driver_args`` (200 ticks): its line on
+    the silent ``topic`` (what follows 'no <topic> for'), once the drivers have ended with not
+    one command back."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
     driver = None
     try:
-        driver = _driver(ros_env, out, '--wall', '--steps', '200', '--pressure-scale', '0.01',
-                         '--wait-for', ','.join(LOOP))
-        line = _wait_for_text(err, 'no /uwv/odom for', proc, 60).split('no /uwv/odom for')[1].splitlines()[0]
-        assert 'uwv_estimator stopped publishing it, with its inputs' in line, line
-        assert "(its log: " in line and '[WARN] rejected: /uwv/sensors/depth: ' in line, line
-        assert ' m above the surface (sensors.depth.atmospheric_pressure 101325 Pa)' in line, line
+        driver = _driver(ros_env, out, '--wall', '--steps', '200', *driver_args, '--wait-for', ','.join(LOOP))
+        line = _wait_for_text(err, f'no {topic} for', proc, 60).split(f'no {topic} for')[1].splitlines()[0]
         assert driver.wait(timeout=60) == 0, driver.stderr.read()
-        assert json.loads(out.read_text())['commands'] == [], 'a command went out on a state from hPa'
+        assert json.loads(out.read_text())['commands'] == [], 'a command went out'
+        return line
     finally:
         _stop(proc, bag, driver)
+
+
+def test_pressure_in_hpa_is_rejected_and_the_silence_line_says_why(ros_env, tmp_path):
+    """A driver that gives the pressure in hPa (1013 for 101325 Pa): each reading is more than
+    10 m above the surface, so the estimator rejects it, publishes no state (no command goes
+    out), and the script's line on the silent /uwv/odom quotes the estimator's own reason."""
+    line = _silence_line_with_no_command(ros_env, tmp_path, '/uwv/odom', '--pressure-scale', '0.01')
+    assert 'uwv_estimator stopped publishing it, with its inputs' in line, line
+    assert "(its log: " in line and '[WARN] rejected: /uwv/sensors/depth: ' in line, line
+    assert ' m above the surface (sensors.depth.atmospheric_pressure 101325 Pa)' in line, line
 
 
 def test_drivers_clock_ahead_stops_the_commands_and_the_silence_line_says_why(ros_env, tmp_path):
@@ -828,22 +835,11 @@ def test_drivers_clock_ahead_stops_the_commands_and_the_silence_line_says_why(ro
     stamped 1 s after the trajectory's newest reference, so the controller commands nothing
     (reference_timeout), and the script's line on the silent /uwv/wrench_cmd quotes its reason,
     with the clocks named."""
-    out = tmp_path / 'driver.json'
-    proc, bag, err = _start_vehicle(ros_env, tmp_path)
-    driver = None
-    try:
-        driver = _driver(ros_env, out, '--wall', '--steps', '200', '--clock-offset', '1.0',
-                         '--wait-for', ','.join(LOOP))
-        text = _wait_for_text(err, 'no /uwv/wrench_cmd for', proc, 60)
-        line = text.split('no /uwv/wrench_cmd for')[1].splitlines()[0]
-        assert 'uwv_controller stopped publishing it' in line and 'commands stopped: the newest /uwv/reference' in line
-        lead = float(re.search(r'the step is stamped ([\d.]+) s ahead of this node\'s clock', line).group(1))
-        assert 0.9 < lead < 1.1, line
-        assert "are the drivers' clock and this computer's synchronised (chrony, PTP)?" in line, line
-        assert driver.wait(timeout=60) == 0, driver.stderr.read()
-        assert json.loads(out.read_text())['commands'] == [], 'a command went out'
-    finally:
-        _stop(proc, bag, driver)
+    line = _silence_line_with_no_command(ros_env, tmp_path, '/uwv/wrench_cmd', '--clock-offset', '1.0')
+    assert 'uwv_controller stopped publishing it' in line and 'commands stopped: the newest /uwv/reference' in line
+    lead = float(re.search(r'the step is stamped ([\d.]+) s ahead of this node\'s clock', line).group(1))
+    assert 0.9 < lead < 1.1, line
+    assert "are the drivers' clock and this computer's synchronised (chrony, PTP)?" in line, line
 
 
 # 1 s, not longer: a process stopped for more than about a second can lose its shared-memory

@@ -206,10 +206,10 @@ def test_the_imu_frame_is_read_from_rclpys_bytes_and_its_prefix_matches_exactly_
     raw = serialize_message(m)
     assert cdr.header_frame_id(raw, '/uwv/sensors/imu') == frame
     prefix = cdr.frame_prefix(frame)
-    assert raw[12:12 + len(prefix)] == prefix
+    assert raw[cdr.HEADER_FRAME_AT:cdr.HEADER_FRAME_AT + len(prefix)] == prefix
     for other in (frame + 'x', frame[:-1], 'base_link_frd' if frame != 'base_link_frd' else 'base_link'):
         p = cdr.frame_prefix(other)
-        assert raw[12:12 + len(p)] != p, other
+        assert raw[cdr.HEADER_FRAME_AT:cdr.HEADER_FRAME_AT + len(p)] != p, other
     for cut in (14, 16 + len(frame)):  # in the length, in the string
         with pytest.raises(cdr.MessageError, match='/uwv/sensors/imu: truncated'):
             cdr.header_frame_id(raw[:cut], '/uwv/sensors/imu')

@@ -67,7 +67,7 @@ from uwv_ros.params import (
     declare_sensor_qos,
     declare_start,
 )
-from uwv_wire.cdr import MessageError, frame_prefix, header_frame_id
+from uwv_wire.cdr import HEADER_FRAME_AT, MessageError, frame_prefix, header_frame_id
 from uwv_wire.codec import wire as cdr
 
 
@@ -100,7 +100,7 @@ class EstimatorNode(UwvNode):
         # every IMU reading's header.frame_id is checked: a byte compare, a parse only when it differs
         self.imu_frame = self.sensors.imu.frame_id
         self.imu_frame_bytes = frame_prefix(self.imu_frame)
-        self.imu_frame_end = 12 + len(self.imu_frame_bytes)
+        self.imu_frame_end = HEADER_FRAME_AT + len(self.imu_frame_bytes)
         self.wrong_frame = False
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
@@ -150,7 +150,7 @@ class EstimatorNode(UwvNode):
         return ns, p
 
     def on_imu(self, msg) -> None:
-        if msg[12:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
+        if msg[HEADER_FRAME_AT:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
             return
         parsed = self.parse(cdr.imu, msg, '/uwv/sensors/imu')
         if parsed is not None:
