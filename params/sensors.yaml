@@ -29,3 +29,4 @@
       initial_depth: 0.0               # [m] prior before the first pressure reading
       initial_depth_std: 0.05          # [m]
       compensate_delay: true           # bring readings forward over their delay
+      check_imu_rates: true            # stop when the gyro's yaw rate does not integrate to the heading's change (docs/vehicle.md)

@@ -3,7 +3,7 @@
 All subclass builtins, so callers may catch ``ValueError`` or ``ArithmeticError`` as usual.
 """
 
-__all__ = ['UWVError', 'ConfigError', 'DimensionError', 'SingularityError']
+__all__ = ['UWVError', 'ConfigError', 'DimensionError', 'SingularityError', 'SensorError']
 
 
 class UWVError(Exception):
@@ -23,3 +23,8 @@ class DimensionError(UWVError, ValueError):
 
 class SingularityError(UWVError, ArithmeticError):
     """The zyx Euler-angle kinematics are singular (pitch too close to +-90 deg)."""
+
+
+class SensorError(UWVError, ValueError):
+    """A sensor's readings contradict each other (an IMU whose rates do not follow its orientation):
+    the sensor, or its driver's conventions, are not what the estimator takes."""

@@ -15,5 +15,6 @@ _EXPORTS = {
     'ImuReading': 'specs',
     'EstimatorGains': 'estimator',
     'StateEstimator': 'estimator',
+    'ImuRateCheck': 'imu_check',
 }
 __getattr__, __all__ = lazy_exports(__name__, _EXPORTS)

@@ -17,6 +17,10 @@ or v (no DVL, no positioning in the pool). So:
 - **x, y, u, v**: not observed; held at their initial values (0). The paper's experiments
   control depth and yaw only, and so do ours (``controller.controlled_dofs``).
 
+Every IMU reading also goes to :class:`uwv_estimation.imu_check.ImuRateCheck`: over a turn of
+20 deg the gyro's yaw rate must integrate to the orientation's change of heading, or ``update``
+raises :class:`uwv_dynamics.errors.SensorError` (``check_imu_rates``).
+
 Before the first depth reading the filter holds its prior (z0, 0) with ``initial_depth_std``.
 """
 
@@ -27,8 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uwv_dynamics.errors import SensorError
 from uwv_dynamics.schema import build, param, specs
 
+from .imu_check import ImuRateCheck
 from .specs import DepthReading, ImuReading, SensorSpecs
 
 TWO_PI = 2.0 * math.pi
@@ -73,6 +79,9 @@ class EstimatorGains:
                                      'm', minimum=0.0, strict_min=True, default=0.05)
     compensate_delay: bool = param('compensate_delay', 'bool', 'bring readings forward over their delay',
                                    default=True)
+    check_imu_rates: bool = param('check_imu_rates', 'bool', 'stop (SensorError) when the IMU\'s yaw rate does '
+                                  'not integrate to its heading\'s change over a turn: rates in deg/s, or of the '
+                                  'other sign convention (uwv_estimation.imu_check)', default=True)
 
     @classmethod
     def from_mapping(cls, d, where: str = 'estimator') -> EstimatorGains:
@@ -101,6 +110,7 @@ class StateEstimator:
         self.rates = (0.0, 0.0, 0.0)  # p, q, r
         self.imu_stamp_ns: int | None = None
         self.started = False
+        self.rate_check = ImuRateCheck() if gains.check_imu_rates else None
 
     @property
     def z(self) -> np.ndarray:
@@ -131,12 +141,18 @@ class StateEstimator:
             self.p00 -= k0 * ph0
             self.p01 -= k0 * ph1
             self.p11 -= k1 * ph1
-        if imu:
-            r = imu[-1]
+        check = self.rate_check
+        for r in imu:
+            if check is None and r is not imu[-1]:
+                continue
             self.att = quaternion_to_euler(r.quaternion)
             w = r.angular_velocity
             self.rates = (float(w[0]), float(w[1]), float(w[2]))
             self.imu_stamp_ns = r.stamp_ns
+            if check is not None:
+                why = check.add(r.stamp_ns, *self.att, *self.rates)
+                if why is not None:
+                    raise SensorError(why)
         phi, theta, psi = self.att
         p, q, r_ = self.rates
         if self.imu_stamp_ns is not None and self.gains.compensate_delay:

@@ -7,7 +7,8 @@ What a vehicle's driver bridge publishes, on a wall-clock timer of the control p
 written with plain rclpy and the standard message types, not with uwv code: ``/clock`` t_k, the
 IMU reading ``/uwv/sensors/imu`` sampled at t_k - 10 ms (every step) and the pressure
 ``/uwv/sensors/depth`` sampled at t_k - 20 ms (every second step), for a vehicle at rest, level,
-heading 0 (``--yaw DEG``: that heading), at 0.10 m. The sensors go out with the sensor-data QoS
+heading 0 (``--yaw DEG``: that heading; ``--turn DEG_S``: turning from it at that rate, the gyro's
+z rate that rate times ``--rate-scale``, 1 by default), at 0.10 m. The sensors go out with the sensor-data QoS
 (best effort) as many drivers do, or reliable. It takes ``/uwv/thrusters/cmd`` and writes to
 OUT.json the ticks it published and, for each command, its stamp, efforts and the wall delay
 from the tick that has that stamp.
@@ -62,6 +63,9 @@ def main() -> None:
     ap.add_argument('--wall', action='store_true')
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
+    ap.add_argument('--turn', type=float, default=0.0, help='the heading turns at this rate [deg/s]')
+    ap.add_argument('--rate-scale', type=float, default=1.0,
+                    help="the gyro's z rate is the turn's times this (57.3: in deg/s; -1: FLU's sign)")
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
     ap.add_argument('--clock-offset', type=float, default=0.0,
@@ -113,6 +117,7 @@ def main() -> None:
     # --wall: the device's sample instants, on its own clock
     grid0 = ((time.time_ns() + offset_ns) // PERIOD_NS) * PERIOD_NS + PERIOD_NS // 2
     due = 0  # --wall: the device's samples sent so far
+    first_sample: list[int] = []  # --turn: the heading is --yaw at the first reading
 
     def tick() -> None:
         nonlocal due
@@ -145,8 +150,12 @@ def main() -> None:
             return
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp(sample), a.frame
-        imu.orientation.w = math.cos(math.radians(a.yaw) / 2)  # a rotation about z (down): the heading
-        imu.orientation.z = math.sin(math.radians(a.yaw) / 2)
+        if not first_sample:
+            first_sample.append(sample)
+        yaw = math.radians(a.yaw + a.turn * (sample - first_sample[0]) * 1e-9)
+        imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
+        imu.orientation.z = math.sin(yaw / 2)
+        imu.angular_velocity.z = math.radians(a.turn) * a.rate_scale
         imu.linear_acceleration_covariance[0] = -1.0
         pub_imu.publish(imu)
         if (k + before) % 2 == 0:

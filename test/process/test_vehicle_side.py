@@ -803,6 +803,52 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
         _stop(proc, bag, driver)
 
 
+def test_imu_rates_of_the_other_sign_stop_the_run_within_the_first_turn(ros_env, tmp_path):
+    """A driver whose gyro gives FLU's sign (REP 103) beside an orientation to NED, in the frame
+    the estimator takes: every reading passes on its own, and the loop runs. The heading turns
+    at 10 deg/s; once it has turned 20 deg (2 s of readings) the rates have integrated to
+    -20 deg, and the estimator stops the run (exit 2, its line last, naming the opposite
+    conventions). No state and no command of a step after that one goes out."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    driver = None
+    try:
+        driver = _driver(ros_env, out, '--wall', '--steps', '500', '--turn', '10', '--rate-scale', '-1',
+                         '--wait-for', ','.join(LOOP))
+        assert proc.wait(timeout=90) == 2, err.read_text()
+        text = err.read_text()
+        last = text.strip().splitlines()[-1]
+        assert 'uwv_estimator' in last and '/uwv/sensors/imu: the rates and the orientation disagree' in last \
+            and 'opposite conventions' in last and '(ratio -1' in last, text
+        assert not any(alive(p) for p in _pids(bag).values())
+        with AnyReader([bag]) as reader:
+            def stamps(topic):
+                conns = [c for c in reader.connections if c.topic == topic]
+                return [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+                        for m in (reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns))]
+            odom, cmds = stamps('/uwv/odom'), stamps('/uwv/thrusters/cmd')
+        # the loop ran until the turn was judged: about 2 s of states (the first reading starts the
+        # window; 20 deg at 10 deg/s), a command for each (the last ones may not have reached the bag)
+        assert odom and cmds, 'the loop never ran'
+        span = (max(odom) - min(odom)) * 1e-9
+        assert 1.7 < span < 2.05, span
+        assert max(cmds) <= max(odom) + 0.05e9
+    finally:
+        _stop(proc, bag, driver)
+    # the same turn with the rates of the orientation's convention: judged (20 deg in 2 s) and taken
+    run2 = tmp_path / 'run2'
+    run2.mkdir()
+    proc, bag, err = _start_vehicle(ros_env, run2)
+    driver = None
+    try:
+        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--turn', '10', '--wait-for', ','.join(LOOP))
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
+        assert proc.poll() is None, err.read_text()
+        assert len(json.loads(out.read_text())['commands']) > 250
+    finally:
+        _stop(proc, bag, driver)
+
+
 def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: str) -> str:
     """run_vehicle.sh on stand-in drivers started with ``driver_args`` (200 ticks): its line on
     the silent ``topic`` (what follows 'no <topic> for'), once the drivers have ended with not

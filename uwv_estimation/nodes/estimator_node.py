@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 from rclpy.parameter import Parameter
 
-from uwv_dynamics.errors import ConfigError
+from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
@@ -227,6 +227,8 @@ class EstimatorNode(UwvNode):
         return [store[stamp]] if stamp in store else None
 
     def process(self) -> None:
+        if self.finished:  # (failed: no state after that)
+            return
         if self.wait_for_loop:  # start:=connected: no step before the loop is connected
             if not self.loop_connected():
                 self.ticks.clear()
@@ -252,7 +254,12 @@ class EstimatorNode(UwvNode):
             for r in imu:
                 self.imu.pop(r.stamp_ns, None)
             self._drop_readings_before(ns - 100 * self.period_ns)  # too old to be used any more
-            eta, nu = self.estimator.update(ns, depth, imu)
+            try:
+                eta, nu = self.estimator.update(ns, depth, imu)
+            except SensorError as e:  # the IMU's rates contradict its orientation: no state from them
+                self.ticks.clear()
+                self.fail(f'/uwv/sensors/imu: {e}', code=2)
+                return
             self.last_ns = ns
             if self.mode == 'realtime':
                 stale = self._stale(ns)

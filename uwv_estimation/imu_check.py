@@ -1,0 +1,103 @@
+"""Whether an IMU's rates and its orientation tell the same turn.
+
+A ``sensor_msgs/Imu`` carries two views of one motion: the orientation (an AHRS's fusion) and
+the gyro's body rates. The estimator takes the heading from the first and the yaw rate from the
+second, and the control laws use both. A driver that gives the rates in deg/s, or of the other
+sign convention (REP 103's FLU rates beside a NED orientation, or an ENU orientation beside FRD
+rates), passes every check of a single reading (frame name, finite values, a unit quaternion);
+the yaw loop then gets a damping term 57 times too strong, or of the wrong sign, and no error.
+Over a turn the two views can be compared: the heading's change should equal the integral of
+the zyx Euler rate (Fossen Eq. 2.29)
+
+    psi_dot = (sin(phi) q + cos(phi) r) / cos(theta).
+
+``ImuRateCheck`` integrates both from an anchor reading, and once either has turned ``TURN``
+(20 deg) it judges the ratio k = (integral of psi_dot) / (change of psi): 1 for a consistent
+IMU, 57.3 for rates in deg/s, -1 for opposite conventions, near 0 for a z rate that reads
+nothing. Outside ``BAND`` (0.5-2) it says why; the anchor then moves to the newest reading
+and the check goes on. What keeps it from judging a consistent IMU wrong:
+
+- a window is at most ``WINDOW_NS`` (5 s) long, so a gyro bias adds at most 5 s of it (1e-3
+  rad/s, a poor MEMS gyro, gives 0.29 deg against the 20 deg turned: 1.4 %), and an AHRS's
+  heading drift or magnetometer corrections as little;
+- a gap in the readings of more than ``GAP_NS`` (0.5 s) or a pitch beyond ``PITCH_LIMIT``
+  (60 deg: psi ill-conditioned) starts a new window;
+- 20 deg is 400 times the simulated heading noise and 40 times the noisiest AHRS of
+  docs/plant_realism.md (0.5 deg).
+
+A vehicle that never turns 20 deg within 5 s is never judged (the check says nothing then).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ['ImuRateCheck']
+
+
+def _wrap(a: float) -> float:
+    return math.remainder(a, 2.0 * math.pi)
+
+
+class ImuRateCheck:
+    """``add(stamp_ns, phi, theta, psi, p, q, r)`` per reading, in stamp order: None, or why the
+    rates and the orientation disagree (once per window judged outside ``BAND``)."""
+
+    TURN = math.radians(20.0)  # [rad] judged once the heading or the integrated rate has turned this far
+    WINDOW_NS = 5_000_000_000  # the longest window
+    GAP_NS = 500_000_000  # a longer gap between readings starts a new window
+    PITCH_LIMIT = math.radians(60.0)
+    BAND = (0.5, 2.0)  # the ratio of a consistent IMU
+
+    def __init__(self) -> None:
+        self.last: tuple[int, float, float] | None = None  # stamp, psi, psi_dot of the newest reading
+        self.anchor_ns = 0
+        self.turned = 0.0  # the heading's change since the anchor (unwrapped)
+        self.integral = 0.0  # the integral of psi_dot since the anchor
+        self.judged = 0  # windows judged (within the band or not)
+        self.ratio: float | None = None  # the ratio of the window judged last
+
+    def _anchor(self, stamp_ns: int, psi: float, psi_dot: float) -> None:
+        self.last = (stamp_ns, psi, psi_dot)
+        self.anchor_ns = stamp_ns
+        self.turned = self.integral = 0.0
+
+    def add(self, stamp_ns: int, phi: float, theta: float, psi: float,
+            p: float, q: float, r: float) -> str | None:
+        del p  # (the heading's rate has no roll-rate term)
+        if abs(theta) > self.PITCH_LIMIT:
+            self.last = None
+            return None
+        psi_dot = (math.sin(phi) * q + math.cos(phi) * r) / math.cos(theta)  # Fossen Eq. 2.29
+        last = self.last
+        if last is None or stamp_ns - last[0] > self.GAP_NS or stamp_ns - self.anchor_ns > self.WINDOW_NS:
+            self._anchor(stamp_ns, psi, psi_dot)
+            return None
+        if stamp_ns <= last[0]:  # a reading older than the newest one: not in this window
+            return None
+        self.turned += _wrap(psi - last[1])
+        self.integral += 0.5 * (psi_dot + last[2]) * (stamp_ns - last[0]) * 1e-9  # trapezoid
+        self.last = (stamp_ns, psi, psi_dot)
+        if max(abs(self.turned), abs(self.integral)) < self.TURN:
+            return None
+        turned, integral, span = self.turned, self.integral, (stamp_ns - self.anchor_ns) * 1e-9
+        self._anchor(stamp_ns, psi, psi_dot)
+        self.judged += 1
+        k = integral / turned if turned != 0.0 else math.copysign(math.inf, integral)
+        self.ratio = k
+        if self.BAND[0] <= k <= self.BAND[1]:
+            return None
+        bias = f'a gyro bias of {math.degrees((integral - turned) / span):+.2f} deg/s (a gyro not calibrated)'
+        if abs(k) >= 10.0:
+            hint = f'angular_velocity in deg/s (sensor_msgs/Imu gives rad/s), or {bias}?'
+        elif -self.BAND[1] <= k <= -self.BAND[0]:
+            hint = ('the rates and the orientation of opposite conventions: FLU body rates (REP 103) beside '
+                    'an orientation to NED, or an orientation to ENU beside FRD rates?')
+        elif k > self.BAND[1]:
+            hint = f'{bias}, or rates of another scale?'
+        else:
+            hint = 'a z rate that does not follow the heading: rates of other axes, or a gyro axis that reads nothing?'
+        return (f'the rates and the orientation disagree: in {span:.2f} s the orientation turned '
+                f'{math.degrees(turned):+.1f} deg in yaw, the rates integrate to {math.degrees(integral):+.1f} '
+                f'deg (ratio {k:.3g}, expected 1): {hint} (docs/vehicle.md; estimator.check_imu_rates: '
+                'false turns this check off)')
