@@ -97,7 +97,7 @@ class ImuRateCheck:
             hint = f'{bias}, or rates of another scale?'
         else:
             hint = 'a z rate that does not follow the heading: rates of other axes, or a gyro axis that reads nothing?'
-        return (f'the rates and the orientation disagree: in {span:.2f} s the orientation turned '
+        return (f"the IMU's rates and its orientation disagree: in {span:.2f} s the orientation turned "
                 f'{math.degrees(turned):+.1f} deg in yaw, the rates integrate to {math.degrees(integral):+.1f} '
                 f'deg (ratio {k:.3g}, expected 1): {hint} (docs/vehicle.md; estimator.check_imu_rates: '
                 'false turns this check off)')

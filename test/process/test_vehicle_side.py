@@ -818,7 +818,7 @@ def test_imu_rates_of_the_other_sign_stop_the_run_within_the_first_turn(ros_env,
         assert proc.wait(timeout=90) == 2, err.read_text()
         text = err.read_text()
         last = text.strip().splitlines()[-1]
-        assert 'uwv_estimator' in last and '/uwv/sensors/imu: the rates and the orientation disagree' in last \
+        assert 'uwv_estimator' in last and "/uwv/sensors/imu: the IMU's rates and its orientation disagree" in last \
             and 'opposite conventions' in last and '(ratio -1' in last, text
         assert not any(alive(p) for p in _pids(bag).values())
         with AnyReader([bag]) as reader:
