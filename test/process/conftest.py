@@ -138,6 +138,28 @@ def start_run(ros_env, tmp_path):
         r.kill_all()
 
 
+def standin_driver(ros_env, out, *args: str, stderr=subprocess.PIPE) -> subprocess.Popen:
+    """The stand-in drivers (standin_driver.py) writing their record to ``out``, with the nodes'
+    Fast DDS profile, as a bridge on a vehicle would be started."""
+    from uwv_ros.dds import DEFAULT_PROFILE
+
+    return subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), *args],
+                            env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
+                            stdout=subprocess.DEVNULL, stderr=stderr, text=True)
+
+
+def run_standin_driver(ros_env, out, *args: str, timeout: float = 150) -> None:
+    """``standin_driver`` to its end (at most ``timeout`` s); its stderr in the error if it fails."""
+    driver = standin_driver(ros_env, out, *args)
+    try:
+        _, stderr = driver.communicate(timeout=timeout)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait()
+    assert driver.returncode == 0, stderr
+
+
 def node_cmd(name: str, *ros_args: str) -> list[str]:
     """The console script of a node with the project's params files."""
     exe = Path(sys.executable).parent / name

@@ -9,16 +9,14 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from test.process.conftest import ROOT, SCRIPT, alive
+from test.process.conftest import ROOT, SCRIPT, alive, standin_driver
 from uwv_analysis.bagio import read_bag
 from uwv_bringup import diskspace
-from uwv_ros.dds import DEFAULT_PROFILE
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
@@ -120,10 +118,8 @@ def test_run_vehicle_stops_before_the_disk_is_full_with_a_valid_bag(ros_env, sma
         proc = subprocess.Popen(['bash', str(VEHICLE_SCRIPT), 'abs', '--bag', str(bag)], env=ros_env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=fh)
     loop = 'uwv_estimator,uwv_trajectory,uwv_observer,uwv_controller,uwv_allocator'
-    driver_cmd = [sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(tmp_path / 'driver.json'),
-                  '--wall', '--steps', '6000', '--wait-for', loop]
-    driver = subprocess.Popen(driver_cmd, env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = standin_driver(ros_env, tmp_path / 'driver.json', '--wall', '--steps', '6000', '--wait-for', loop,
+                            stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 90
         while 'the loop runs' not in err.read_text() and time.monotonic() < deadline and proc.poll() is None:

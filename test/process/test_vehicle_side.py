@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from test.process.conftest import ROOT, alive
+from test.process.conftest import ROOT, alive, run_standin_driver, standin_driver
 from uwv_ros.dds import DEFAULT_PROFILE
 from uwv_sim.scenarios import load_case
 from uwv_wire.codec import wire as cdr
@@ -72,14 +72,9 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
         out = tmp_path / 'driver.json'
         # the drivers' bridge exports the nodes' Fast DDS profile, as docs/vehicle.md says
         # (the nodes use it by themselves)
-        driver_env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
-        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                 '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
-                                 '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
-                                 *(('--wall',) if wall else ('--t0', str(T0)))],
-                                env=driver_env, capture_output=True,
-                                text=True, timeout=150)
-        assert driver.returncode == 0, driver.stderr
+        run_standin_driver(ros_env, out, '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
+                           '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
+                           *(('--wall',) if wall else ('--t0', str(T0))))
         result = json.loads(out.read_text())
         for exe, p in procs.items():  # Ctrl-C, as a user ends a run on the vehicle
             assert p.poll() is None, f'{exe} ended on its own: {(tmp_path / f"{exe}.log").read_text()[-2000:]}'
@@ -259,12 +254,7 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
     raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
 
 
-def _driver(ros_env, out, *args: str) -> subprocess.Popen:
-    """The stand-in drivers (standin_driver.py) writing their record to ``out``, with the nodes'
-    Fast DDS profile, as a bridge on a vehicle would be started."""
-    return subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), *args],
-                            env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+_driver = standin_driver
 
 
 def _start_vehicle(ros_env, tmp_path: Path, *args: str, stdin=subprocess.DEVNULL,
@@ -299,12 +289,9 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
     recorder was matched is allowed for). ``composed``: the five nodes of the loop in one
     process (``--composed``), the recorder in its own; the same guarantees."""
     out = tmp_path / 'driver.json'
-    cmd = [sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out), '--wall']
-    env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
     early = None
     if drivers == 'before':  # sensors from the start, STEPS of them counted once the loop is connected
-        early = subprocess.Popen([*cmd, '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP)], env=env,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        early = _driver(ros_env, out, '--wall', '--steps', str(STEPS), '--start-now', '--wait-for', ','.join(LOOP))
         time.sleep(0.5)
     # composed also swaps the observer: the example plugin, on PYTHONPATH, as on a vehicle;
     # ``before`` gives the drivers' failsafe time to the observer
@@ -317,9 +304,7 @@ def test_run_vehicle_runs_the_loop_on_the_drivers_until_ctrl_c(ros_env, tmp_path
     proc, bag, err = _start_vehicle(vehicle_env, tmp_path, *extra)
     try:
         if early is None:
-            driver = subprocess.run([*cmd, '--steps', str(STEPS), '--wait-for', ','.join(LOOP)], env=env,
-                                    capture_output=True, text=True, timeout=150)
-            assert driver.returncode == 0, driver.stderr
+            run_standin_driver(ros_env, out, '--wall', '--steps', str(STEPS), '--wait-for', ','.join(LOOP))
         else:
             assert early.wait(timeout=150) == 0, early.stderr.read()
         result = json.loads(out.read_text())
@@ -420,11 +405,7 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
     steps = 400
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry', *(('--composed',) * composed))
     try:
-        driver = subprocess.run([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                                 '--wall', '--yaw', '30', '--steps', str(steps), '--wait-for', ','.join(LOOP)],
-                                env=dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE)),
-                                capture_output=True, text=True, timeout=150)
-        assert driver.returncode == 0, driver.stderr
+        run_standin_driver(ros_env, out, '--wall', '--yaw', '30', '--steps', str(steps), '--wait-for', ','.join(LOOP))
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
         with AnyReader([bag]) as reader:
@@ -1108,9 +1089,7 @@ def test_run_vehicle_starts_the_trajectory_on_a_message_from_any_publisher(ros_e
     /uwv/start; the trajectory starts then, and the supervisor says who gave it."""
     out = tmp_path / 'driver.json'
     env = dict(ros_env, FASTRTPS_DEFAULT_PROFILES_FILE=str(DEFAULT_PROFILE))
-    driver = subprocess.Popen([sys.executable, str(Path(__file__).with_name('standin_driver.py')), str(out),
-                               '--wall', '--start-now', '--steps', '400', '--wait-for', ','.join(LOOP)],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    driver = _driver(ros_env, out, '--wall', '--start-now', '--steps', '400', '--wait-for', ','.join(LOOP))
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--start', 'topic')
     try:
         _wait_for_text(err, 'the trajectory starts at a message on /uwv/start', proc, 60)
