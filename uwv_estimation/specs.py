@@ -39,7 +39,8 @@ class ImuReading(NamedTuple):
 class DepthSensorSpec:
     """A pressure sensor at the body origin (MS5837-02BA class, as a Bar02, at OSR 8192)."""
 
-    rate: float = param('rate', 'float', 'sample rate', 'Hz', minimum=0.0, strict_min=True, default=50.0)
+    rate: float = param('rate', 'float', 'sample rate (the estimator stops if the readings come at under 0.75 '
+                        'times it: uwv_estimation.timing)', 'Hz', minimum=0.0, strict_min=True, default=50.0)
     delay: float = param('delay', 'float', 'sample-to-publication delay', 's', minimum=0.0, default=0.02)
     noise_std: float = param('noise_std', 'float', 'white noise, as depth', 'm', minimum=0.0, default=0.00016)
     resolution: float = param('resolution', 'float', 'output quantisation', 'Pa', minimum=0.0, default=1.0)
@@ -78,7 +79,8 @@ class DepthSensorSpec:
 class ImuSpec:
     """An AHRS (attitude from gyro, accelerometer and magnetometer fusion) and its gyro."""
 
-    rate: float = param('rate', 'float', 'output rate', 'Hz', minimum=0.0, strict_min=True, default=100.0)
+    rate: float = param('rate', 'float', 'output rate (the estimator stops if the readings come at under 0.75 '
+                        'times it: uwv_estimation.timing)', 'Hz', minimum=0.0, strict_min=True, default=100.0)
     delay: float = param('delay', 'float', 'sample-to-publication delay (fusion, tether link)', 's',
                          minimum=0.0, default=0.01)
     roll_pitch_noise_std: float = param('roll_pitch_noise_std', 'float', 'white noise on roll and pitch',

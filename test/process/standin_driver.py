@@ -20,6 +20,7 @@ late call (a loaded machine) sends two, each with its own sample time, as a driv
 a device's buffer does; stamping with the time of the call instead would put two readings in
 one control period and lose a step. A command's tick is then the step the estimator gives the
 IMU reading: its stamp rounded down to the period, plus one.
+``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
 endpoints are matched (the barrier uwv-sim waits for) and its command reader is matched (at most
@@ -66,6 +67,8 @@ def main() -> None:
     ap.add_argument('--turn', type=float, default=0.0, help='the heading turns at this rate [deg/s]')
     ap.add_argument('--rate-scale', type=float, default=1.0,
                     help="the gyro's z rate is the turn's times this (57.3: in deg/s; -1: FLU's sign)")
+    ap.add_argument('--imu-every', type=int, default=1, help='an IMU reading every N ticks (2: 50 Hz)')
+    ap.add_argument('--depth-every', type=int, default=2, help='a pressure reading every N ticks (2: 50 Hz)')
     ap.add_argument('--start-now', action='store_true', help='tick at once, before any node is there')
     ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
     ap.add_argument('--clock-offset', type=float, default=0.0,
@@ -148,17 +151,18 @@ def main() -> None:
             if not a.wall:
                 pub_clock.publish(Clock(clock=stamp(t)))
             return
-        imu = Imu()
-        imu.header.stamp, imu.header.frame_id = stamp(sample), a.frame
-        if not first_sample:
-            first_sample.append(sample)
-        yaw = math.radians(a.yaw + a.turn * (sample - first_sample[0]) * 1e-9)
-        imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
-        imu.orientation.z = math.sin(yaw / 2)
-        imu.angular_velocity.z = math.radians(a.turn) * a.rate_scale
-        imu.linear_acceleration_covariance[0] = -1.0
-        pub_imu.publish(imu)
-        if (k + before) % 2 == 0:
+        if (k + before) % a.imu_every == 0:
+            imu = Imu()
+            imu.header.stamp, imu.header.frame_id = stamp(sample), a.frame
+            if not first_sample:
+                first_sample.append(sample)
+            yaw = math.radians(a.yaw + a.turn * (sample - first_sample[0]) * 1e-9)
+            imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
+            imu.orientation.z = math.sin(yaw / 2)
+            imu.angular_velocity.z = math.radians(a.turn) * a.rate_scale
+            imu.linear_acceleration_covariance[0] = -1.0
+            pub_imu.publish(imu)
+        if (k + before) % a.depth_every == 0:
             p = FluidPressure()
             p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
             p.fluid_pressure = (P_ATM + RHO * G * DEPTH) * a.pressure_scale

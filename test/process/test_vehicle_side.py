@@ -830,6 +830,29 @@ def test_imu_rates_of_the_other_sign_stop_the_run_within_the_first_turn(ros_env,
         _stop(proc, bag, driver)
 
 
+@pytest.mark.parametrize('sensor', ['imu', 'depth'])
+def test_a_sensor_slower_than_stated_stops_the_run_naming_its_rate(ros_env, tmp_path, sensor):
+    """The IMU at 50 Hz (params/sensors.yaml: 100 Hz), or the pressure sensor at 10 Hz (50 Hz):
+    no single reading is wrong, and the loop runs (on the IMU's ticks, or with odometry that
+    stops between two depth readings). Once the first 100 readings, or 2 s of them, have come,
+    the estimator stops the run (exit 2), its line last, naming the parameter and the rate."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    slow = ('--imu-every', '2') if sensor == 'imu' else ('--depth-every', '10')
+    driver = None
+    try:
+        driver = _driver(ros_env, out, '--wall', '--steps', '600', *slow, '--wait-for', ','.join(LOOP))
+        assert proc.wait(timeout=90) == 2, err.read_text()
+        text = err.read_text()
+        last = text.strip().splitlines()[-1]
+        expected = ('sensors.imu.rate: 100 Hz stated, the IMU readings come at 50 Hz' if sensor == 'imu' else
+                    'sensors.depth.rate: 50 Hz stated, the depth sensor readings come at 10 Hz')
+        assert 'uwv_estimator' in last and f'/uwv/sensors/{sensor}: {expected}' in last, text
+        assert not any(alive(p) for p in _pids(bag).values())
+    finally:
+        _stop(proc, bag, driver)
+
+
 def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: str) -> str:
     """run_vehicle.sh on stand-in drivers started with ``driver_args`` (200 ticks): its line on
     the silent ``topic`` (what follows 'no <topic> for'), once the drivers have ended with not

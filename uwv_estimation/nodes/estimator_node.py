@@ -41,6 +41,12 @@ goes until every node of the loop has announced that its endpoints are matched, 
 vehicle whose drivers run already the first odometry, and with it the first command, is one
 the recorder and every other reader can have (``scripts/run_vehicle.sh`` sets it).
 
+What the drivers give is checked, each with a line naming the cause and exit 2: every IMU
+reading's frame (``sensors.imu.frame_id``), each pressure (more than 1 m above the surface is
+rejected), the rates on the first readings (``uwv_estimation.timing``: under 0.75 times
+``sensors.*.rate``) and the IMU's rates against its orientation over every turn
+(``uwv_estimation.imu_check``, ``estimator.check_imu_rates``).
+
 ``sensor_qos`` (``reliable``, the default, or ``best_effort``): the QoS of the two sensor
 subscriptions (:func:`uwv_ros.params.declare_sensor_qos`). Drivers that publish with the
 sensor-data QoS (best effort) reach only a best-effort reader; lockstep needs every reading,
@@ -56,6 +62,7 @@ from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
+from uwv_estimation.timing import RateCheck
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import (
@@ -102,6 +109,9 @@ class EstimatorNode(UwvNode):
         self.imu_frame_bytes = frame_prefix(self.imu_frame)
         self.imu_frame_end = HEADER_FRAME_AT + len(self.imu_frame_bytes)
         self.wrong_frame = False
+        # the rates the readings come at, against the stated ones (once, on the first readings)
+        self.rate_checks = {'imu': RateCheck('IMU', self.sensors.imu.rate, 'sensors.imu.rate'),
+                            'depth': RateCheck('depth sensor', self.sensors.depth.rate, 'sensors.depth.rate')}
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
@@ -133,7 +143,7 @@ class EstimatorNode(UwvNode):
 
     def on_depth(self, msg) -> None:
         parsed = self.parse(self._depth_reading, msg)
-        if parsed is not None:
+        if parsed is not None and self._rate_ok('depth', parsed[0]):
             self.depth[parsed[0]] = DepthReading(*parsed)
             self._alive('depth', parsed[0])
             if self.mode == 'lockstep':
@@ -153,7 +163,7 @@ class EstimatorNode(UwvNode):
         if msg[HEADER_FRAME_AT:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
             return
         parsed = self.parse(cdr.imu, msg, '/uwv/sensors/imu')
-        if parsed is not None:
+        if parsed is not None and self._rate_ok('imu', parsed[0]):
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
             self._alive('imu', ns)
@@ -181,6 +191,22 @@ class EstimatorNode(UwvNode):
                   'orientation relative to world_ned; convert the readings of a REP 103 driver (FLU body, '
                   'ENU world) first, or name your FRD frame in sensors.imu.frame_id', code=2)
         return True
+
+    def _rate_ok(self, sensor: str, stamp_ns: int) -> bool:
+        """False once the node has failed: the sensor's readings come slower than stated
+        (exit 2, naming the parameter and the measured rate; uwv_estimation.timing)."""
+        if self.finished:
+            return False
+        judged = self.rate_checks[sensor].add(stamp_ns)
+        if judged is None:
+            return True
+        level, message = judged
+        if level == 'note':
+            self.get_logger().warning(message)
+            return True
+        self.ticks.clear()
+        self.fail(f'/uwv/sensors/{sensor}: {message}', code=2)
+        return False
 
     def _alive(self, sensor: str, stamp_ns: int) -> None:
         if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:
