@@ -396,6 +396,55 @@ def last_warnings(log: Path, node: str, n: int = 2, within: float = 5.0) -> list
     return out[::-1]
 
 
+class LogEcho:
+    """The nodes' warnings on the console as they are logged: on a vehicle they say what the
+    operator must know (the trajectory starting away from the vehicle, readings rejected, a
+    sensor faster than stated), and a node's log is not where anyone looks during a run.
+    ``check()`` reads what each log has gained since the last look and returns a line for each
+    warning not said before, ``<node> warns: <its text>`` (a repeated line counts once, its
+    ``(N so far)`` dropped), at most ``MAX`` for a node, then one saying the rest are in its log.
+    Errors are not echoed: the supervisor's own lines on a silence or a failed node quote them."""
+
+    MAX = 5
+    PERIOD = 0.5  # [s] between two looks
+    READ = 1 << 18  # [bytes] at most, of a log per look
+
+    def __init__(self, logs: dict[str, Path]) -> None:
+        self.logs = logs  # process -> its log
+        self.offsets = dict.fromkeys(logs, 0)
+        self.partial = dict.fromkeys(logs, b'')  # a line not yet ended
+        self.said: dict[str, set[str]] = {}  # node -> what was echoed
+        self.next = 0.0
+
+    def check(self, now: float | None = None) -> list[str]:
+        if now is not None:
+            if now < self.next:
+                return []
+            self.next = now + self.PERIOD
+        out = []
+        for proc, path in self.logs.items():
+            try:
+                with open(path, 'rb') as fh:
+                    fh.seek(self.offsets[proc])
+                    data = fh.read(self.READ)
+            except OSError:
+                continue
+            self.offsets[proc] += len(data)
+            *lines, self.partial[proc] = (self.partial[proc] + data).split(b'\n')
+            for raw in lines:
+                m = _LOG_LINE.match(raw.decode(errors='replace'))
+                if m is None or m.group(1) != 'WARN':
+                    continue
+                node, text = m.group(3), _SO_FAR.sub('', m.group(4))
+                said = self.said.setdefault(node, set())
+                if text in said or len(said) > self.MAX:
+                    continue
+                said.add(text)
+                out.append(f'{node} warns: {text}' if len(said) <= self.MAX else
+                           f'{node} warns more: see {path}')
+        return out
+
+
 class VehicleSupervisor(Processes):
     PROG = PROG
     def __init__(self, opts: VehicleOptions, env: dict[str, str]) -> None:
@@ -410,6 +459,7 @@ class VehicleSupervisor(Processes):
         self.shm_clean = ShmClean(self.logs / 'fastdds_shm_clean.log', int(env['ROS_DOMAIN_ID']))
         self.disk = diskspace.DiskWatch(self.bag)
         self.stacks: dict[str, list[str]] = {}  # process -> its stacks, for the silence lines
+        self.echo = LogEcho({proc: self.logs / f'{proc}.log' for proc in self.members})
 
     def ros_args(self) -> list[str]:
         """Every node's arguments: the params files, the clock, the controller, the writer depth."""
@@ -580,6 +630,8 @@ class VehicleSupervisor(Processes):
                 # a line each at the end
                 running_procs = [n for n in self.procs if n not in self.codes]
                 self.note_pauses(time.monotonic(), running_procs, lambda: not self.interrupted)
+                for line in self.echo.check(time.monotonic()):
+                    _say(line)
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
                 while (now := time.monotonic()) < end:
                     executor.spin_once(timeout_sec=end - now)
@@ -672,6 +724,8 @@ class VehicleSupervisor(Processes):
 
     def finished(self) -> int:
         self.write_codes()
+        for line in self.echo.check():  # what the nodes warned of since the last look
+            _say(line)
         if self.watch is not None and (line := self.watch.summary(time.monotonic())):
             _say(line)
         for line in self.pause_lines():

@@ -822,10 +822,20 @@ def test_imu_rates_of_the_other_sign_stop_the_run_within_the_first_turn(ros_env,
     proc, bag, err = _start_vehicle(ros_env, run2)
     driver = None
     try:
-        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--turn', '10', '--wait-for', ','.join(LOOP))
+        # (and the pressure at 100 Hz, twice the stated rate: a note, which the console echoes)
+        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--turn', '10', '--depth-every', '1',
+                         '--wait-for', ','.join(LOOP))
         assert driver.wait(timeout=60) == 0, driver.stderr.read()
         assert proc.poll() is None, err.read_text()
         assert len(json.loads(out.read_text())['commands']) > 250
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        # the nodes' warnings on the console, each once: the trajectory starts at 0 m, the vehicle
+        # is at 0.10 m; the pressure readings come faster than stated
+        text = err.read_text()
+        assert text.count('run_vehicle: uwv_trajectory warns: the vehicle is at z = 0.100 m') == 1, text
+        assert text.count('run_vehicle: uwv_estimator warns: sensors.depth.rate: 50 Hz stated, the depth sensor '
+                          'readings come at 100 Hz') == 1, text
     finally:
         _stop(proc, bag, driver)
 
@@ -989,6 +999,35 @@ def test_the_silence_line_quotes_the_nodes_recent_warnings_only(tmp_path):
     assert last_warnings(log, 'uwv_estimator', n=5)[0] == '[ERROR] odometry stopped: no depth reading yet'
     assert last_warnings(log, 'uwv_estimator', n=5, within=100)[0] == '[WARN] an old warning'
     assert last_warnings(tmp_path / 'none.log', 'uwv_estimator') == []
+
+
+def test_the_console_echoes_each_warning_once_as_it_is_logged(tmp_path):
+    """LogEcho: a node's warnings (not its info or errors) as they are appended to its log, each
+    distinct text once (its '(N so far)' dropped), a line cut in the middle of its writing when
+    it is whole, at most MAX a node and then one line naming the log; nothing for no log."""
+    from uwv_bringup.vehicle import LogEcho
+
+    log = tmp_path / 'uwv_composed.log'
+    echo = LogEcho({'uwv_composed': log, 'uwv_recorder': tmp_path / 'none.log'})
+    assert echo.check() == []
+    with open(log, 'a') as fh:
+        fh.write('[INFO] [1.0] [uwv.uwv_estimator]: an info line\n'
+                 '[WARN] [1.1] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (1 so far)\n'
+                 '[ERROR] [1.2] [uwv.uwv_estimator]: odometry stopped\n'
+                 '[WARN] [1.3] [uwv.uwv_trajectory]: the vehicle is at z = 0.100 m')
+    # the trajectory's line has no end yet: said once it has one
+    assert echo.check() == ['uwv_estimator warns: rejected: /uwv/sensors/depth: why']
+    with open(log, 'a') as fh:
+        fh.write('\n[WARN] [1.4] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (52 so far)\n')
+    assert echo.check() == ['uwv_trajectory warns: the vehicle is at z = 0.100 m']
+    with open(log, 'a') as fh:
+        fh.writelines(f'[WARN] [2.{i}] [uwv.uwv_observer]: warning {i}\n' for i in range(8))
+    said = echo.check()
+    assert said == [f'uwv_observer warns: warning {i}' for i in range(LogEcho.MAX)] + \
+        [f'uwv_observer warns more: see {log}']
+    assert echo.check() == []
+    # paced: a second look within PERIOD reads nothing
+    assert echo.check(100.0) == [] and echo.next == 100.0 + LogEcho.PERIOD
 
 
 def test_the_loop_watch_names_the_first_silent_link_and_only_it():
