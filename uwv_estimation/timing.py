@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import statistics
 
-__all__ = ['RateCheck']
+__all__ = ['RateCheck', 'DelayCheck']
 
 
 class RateCheck:
@@ -64,4 +64,45 @@ class RateCheck:
                              'driver to the stated rate')
         if measured > self.FAST * self.rate:
             return 'note', f'{what}: the readings within one control period are taken together'
+        return None
+
+
+class DelayCheck:
+    """Realtime: how long after their sample time a sensor's readings arrive, against
+    ``sensors.*.delay``. The estimator brings each reading forward over its age at the step it
+    names, which the stated delay sets, so a reading that arrives much later than stated is
+    older than the estimator takes it to be. ``add(stamp_ns, now_ns)`` per reading (``now_ns``
+    the node's clock at its arrival): None until ``READINGS`` have come, then once a note if
+    the median of (arrival - sample time) is more than ``max(2 control periods, the stated
+    delay)`` over the stated one (a transport delay not stated, or the drivers' clock behind
+    this computer's), or more than a control period before the sample time (their clock ahead).
+    A note, not an error: the loop runs, on older readings."""
+
+    READINGS = 100
+
+    def __init__(self, name: str, delay: float, where: str, control_period: float) -> None:
+        self.name = name
+        self.delay = delay  # [s] stated
+        self.where = where  # 'sensors.imu.delay'
+        self.period = control_period
+        self.ages: list[int] | None = []
+        self.measured: float | None = None  # [s] the median age at arrival, once judged
+
+    def add(self, stamp_ns: int, now_ns: int) -> str | None:
+        ages = self.ages
+        if ages is None:
+            return None
+        ages.append(now_ns - stamp_ns)
+        if len(ages) < self.READINGS:
+            return None
+        self.ages = None
+        self.measured = age = statistics.median(ages) * 1e-9
+        what = (f'{self.where}: {self.delay:g} s stated, the {self.name} readings arrive {age:.3g} s after their '
+                f'sample time (the median of the first {len(ages)})')
+        if age > self.delay + max(2.0 * self.period, self.delay):
+            return (f'{what}: the estimator brings them forward over the stated delay only; state the delay of '
+                    "the drivers' link, or synchronise the drivers' clock with this computer's (chrony, PTP)")
+        if age < -self.period:
+            return (f"{what}: before they were sampled, so the drivers' clock is ahead of this computer's; "
+                    'synchronise them (chrony, PTP)')
         return None

@@ -863,10 +863,10 @@ def test_a_sensor_slower_than_stated_stops_the_run_naming_its_rate(ros_env, tmp_
         _stop(proc, bag, driver)
 
 
-def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: str) -> str:
+def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: str, also: str = '') -> str:
     """run_vehicle.sh on stand-in drivers started with ``driver_args`` (200 ticks): its line on
     the silent ``topic`` (what follows 'no <topic> for'), once the drivers have ended with not
-    one command back."""
+    one command back (and the console has said ``also``)."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
     driver = None
@@ -875,6 +875,8 @@ def _silence_line_with_no_command(ros_env, tmp_path, topic: str, *driver_args: s
         line = _wait_for_text(err, f'no {topic} for', proc, 60).split(f'no {topic} for')[1].splitlines()[0]
         assert driver.wait(timeout=60) == 0, driver.stderr.read()
         assert json.loads(out.read_text())['commands'] == [], 'a command went out'
+        if also:
+            _wait_for_text(err, also, proc, 10)
         return line
     finally:
         _stop(proc, bag, driver)
@@ -895,11 +897,42 @@ def test_drivers_clock_ahead_stops_the_commands_and_the_silence_line_says_why(ro
     stamped 1 s after the trajectory's newest reference, so the controller commands nothing
     (reference_timeout), and the script's line on the silent /uwv/wrench_cmd quotes its reason,
     with the clocks named."""
-    line = _silence_line_with_no_command(ros_env, tmp_path, '/uwv/wrench_cmd', '--clock-offset', '1.0')
+    # and, from the readings' arrival (about -0.99 s after their sample time), the estimator's
+    # note, on the console
+    line = _silence_line_with_no_command(
+        ros_env, tmp_path, '/uwv/wrench_cmd', '--clock-offset', '1.0',
+        also="uwv_estimator warns: sensors.imu.delay: 0.01 s stated, the IMU readings arrive -0.9")
+    [note] = [ln for ln in (tmp_path / 'run_vehicle.err').read_text().splitlines() if 'sensors.imu.delay' in ln]
+    assert "before they were sampled, so the drivers' clock is ahead of this computer's" in note, note
     assert 'uwv_controller stopped publishing it' in line and 'commands stopped: the newest /uwv/reference' in line
     lead = float(re.search(r'the step is stamped ([\d.]+) s ahead of this node\'s clock', line).group(1))
     assert 0.9 < lead < 1.1, line
     assert "are the drivers' clock and this computer's synchronised (chrony, PTP)?" in line, line
+
+
+def test_drivers_clock_behind_is_said_on_the_console_and_the_loop_runs(ros_env, tmp_path):
+    """Drivers whose clock runs 1 s behind this computer's: the steps follow their stamps and
+    the references are there (the trajectory is ahead), so the loop runs; the estimator sees
+    each reading arrive about 1 s after its sample time, 100 times its stated delay, and says
+    so once per sensor, on the console."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path)
+    driver = None
+    try:
+        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--clock-offset', '-1.0',
+                         '--wait-for', ','.join(LOOP))
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
+        assert len(json.loads(out.read_text())['commands']) > 250
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        text = err.read_text()
+        for sensor, label, stated in (('imu', 'IMU', '0.01'), ('depth', 'depth sensor', '0.02')):
+            [note] = [ln for ln in text.splitlines() if f'uwv_estimator warns: sensors.{sensor}.delay' in ln]
+            age = float(re.search(rf'{stated} s stated, the {label} readings arrive ([\d.]+) s after', note).group(1))
+            assert 1.0 < age < 1.05, note
+            assert "synchronise the drivers' clock with this computer's (chrony, PTP)" in note
+    finally:
+        _stop(proc, bag, driver)
 
 
 # 1 s, not longer: a process stopped for more than about a second can lose its shared-memory

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uwv_estimation.timing import RateCheck
+from uwv_estimation.timing import DelayCheck, RateCheck
 
 
 def _feed(check: RateCheck, stamps):
@@ -49,3 +49,27 @@ def test_the_band(factor, expected):
     check = RateCheck('IMU', 100.0, 'sensors.imu.rate')
     _, out = _feed(check, np.arange(200) * (10e6 / factor))
     assert (out[0] if out else None) == expected
+
+
+def test_the_delay_is_noted_once_when_far_over_the_stated_one(rng):
+    """Readings 10 ms +- 1 ms after their sample time (stated 10 ms): nothing. 1 s after (a
+    clock behind): a note naming the parameter and the age. 0.99 s before (a clock ahead): the
+    note says the drivers' clock is ahead. Once: nothing after the first 100."""
+    stamps = np.arange(200) * 10_000_000
+    for offset, expected in ((0.0, None), (1.0, 'arrive 1.01 s after'), (-1.0, 'ahead of this computer')):
+        check = DelayCheck('IMU', 0.01, 'sensors.imu.delay', 0.01)
+        notes = [check.add(int(s), int(s + 10e6 + offset * 1e9 + rng.normal(0.0, 1e6))) for s in stamps]
+        said = [n for n in notes if n is not None]
+        if expected is None:
+            assert said == [] and check.measured == pytest.approx(0.01, abs=5e-4)
+        else:
+            assert len(said) == 1 and said[0].startswith('sensors.imu.delay: 0.01 s stated') and expected in said[0]
+        assert notes[DelayCheck.READINGS:] == [None] * (len(stamps) - DelayCheck.READINGS)
+
+
+def test_a_delay_within_the_margin_passes():
+    """Stated 10 ms, control period 10 ms: up to 10 + max(20, 10) = 30 ms is not noted."""
+    for age, noted in ((0.029, False), (0.031, True), (-0.009, False), (-0.011, True)):
+        check = DelayCheck('IMU', 0.01, 'sensors.imu.delay', 0.01)
+        said = [n for n in (check.add(k, k + int(age * 1e9)) for k in range(100)) if n]
+        assert bool(said) == noted, age

@@ -44,7 +44,8 @@ the recorder and every other reader can have (``scripts/run_vehicle.sh`` sets it
 What the drivers give is checked, each with a line naming the cause and exit 2: every IMU
 reading's frame (``sensors.imu.frame_id``), each pressure (more than 1 m above the surface is
 rejected), the rates on the first readings (``uwv_estimation.timing``: under 0.75 times
-``sensors.*.rate``) and the IMU's rates against its orientation over every turn
+``sensors.*.rate``; realtime, a note when they arrive much later than ``sensors.*.delay``
+says, or before they were sampled) and the IMU's rates against its orientation over every turn
 (``uwv_estimation.imu_check``, ``estimator.check_imu_rates``).
 
 ``sensor_qos`` (``reliable``, the default, or ``best_effort``): the QoS of the two sensor
@@ -62,7 +63,7 @@ from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
-from uwv_estimation.timing import RateCheck
+from uwv_estimation.timing import DelayCheck, RateCheck
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import (
@@ -112,6 +113,11 @@ class EstimatorNode(UwvNode):
         # the rates the readings come at, against the stated ones (once, on the first readings)
         self.rate_checks = {'imu': RateCheck('IMU', self.sensors.imu.rate, 'sensors.imu.rate'),
                             'depth': RateCheck('depth sensor', self.sensors.depth.rate, 'sensors.depth.rate')}
+        # realtime: how long after their sample time the readings arrive (a note, once)
+        self.delay_checks = {name: DelayCheck(label, spec.delay, f'sensors.{name}.delay', period)
+                             for name, label, spec in (('imu', 'IMU', self.sensors.imu),
+                                                       ('depth', 'depth sensor', self.sensors.depth))
+                             } if self.mode == 'realtime' else {}
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
@@ -197,6 +203,11 @@ class EstimatorNode(UwvNode):
         (exit 2, naming the parameter and the measured rate; uwv_estimation.timing)."""
         if self.finished:
             return False
+        delay = self.delay_checks.get(sensor)
+        if delay is not None and (note := delay.add(stamp_ns, self.get_clock().now().nanoseconds)) is not None:
+            self.get_logger().warning(note)
+        if delay is not None and delay.ages is None:
+            del self.delay_checks[sensor]
         judged = self.rate_checks[sensor].add(stamp_ns)
         if judged is None:
             return True
