@@ -929,7 +929,7 @@ def test_drivers_clock_behind_is_said_on_the_console_and_the_loop_runs(ros_env, 
         for sensor, label, stated in (('imu', 'IMU', '0.01'), ('depth', 'depth sensor', '0.02')):
             [note] = [ln for ln in text.splitlines() if f'uwv_estimator warns: sensors.{sensor}.delay' in ln]
             age = float(re.search(rf'{stated} s stated, the {label} readings arrive ([\d.]+) s after', note).group(1))
-            assert 1.0 < age < 1.05, note
+            assert 0.99 < age < 1.05, note  # 1 s behind, plus the 0-10 ms from sample to sending
             assert "synchronise the drivers' clock with this computer's (chrony, PTP)" in note
     finally:
         _stop(proc, bag, driver)
