@@ -369,6 +369,7 @@ class LoopWatch:
 LOG_TAIL_BYTES = 65536  # of a node's log, read for its last warnings (a vehicle's log can be long)
 _LOG_LINE = re.compile(r'^\[(WARN|ERROR|FATAL)\] \[([\d.]+)\] \[uwv\.(\w+)\]: (.*)$')
 _SO_FAR = re.compile(r' \(\d+ so far\)$')
+_NUMBER = re.compile(r'[-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?')
 
 
 def last_warnings(log: Path, node: str, n: int = 2, within: float = 5.0) -> list[str]:
@@ -401,8 +402,9 @@ class LogEcho:
     operator must know (the trajectory starting away from the vehicle, readings rejected, a
     sensor faster than stated), and a node's log is not where anyone looks during a run.
     ``check()`` reads what each log has gained since the last look and returns a line for each
-    warning not said before, ``<node> warns: <its text>`` (a repeated line counts once, its
-    ``(N so far)`` dropped), at most ``MAX`` for a node, then one saying the rest are in its log.
+    warning not said before, ``<node> warns: <its text>`` (a line repeated, or with other numbers
+    in it, counts once: 'wrench for 1797559012.940 s missing' of every step), at most ``MAX``
+    for a node, then one saying the rest are in its log.
     Errors are not echoed: the supervisor's own lines on a silence or a failed node quote them."""
 
     MAX = 5
@@ -437,9 +439,10 @@ class LogEcho:
                     continue
                 node, text = m.group(3), _SO_FAR.sub('', m.group(4))
                 said = self.said.setdefault(node, set())
-                if text in said or len(said) > self.MAX:
+                kind = _NUMBER.sub('#', text)  # the same warning of another step or value: said once
+                if kind in said or len(said) > self.MAX:
                     continue
-                said.add(text)
+                said.add(kind)
                 out.append(f'{node} warns: {text}' if len(said) <= self.MAX else
                            f'{node} warns more: see {path}')
         return out

@@ -1051,12 +1051,16 @@ def test_the_console_echoes_each_warning_once_as_it_is_logged(tmp_path):
     # the trajectory's line has no end yet: said once it has one
     assert echo.check() == ['uwv_estimator warns: rejected: /uwv/sensors/depth: why']
     with open(log, 'a') as fh:
-        fh.write('\n[WARN] [1.4] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (52 so far)\n')
-    assert echo.check() == ['uwv_trajectory warns: the vehicle is at z = 0.100 m']
+        fh.write('\n[WARN] [1.4] [uwv.uwv_estimator]: rejected: /uwv/sensors/depth: why (52 so far)\n'
+                 '[WARN] [1.5] [uwv.uwv_observer]: wrench for 1797559012.940 s missing; used the latest\n'
+                 '[WARN] [1.6] [uwv.uwv_observer]: wrench for 1797559013.950 s missing; used the latest\n')
+    # the same warning with other numbers counts once
+    assert echo.check() == ['uwv_trajectory warns: the vehicle is at z = 0.100 m',
+                            'uwv_observer warns: wrench for 1797559012.940 s missing; used the latest']
     with open(log, 'a') as fh:
-        fh.writelines(f'[WARN] [2.{i}] [uwv.uwv_observer]: warning {i}\n' for i in range(8))
+        fh.writelines(f'[WARN] [2.{i}] [uwv.uwv_observer]: warning {"abcdefgh"[i]}\n' for i in range(8))
     said = echo.check()
-    assert said == [f'uwv_observer warns: warning {i}' for i in range(LogEcho.MAX)] + \
+    assert said == [f'uwv_observer warns: warning {c}' for c in 'abcdefgh'[:LogEcho.MAX - 1]] + \
         [f'uwv_observer warns more: see {log}']
     assert echo.check() == []
     # paced: a second look within PERIOD reads nothing
