@@ -149,7 +149,7 @@ class EstimatorNode(UwvNode):
 
     def on_depth(self, msg) -> None:
         parsed = self.parse(self._depth_reading, msg)
-        if parsed is not None and self._rate_ok('depth', parsed[0]):
+        if parsed is not None and self._timing_ok('depth', parsed[0]):
             self.depth[parsed[0]] = DepthReading(*parsed)
             self._alive('depth', parsed[0])
             if self.mode == 'lockstep':
@@ -169,7 +169,7 @@ class EstimatorNode(UwvNode):
         if msg[HEADER_FRAME_AT:self.imu_frame_end] != self.imu_frame_bytes and self._in_another_frame(msg):
             return
         parsed = self.parse(cdr.imu, msg, '/uwv/sensors/imu')
-        if parsed is not None and self._rate_ok('imu', parsed[0]):
+        if parsed is not None and self._timing_ok('imu', parsed[0]):
             ns, q, w = parsed
             self.imu[ns] = ImuReading(ns, q, w)
             self._alive('imu', ns)
@@ -198,9 +198,11 @@ class EstimatorNode(UwvNode):
                   'ENU world) first, or name your FRD frame in sensors.imu.frame_id', code=2)
         return True
 
-    def _rate_ok(self, sensor: str, stamp_ns: int) -> bool:
-        """False once the node has failed: the sensor's readings come slower than stated
-        (exit 2, naming the parameter and the measured rate; uwv_estimation.timing)."""
+    def _timing_ok(self, sensor: str, stamp_ns: int) -> bool:
+        """A reading's stamp to the sensor's checks of uwv_estimation.timing (each judges once,
+        on the first readings): realtime, its age at arrival against ``sensors.*.delay`` (a note);
+        the rate against ``sensors.*.rate`` (a note when faster; when slower the node fails, exit
+        2, naming the parameter and the measured rate). False once the node has failed."""
         if self.finished:
             return False
         delay = self.delay_checks.get(sensor)
