@@ -372,6 +372,12 @@ _SO_FAR = re.compile(r' \(\d+ so far\)$')
 _NUMBER = re.compile(r'[-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?')
 
 
+def kind_of(text: str) -> str:
+    """A line with its numbers replaced: the same warning of another step or value has the
+    same kind."""
+    return _NUMBER.sub('#', text)
+
+
 def last_warnings(log: Path, node: str, n: int = 2, within: float = 5.0) -> list[str]:
     """The last ``n`` distinct warnings or errors the node logged in the last ``within`` seconds
     (its log's stamps are the system time), '[WARN] rejected: ...', the newest last; its lines
@@ -439,7 +445,7 @@ class LogEcho:
                     continue
                 node, text = m.group(3), _SO_FAR.sub('', m.group(4))
                 said = self.said.setdefault(node, set())
-                kind = _NUMBER.sub('#', text)  # the same warning of another step or value: said once
+                kind = kind_of(text)  # the same warning of another step or value: said once
                 if kind in said or len(said) > self.MAX:
                     continue
                 said.add(kind)

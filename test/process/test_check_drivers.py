@@ -1,0 +1,95 @@
+"""scripts/check_drivers.sh against the stand-in drivers (standin_driver.py, plain rclpy):
+drivers that match the params pass with their figures reported; drivers with every mistake
+the estimator stops at are named, all at once; no drivers, and bad arguments, are one line."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import pytest
+
+from test.process.conftest import ROOT, standin_driver
+
+pytestmark = [pytest.mark.process, pytest.mark.ros]
+
+SCRIPT = ROOT / 'scripts' / 'check_drivers.sh'
+
+
+def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3') -> tuple[int, str]:
+    """The check for ``duration`` s beside stand-in drivers (None: no drivers); (exit, stderr)."""
+    driver = None
+    if driver_args != (None,):
+        # --start-now: they tick at once and for as long as the check listens (no command comes)
+        driver = standin_driver(ros_env, tmp_path / 'driver.json', '--wall', '--start-now', '--steps', '100',
+                                *driver_args)
+    try:
+        done = subprocess.run(['bash', str(SCRIPT), '--duration', duration], env=ros_env, capture_output=True,
+                              text=True, timeout=120)
+    finally:
+        if driver is not None:
+            driver.kill()
+            driver.wait(timeout=10)
+    assert done.stdout == ''
+    return done.returncode, done.stderr
+
+
+def test_drivers_that_match_the_params_pass_and_their_figures_are_reported(ros_env, tmp_path):
+    """Turning at 10 deg/s with the rates of the orientation's convention: one turn of 20 deg
+    judged (ratio 1), the rates and delays the params state, the frame, the depth of 0.10 m,
+    the publishers' best-effort QoS with the run_vehicle option it needs; exit 0."""
+    rc, err = _check(ros_env, tmp_path, '--turn', '10')
+    assert rc == 0, err
+    assert 'nothing is sent' in [ln for ln in err.splitlines() if not ln.startswith('uwv:')][0]
+    assert err.strip().splitlines()[-1] == 'check_drivers: every check passed', err
+    assert re.search(r'\d+ readings, 100 Hz \(sensors\.imu\.rate 100 Hz\)', err), err
+    assert re.search(r'\d+ readings, 50 Hz \(sensors\.depth\.rate 50 Hz\)', err), err
+    assert "frames: 'base_link_frd' x" in err
+    turns = re.search(r'rates against the orientation: (\d+) turn\(s\) of 20 deg judged, ratios ([\d.]+) to ([\d.]+)',
+                      err)
+    assert turns and int(turns.group(1)) >= 1, err
+    assert [float(turns.group(2)), float(turns.group(3))] == pytest.approx([1.0, 1.0], abs=0.01)
+    assert 'depth now +0.1000 m' in err
+    assert err.count('/standin_driver (best effort); for a best-effort publisher, run_vehicle.sh --sensor-qos '
+                     'best_effort') == 2, err
+    assert 'PROBLEM' not in err
+
+
+def test_every_mistake_of_the_drivers_is_named_at_once(ros_env, tmp_path):
+    """A REP 103 frame name, FLU's rate sign, the IMU at 50 Hz and the pressure in hPa: each is a
+    PROBLEM line of the report (the estimator would stop at the first), exit 1."""
+    rc, err = _check(ros_env, tmp_path, '--turn', '10', '--rate-scale', '-1', '--imu-every', '2', '--frame',
+                     'base_link', '--pressure-scale', '0.01', duration='3.5')
+    assert rc == 1, err
+    problems = [ln for ln in err.splitlines() if ln.startswith('check_drivers:   PROBLEM: ')]
+    expected = ["readings in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)",
+                'sensors.imu.rate: 100 Hz stated, the IMU readings come at 50 Hz',
+                "the IMU's rates and its orientation disagree: in 2.00 s the orientation turned +20.0 deg in yaw, the "
+                'rates integrate to -20.0 deg (ratio -1, expected 1): the rates and the orientation of opposite '
+                'conventions',
+                'readings the estimator rejects: 1023.03 Pa is 10.26 m above the surface']
+    for text in expected:
+        assert any(text in p for p in problems), (text, err)
+    assert len(problems) == len(expected), err
+    assert err.strip().splitlines()[-1] == 'check_drivers: FAILED: see the problems above'
+
+
+def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):
+    rc, err = _check(ros_env, tmp_path, None, duration='1.5')
+    assert rc == 1, err
+    for topic in ('/uwv/sensors/imu', '/uwv/sensors/depth'):
+        assert f'check_drivers: {topic}: no reading heard and no publisher (the drivers running, on ROS_DOMAIN_ID=' \
+            f'{ros_env["ROS_DOMAIN_ID"]}?)' in err, err
+
+
+@pytest.mark.parametrize('args,env_drop,expected', [
+    (('--duration', '0'), False, 'check_drivers: --duration: expected seconds > 0, got 0'),
+    (('--params', '/nonexistent.yaml'), False, 'check_drivers: /nonexistent.yaml: cannot read the params file'),
+    ((), True, "check_drivers: ROS_DOMAIN_ID: not set; set it to the domain of the vehicle's drivers"),
+])
+def test_a_bad_start_is_one_line_and_exit_2(ros_env, args, env_drop, expected):
+    env = {k: v for k, v in ros_env.items() if not (env_drop and k == 'ROS_DOMAIN_ID')}
+    done = subprocess.run(['bash', str(SCRIPT), *args], env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    lines = [ln for ln in done.stderr.splitlines() if not ln.startswith('uwv:')]
+    assert len(lines) == 1 and lines[0].startswith(expected), done.stderr

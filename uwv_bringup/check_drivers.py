@@ -1,0 +1,273 @@
+"""``scripts/check_drivers.sh``: the drivers' sensor topics checked before any loop runs.
+
+    ROS_DOMAIN_ID=N scripts/check_drivers.sh [--duration S] [--params FILE ...] [--clock wall|drivers]
+
+The estimator stops a run at readings it would misread (docs/vehicle.md), but by then the loop
+has run and the thrusters have had commands. This command runs no node of the loop and sends
+nothing: it listens to ``/uwv/sensors/imu`` and ``/uwv/sensors/depth`` for ``--duration``
+seconds (10; Ctrl-C ends it sooner) with the same checks the estimator makes, judged against
+the same params files (``params/sensors.yaml`` and ``--params``), and reports for each sensor:
+
+- the publishers and their QoS (best effort needs ``run_vehicle.sh --sensor-qos best_effort``);
+- the rate (``uwv_estimation.timing.RateCheck``) and the delay from sample to arrival
+  (``DelayCheck``), against ``sensors.*.rate`` and ``sensors.*.delay``;
+- IMU: the frame of every reading against ``sensors.imu.frame_id``, the attitude now, and the
+  rates against the orientation over every turn of 20 deg (``uwv_estimation.imu_check``):
+  turn the vehicle by hand, clockwise seen from above, and the heading must grow;
+- depth: readings more than 1 m above the surface (hPa, gauge) rejected, the depth now and
+  its noise: lower the vehicle and the depth must grow.
+
+A problem is said as it is found and again in the report. Exit 0 when every check passed,
+1 when one failed (or a sensor was not heard), 2 for a bad argument or params file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import signal
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from .launch import BASE_FILES, PARAMS, UsageError, check_params_files
+
+PROG = 'check_drivers'
+TOPICS = {'imu': '/uwv/sensors/imu', 'depth': '/uwv/sensors/depth'}
+NS = 1_000_000_000
+
+
+def _say(msg: str) -> None:
+    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog='check_drivers.sh', description=__doc__.split('\n\n')[1])
+    ap.add_argument('--duration', type=float, default=10.0, help='seconds to listen (default 10)')
+    ap.add_argument('--params', action='append', default=[], type=Path,
+                    help='a ROS 2 params file over params/sensors.yaml (the one run_vehicle.sh gets)')
+    ap.add_argument('--clock', choices=('wall', 'drivers'), default='wall',
+                    help="the time of the readings' stamps: this computer's (wall) or the drivers' /clock")
+    opts = ap.parse_args(argv)
+    if not (math.isfinite(opts.duration) and opts.duration > 0):
+        raise UsageError(f'--duration: expected seconds > 0, got {opts.duration:g}')
+    return opts
+
+
+class SensorReport:
+    """What was heard of one sensor, and its problems (each said once, as it is found)."""
+
+    def __init__(self, name: str, spec, period: float) -> None:
+        from uwv_estimation.timing import DelayCheck, RateCheck
+
+        label = 'IMU' if name == 'imu' else 'depth sensor'
+        self.name, self.topic = name, TOPICS[name]
+        self.rate = RateCheck(label, spec.rate, f'sensors.{name}.rate')
+        self.delay = DelayCheck(label, spec.delay, f'sensors.{name}.delay', period)
+        self.count = 0
+        self.problems: dict[str, list] = {}  # kind -> [the first text, how many times]
+        self.notes: list[str] = []
+        self.last = None  # the newest reading, parsed
+
+    def problem(self, text: str) -> None:
+        """Said the first time; the same problem again (other numbers) is counted."""
+        from .vehicle import kind_of
+
+        seen = self.problems.setdefault(kind_of(text), [text, 0])
+        seen[1] += 1
+        if seen[1] == 1:
+            _say(f'{self.topic}: {text}')
+
+    def timing(self, stamp_ns: int, now_ns: int) -> None:
+        self.count += 1
+        if (note := self.delay.add(stamp_ns, now_ns)) is not None:
+            self.notes.append(note)
+            _say(f'{self.topic}: {note}')
+        if (judged := self.rate.add(stamp_ns)) is not None:
+            level, text = judged
+            if level == 'error':
+                self.problem(text)
+            else:
+                self.notes.append(text)
+                _say(f'{self.topic}: {text}')
+
+
+def _qos_line(node, topic: str) -> tuple[str, bool]:
+    """('2 publishers: a (best effort), b (reliable)', whether any is best effort)."""
+    from rclpy.qos import ReliabilityPolicy
+
+    infos = node.get_publishers_info_by_topic(topic)
+    parts, best_effort = [], False
+    for info in infos:
+        be = info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        best_effort |= be
+        parts.append(f'{info.node_namespace.rstrip("/")}/{info.node_name} ({"best effort" if be else "reliable"})')
+    n = len(infos)
+    return (f'{n} publisher{"s" if n != 1 else ""}' + (': ' + ', '.join(parts) if parts else ''), best_effort)
+
+
+def check(opts: argparse.Namespace) -> int:
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from uwv_dynamics.errors import ConfigError
+    from uwv_dynamics.paramfile import load_params_file, merge
+    from uwv_estimation.estimator import quaternion_to_euler
+    from uwv_estimation.imu_check import ImuRateCheck
+    from uwv_estimation.specs import SensorSpecs
+    from uwv_ros import graph
+    from uwv_wire.cdr import MessageError, header_frame_id
+    from uwv_wire.codec import wire as cdr
+
+    try:
+        doc: dict = {}
+        for path in [*(PARAMS / n for n in BASE_FILES), *opts.params]:
+            doc = merge(doc, load_params_file(path))
+        sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    period = float(doc.get('scenario', {}).get('control_period', 0.01))
+    reports = {name: SensorReport(name, getattr(sensors, name), period) for name in TOPICS}
+    imu_check = ImuRateCheck()
+    ratios: list[float] = []
+    frames: dict[str, int] = {}
+    depths: list[tuple[int, float]] = []
+    rejected = [0]
+
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('uwv_check_drivers', parameter_overrides=[
+        Parameter('use_sim_time', Parameter.Type.BOOL, opts.clock == 'drivers')])
+
+    def now_ns() -> int:
+        return node.get_clock().now().nanoseconds if opts.clock == 'drivers' else time.time_ns()
+
+    def on_imu(raw: bytes) -> None:
+        r = reports['imu']
+        try:
+            frame = header_frame_id(raw, TOPICS['imu'])
+            ns, q, w = cdr.imu(raw, TOPICS['imu'])
+        except MessageError as exc:
+            r.problem(f'a reading that cannot be used: {exc}')
+            return
+        r.timing(ns, now_ns())
+        frames[frame] = frames.get(frame, 0) + 1
+        if frame != sensors.imu.frame_id:
+            r.problem(f'readings in frame {frame!r}, expected {sensors.imu.frame_id!r} (sensors.imu.frame_id): '
+                      'the estimator stops at the first (docs/vehicle.md)')
+        att = quaternion_to_euler(q)
+        r.last = (att, (float(w[0]), float(w[1]), float(w[2])))
+        judged = imu_check.judged
+        why = imu_check.add(ns, *att, *r.last[1])
+        if imu_check.judged > judged:
+            ratios.append(imu_check.ratio)
+        if why is not None:
+            r.problem(why)
+
+    def on_depth(raw: bytes) -> None:
+        r = reports['depth']
+        try:
+            ns, p = cdr.fluid_pressure(raw, TOPICS['depth'])
+        except MessageError as exc:
+            r.problem(f'a reading that cannot be used: {exc}')
+            return
+        r.timing(ns, now_ns())
+        if (why := sensors.depth.implausible(p)) is not None:
+            rejected[0] += 1
+            r.problem(f'readings the estimator rejects: {why}')
+            return
+        depths.append((ns, sensors.depth.depth(p)))
+        r.last = p
+
+    # best effort: matched by reliable and best-effort writers alike
+    node.create_subscription(graph.msg_class('sensor_msgs/msg/Imu'), TOPICS['imu'], on_imu, graph.SENSOR_QOS, raw=True)
+    node.create_subscription(graph.msg_class('sensor_msgs/msg/FluidPressure'), TOPICS['depth'], on_depth,
+                             graph.SENSOR_QOS, raw=True)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, _f: stop.append(s))
+    _say(f'listening to {TOPICS["imu"]} and {TOPICS["depth"]} for {opts.duration:g} s (ROS_DOMAIN_ID='
+         f'{os.environ["ROS_DOMAIN_ID"]}, {os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "")}, clock {opts.clock}); '
+         'nothing is sent. Turn the vehicle by hand (20 deg or more within 5 s) to check the gyro against the '
+         'orientation')
+    end = time.monotonic() + opts.duration
+    qos = {}
+    try:
+        while time.monotonic() < end and not stop:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            for name, topic in TOPICS.items():
+                if name not in qos and node.count_publishers(topic):
+                    time.sleep(0.2)  # (the rest of a driver's publishers, discovered together)
+                    qos[name] = _qos_line(node, topic)
+        for name, topic in TOPICS.items():
+            qos.setdefault(name, _qos_line(node, topic))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    # the report
+    failed = False
+    for name, r in reports.items():
+        pubs, best_effort = qos[name]
+        head = f'{r.topic}: {pubs}'
+        if best_effort:
+            head += '; for a best-effort publisher, run_vehicle.sh --sensor-qos best_effort'
+        if not r.count:
+            r.problem('no reading heard' + ('' if pubs.startswith(('1', '2', '3')) else
+                      f' and no publisher (the drivers running, on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}?)'))
+        _say(head)
+        if r.count:
+            rate = (f'{r.rate.measured:.4g} Hz' if r.rate.measured is not None else 'too few readings for the rate')
+            age = (f'{r.delay.measured * 1e3:.3g} ms after their sample time' if r.delay.measured is not None
+                   else 'too few readings for the delay')
+            _say(f'  {r.count} readings, {rate} (sensors.{name}.rate {getattr(sensors, name).rate:g} Hz), {age} '
+                 f'(sensors.{name}.delay {getattr(sensors, name).delay:g} s)')
+        if name == 'imu' and r.last is not None:
+            (phi, theta, psi), _rates = r.last
+            _say(f'  frames: {", ".join(f"{f!r} x{n}" for f, n in frames.items())}; now roll {math.degrees(phi):+.1f}, '
+                 f'pitch {math.degrees(theta):+.1f}, heading {math.degrees(psi):+.1f} deg (NED: the heading grows '
+                 'turning to starboard)')
+            if ratios:
+                _say(f'  rates against the orientation: {len(ratios)} turn(s) of 20 deg judged, ratios '
+                     f'{min(ratios):.3f} to {max(ratios):.3f} (1 expected, 0.5-2 taken)')
+            else:
+                _say('  rates against the orientation: not judged (no turn of 20 deg within 5 s)')
+        if name == 'depth' and depths:
+            last = [d for ns, d in depths if ns >= depths[-1][0] - NS]
+            spread = statistics.pstdev(last) if len(last) > 1 else 0.0
+            more = f'; {rejected[0]} rejected' if rejected[0] else ''
+            _say(f'  depth now {statistics.fmean(last):+.4f} m, noise {spread * 1e3:.2f} mm over the last second '
+                 f'(sensors.depth.noise_std {sensors.depth.noise_std * 1e3:g} mm){more}')
+        if pubs.startswith(tuple(f'{n} publishers' for n in range(2, 10))):
+            r.problem(f'{pubs.split(":")[0]}: the estimator would take the readings of each as one sensor\'s')
+        for text, times in r.problems.values():
+            _say(f'  PROBLEM: {text}' + (f' ({times} times)' if times > 1 else ''))
+        failed |= bool(r.problems)
+    _say('FAILED: see the problems above' if failed else 'every check passed')
+    return 1 if failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        opts = parse_args(argv)
+        check_params_files([*(PARAMS / n for n in BASE_FILES), *opts.params])
+        given = os.environ.get('ROS_DOMAIN_ID', '').strip()
+        if not given:
+            raise UsageError("ROS_DOMAIN_ID: not set; set it to the domain of the vehicle's drivers")
+        if not re.fullmatch(r'\d+', given) or int(given) > 232:
+            raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+        from uwv_ros import dds
+
+        dds.use_default_profile()
+        return check(opts)
+    except UsageError as exc:
+        _say(str(exc))
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())
