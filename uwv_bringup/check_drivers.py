@@ -202,8 +202,9 @@ def check(opts: argparse.Namespace) -> int:
                 if name not in qos and node.count_publishers(topic):
                     time.sleep(0.2)  # (the rest of a driver's publishers, discovered together)
                     qos[name] = _qos_line(node, topic)
-        for name, topic in TOPICS.items():
-            qos.setdefault(name, _qos_line(node, topic))
+        for name, topic in TOPICS.items():  # the publishers at the end (a later one too), or as first seen
+            if node.count_publishers(topic) or name not in qos:
+                qos[name] = _qos_line(node, topic)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
