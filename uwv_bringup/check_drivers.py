@@ -83,7 +83,7 @@ class SensorReport:
 
     def timing(self, stamp_ns: int, now_ns: int) -> None:
         self.count += 1
-        if (note := self.delay.add(stamp_ns, now_ns)) is not None:
+        if now_ns and (note := self.delay.add(stamp_ns, now_ns)) is not None:  # (0: no /clock yet)
             self.notes.append(note)
             _say(f'{self.topic}: {note}')
         if (judged := self.rate.add(stamp_ns)) is not None:
