@@ -206,7 +206,8 @@ class EstimatorNode(UwvNode):
         if self.finished:
             return False
         delay = self.delay_checks.get(sensor)
-        if delay is not None and (note := delay.add(stamp_ns, self.get_clock().now().nanoseconds)) is not None:
+        now = self.get_clock().now().nanoseconds if delay is not None else 0
+        if now and (note := delay.add(stamp_ns, now)) is not None:  # (now 0: no /clock yet)
             self.get_logger().warning(note)
         if delay is not None and delay.ages is None:
             del self.delay_checks[sensor]
