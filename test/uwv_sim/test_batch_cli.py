@@ -35,6 +35,18 @@ def test_bad_arguments_one_line_error(args, text):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
+def test_an_imu_whose_rates_contradict_its_orientation_is_a_one_line_error(tmp_path):
+    """A simulated gyro with 0.1 rad/s of bias on r (5.7 deg/s, a gyro not calibrated): the
+    estimator's rate check stops the run in process as it would the node, one line, exit 2."""
+    extra = tmp_path / 'bias.yaml'
+    extra.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n        gyro_bias: [0.0, 0.0, 0.1]\n')
+    out = run('nominal', 'abs', '--duration', '10', '--params', str(extra))
+    assert out.returncode == 2, out.stderr
+    assert 'Traceback' not in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert out.stderr.startswith("uwv-batch: the IMU's rates and its orientation disagree: ") and \
+        'a gyro bias of +5.7' in out.stderr, out.stderr
+
+
 @pytest.mark.background  # computation only: beside the alone tests, at the idle CPU priority
 def test_paper_over_seeds_json_has_one_object_per_case_and_seed():
     """24 runs go to a local Dask cluster of one worker process per core by default; they give
