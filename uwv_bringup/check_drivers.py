@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import signal
 import statistics
 import sys
@@ -34,6 +33,7 @@ import time
 from pathlib import Path
 
 from .launch import BASE_FILES, PARAMS, UsageError, check_params_files
+from .vehicle import drivers_domain, kind_of
 
 PROG = 'check_drivers'
 TOPICS = {'imu': '/uwv/sensors/imu', 'depth': '/uwv/sensors/depth'}
@@ -60,22 +60,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 class SensorReport:
     """What was heard of one sensor, and its problems (each said once, as it is found)."""
 
-    def __init__(self, name: str, spec, period: float) -> None:
-        from uwv_estimation.timing import DelayCheck, RateCheck
-
-        label = 'IMU' if name == 'imu' else 'depth sensor'
+    def __init__(self, name: str, checks) -> None:
         self.name, self.topic = name, TOPICS[name]
-        self.rate = RateCheck(label, spec.rate, f'sensors.{name}.rate')
-        self.delay = DelayCheck(label, spec.delay, f'sensors.{name}.delay', period)
+        self.rate, self.delay = checks  # uwv_estimation.timing.sensor_checks
         self.count = 0
         self.problems: dict[str, list] = {}  # kind -> [the first text, how many times]
-        self.notes: list[str] = []
         self.last = None  # the newest reading, parsed
 
     def problem(self, text: str) -> None:
         """Said the first time; the same problem again (other numbers) is counted."""
-        from .vehicle import kind_of
-
         seen = self.problems.setdefault(kind_of(text), [text, 0])
         seen[1] += 1
         if seen[1] == 1:
@@ -84,19 +77,17 @@ class SensorReport:
     def timing(self, stamp_ns: int, now_ns: int) -> None:
         self.count += 1
         if now_ns and (note := self.delay.add(stamp_ns, now_ns)) is not None:  # (0: no /clock yet)
-            self.notes.append(note)
             _say(f'{self.topic}: {note}')
         if (judged := self.rate.add(stamp_ns)) is not None:
             level, text = judged
             if level == 'error':
                 self.problem(text)
             else:
-                self.notes.append(text)
                 _say(f'{self.topic}: {text}')
 
 
-def _qos_line(node, topic: str) -> tuple[str, bool]:
-    """('2 publishers: a (best effort), b (reliable)', whether any is best effort)."""
+def _qos_line(node, topic: str) -> tuple[str, int, bool]:
+    """('2 publishers: a (best effort), b (reliable)', how many, whether any is best effort)."""
     from rclpy.qos import ReliabilityPolicy
 
     infos = node.get_publishers_info_by_topic(topic)
@@ -106,7 +97,7 @@ def _qos_line(node, topic: str) -> tuple[str, bool]:
         best_effort |= be
         parts.append(f'{info.node_namespace.rstrip("/")}/{info.node_name} ({"best effort" if be else "reliable"})')
     n = len(infos)
-    return (f'{n} publisher{"s" if n != 1 else ""}' + (': ' + ', '.join(parts) if parts else ''), best_effort)
+    return f'{n} publisher{"s" if n != 1 else ""}' + (': ' + ', '.join(parts) if parts else ''), n, best_effort
 
 
 def check(opts: argparse.Namespace) -> int:
@@ -119,6 +110,7 @@ def check(opts: argparse.Namespace) -> int:
     from uwv_estimation.estimator import quaternion_to_euler
     from uwv_estimation.imu_check import ImuRateCheck
     from uwv_estimation.specs import SensorSpecs
+    from uwv_estimation.timing import sensor_checks
     from uwv_ros import graph
     from uwv_wire.cdr import MessageError, header_frame_id
     from uwv_wire.codec import wire as cdr
@@ -131,7 +123,7 @@ def check(opts: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     period = float(doc.get('scenario', {}).get('control_period', 0.01))
-    reports = {name: SensorReport(name, getattr(sensors, name), period) for name in TOPICS}
+    reports = {name: SensorReport(name, checks) for name, checks in sensor_checks(sensors, period).items()}
     imu_check = ImuRateCheck()
     ratios: list[float] = []
     frames: dict[str, int] = {}
@@ -212,12 +204,12 @@ def check(opts: argparse.Namespace) -> int:
     # the report
     failed = False
     for name, r in reports.items():
-        pubs, best_effort = qos[name]
+        pubs, publishers, best_effort = qos[name]
         head = f'{r.topic}: {pubs}'
         if best_effort:
             head += '; for a best-effort publisher, run_vehicle.sh --sensor-qos best_effort'
         if not r.count:
-            r.problem('no reading heard' + ('' if pubs.startswith(('1', '2', '3')) else
+            r.problem('no reading heard' + ('' if publishers else
                       f' and no publisher (the drivers running, on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}?)'))
         _say(head)
         if r.count:
@@ -242,8 +234,8 @@ def check(opts: argparse.Namespace) -> int:
             more = f'; {rejected[0]} rejected' if rejected[0] else ''
             _say(f'  depth now {statistics.fmean(last):+.4f} m, noise {spread * 1e3:.2f} mm over the last second '
                  f'(sensors.depth.noise_std {sensors.depth.noise_std * 1e3:g} mm){more}')
-        if pubs.startswith(tuple(f'{n} publishers' for n in range(2, 10))):
-            r.problem(f'{pubs.split(":")[0]}: the estimator would take the readings of each as one sensor\'s')
+        if publishers > 1:
+            r.problem(f'{publishers} publishers: the estimator would take the readings of each as one sensor\'s')
         for text, times in r.problems.values():
             _say(f'  PROBLEM: {text}' + (f' ({times} times)' if times > 1 else ''))
         failed |= bool(r.problems)
@@ -256,11 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         check_params_files([*(PARAMS / n for n in BASE_FILES), *opts.params])
-        given = os.environ.get('ROS_DOMAIN_ID', '').strip()
-        if not given:
-            raise UsageError("ROS_DOMAIN_ID: not set; set it to the domain of the vehicle's drivers")
-        if not re.fullmatch(r'\d+', given) or int(given) > 232:
-            raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+        drivers_domain(os.environ)
         from uwv_ros import dds
 
         dds.use_default_profile()

@@ -755,6 +755,17 @@ class VehicleSupervisor(Processes):
         return 0
 
 
+def drivers_domain(env) -> int:
+    """``ROS_DOMAIN_ID`` of ``env``, which must be given (the drivers' domain: nothing to reserve);
+    UsageError if it is not set or not a domain."""
+    given = env.get('ROS_DOMAIN_ID', '').strip()
+    if not given:
+        raise UsageError("ROS_DOMAIN_ID: not set; set it to the domain of the vehicle's drivers")
+    if not re.fullmatch(r'\d+', given) or int(given) > 232:
+        raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+    return int(given)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
@@ -769,11 +780,7 @@ def main(argv: list[str] | None = None) -> int:
 
         profile = dds.use_default_profile()  # for the nodes and the supervisor's own watcher
         env = dict(os.environ)
-        given = env.get('ROS_DOMAIN_ID', '').strip()
-        if not given:
-            raise UsageError('ROS_DOMAIN_ID: not set; set it to the domain of the vehicle\'s drivers')
-        if not re.fullmatch(r'\d+', given) or int(given) > 232:
-            raise UsageError(f'ROS_DOMAIN_ID: expected an integer in [0, 232], got {given!r}')
+        drivers_domain(env)
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
         recorder_nice(False)

@@ -142,9 +142,7 @@ class StateEstimator:
             self.p01 -= k0 * ph1
             self.p11 -= k1 * ph1
         check = self.rate_check
-        for r in imu:
-            if check is None and r is not imu[-1]:
-                continue
+        for r in (imu if check is not None else imu[-1:]):  # the state takes the newest; the check each
             self.att = quaternion_to_euler(r.quaternion)
             w = r.angular_velocity
             self.rates = (float(w[0]), float(w[1]), float(w[2]))

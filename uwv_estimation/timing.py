@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import statistics
 
-__all__ = ['RateCheck', 'DelayCheck']
+__all__ = ['RateCheck', 'DelayCheck', 'sensor_checks']
 
 
 class RateCheck:
@@ -106,3 +106,14 @@ class DelayCheck:
             return (f"{what}: before they were sampled, so the drivers' clock is ahead of this computer's; "
                     'synchronise them (chrony, PTP)')
         return None
+
+
+def sensor_checks(sensors, control_period: float) -> dict[str, tuple[RateCheck, DelayCheck]]:
+    """{'imu' | 'depth': (its RateCheck, its DelayCheck)} for a ``SensorSpecs``: the estimator's
+    and ``scripts/check_drivers.sh``'s."""
+    out = {}
+    for name, label in (('imu', 'IMU'), ('depth', 'depth sensor')):
+        spec = getattr(sensors, name)
+        out[name] = (RateCheck(label, spec.rate, f'sensors.{name}.rate'),
+                     DelayCheck(label, spec.delay, f'sensors.{name}.delay', control_period))
+    return out

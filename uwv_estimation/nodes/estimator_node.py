@@ -63,7 +63,7 @@ from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
-from uwv_estimation.timing import DelayCheck, RateCheck
+from uwv_estimation.timing import sensor_checks
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
 from uwv_ros.params import (
@@ -110,14 +110,11 @@ class EstimatorNode(UwvNode):
         self.imu_frame_bytes = frame_prefix(self.imu_frame)
         self.imu_frame_end = HEADER_FRAME_AT + len(self.imu_frame_bytes)
         self.wrong_frame = False
-        # the rates the readings come at, against the stated ones (once, on the first readings)
-        self.rate_checks = {'imu': RateCheck('IMU', self.sensors.imu.rate, 'sensors.imu.rate'),
-                            'depth': RateCheck('depth sensor', self.sensors.depth.rate, 'sensors.depth.rate')}
-        # realtime: how long after their sample time the readings arrive (a note, once)
-        self.delay_checks = {name: DelayCheck(label, spec.delay, f'sensors.{name}.delay', period)
-                             for name, label, spec in (('imu', 'IMU', self.sensors.imu),
-                                                       ('depth', 'depth sensor', self.sensors.depth))
-                             } if self.mode == 'realtime' else {}
+        # the rates the readings come at, against the stated ones, and (realtime) how long after
+        # their sample time they arrive: each judged once, on the first readings
+        checks = sensor_checks(self.sensors, period)
+        self.rate_checks = {name: rate for name, (rate, _delay) in checks.items()}
+        self.delay_checks = {name: delay for name, (_rate, delay) in checks.items()} if self.mode == 'realtime' else {}
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
