@@ -13,7 +13,9 @@
 * End of run, lossless: on ``done`` every node *drains*: it waits until each subscriber has
   acknowledged every sample it published, then announces ``drained {published counts}`` on
   ``/uwv/ready``, and leaves only when every node of the graph has drained (so no reader
-  leaves while a writer still waits for it, and no writer's history is lost at exit). The
+  leaves while a writer still waits for it, and no writer's history is lost at exit), said
+  ``leaving`` and heard every other node say it (LEAVE_TIMEOUT at most: a node stays while a
+  peer may still need its ``drained`` sent again). The
   recorder leaves once it has written what every publisher announced. At exit each node
   prints one line ``<node>: published {topic: count, ...}`` for the run's supervisor.
 * Matched readers: a publisher counts its matched readers *and* checks that each node the
@@ -54,6 +56,11 @@ EARLY = 'published before every reader was matched'  # the line of GraphPublishe
 TICK_PERIOD = 0.05  # [s] wall clock: the housekeeping timer (start barrier, drain, watchdogs)
 ACK_TIMEOUT = 10.0  # [s] after 'done', how long to wait for every sample to be acknowledged
 DRAIN_TIMEOUT = 20.0  # [s] after 'done', how long to wait for every node to have drained
+# [s] once every node has drained, how long a node waits for every other to say it leaves too.
+# A node that missed a peer's 'drained' (a sample lost on the way: 2 runs in about 50 one day)
+# gets it again at the peer's next heartbeat (dds.HEARTBEAT_NS) only while the peer is there;
+# a peer that left at once left it waiting DRAIN_TIMEOUT (a 1 s run took 22 s).
+LEAVE_TIMEOUT = 2.0
 # the environment may set both (docs/reliability.md): UWV_ACK_TIMEOUT, UWV_DRAIN_TIMEOUT
 _NO_WAIT = rclpy.duration.Duration(seconds=0)
 _BEATS: list[Heartbeat] = []  # this process's heartbeat, once serve() has made it: pulsed by the inputs' callbacks
@@ -200,6 +207,8 @@ class UwvNode(Node):
         self.drained: dict[str, dict[str, int]] = {}  # node -> its published counts
         self._drain_start: float | None = None
         self._drained_sent = False
+        self.leaving: set[str] = set()  # nodes that said they leave (every node had drained)
+        self._leave_start: float | None = None
         self._ready_pub = self.create_publisher(String, graph.READY_TOPIC, graph.LATCHED_QOS)
         self.create_subscription(String, graph.READY_TOPIC, self._on_ready, graph.LATCHED_QOS)
         self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
@@ -322,6 +331,8 @@ class UwvNode(Node):
         if word == 'drained':
             name, _, counts = rest.partition(' ')
             self.drained[name] = json.loads(counts) if counts else {}
+        elif word == 'leaving':
+            self.leaving.add(rest)
         else:
             self.ready.add(word)
 
@@ -361,6 +372,15 @@ class UwvNode(Node):
             self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'))
             self.get_logger().info(f'drained: every sample acknowledged after {waited:.2f} s')
         if self.drain_complete():
+            if self._leave_start is None:  # say so, and wait until every node has said it
+                self._leave_start = now
+                self.leaving.add(self.node_name)
+                self._ready_pub.publish(String(data=f'leaving {self.node_name}'))
+            late = sorted(self.peers() - self.leaving)
+            if late and now - self._leave_start < LEAVE_TIMEOUT:
+                return
+            if late:
+                self.get_logger().warning(f'leaving before {late} said they leave too, after {LEAVE_TIMEOUT:g} s')
             self.get_logger().info(f'leaving: every node drained, {waited:.2f} s after the run ended')
             self.finish(self.exit_code)
         elif waited > self._drain_timeout:
