@@ -355,8 +355,9 @@ class UwvNode(Node):
             self._ack_timeout, self._drain_timeout = end_limits()  # checked at start (serve)
 
     def drain_complete(self) -> bool:
-        """Every node has drained (the recorder adds: and it has written everything)."""
-        return self.peers() <= set(self.drained)
+        """Every node has drained (the recorder adds: and it has written everything). A node
+        that says it leaves has drained: its 'leaving' stands for a 'drained' that did not come."""
+        return self.peers() <= set(self.drained) | self.leaving
 
     def _drain_tick(self) -> None:
         now = time.monotonic()

@@ -98,3 +98,19 @@ def test_a_node_leaves_at_the_limit_when_a_word_never_comes(node_and_peers):
     spin(LEAVE_TIMEOUT + 2.0, until=lambda: node.finished)
     assert node.finished and node.exit_code == 0
     assert LEAVE_TIMEOUT <= time.monotonic() - t0 < LEAVE_TIMEOUT + 1.0
+
+
+def test_a_peers_leaving_stands_for_its_drained_that_never_came(node_and_peers):
+    """The other way round: this node missed a peer's 'drained' but hears it leave. It has
+    drained (it says 'leaving' only then), so the node leaves with the others, not 20 s later."""
+    node, say, heard, spin = node_and_peers
+    node.begin_drain()
+    lost = OTHERS[0]
+    for p in OTHERS[1:]:
+        say(f'drained {p} {{}}')
+    spin(1.0)
+    assert node._leave_start is None and not node.finished  # it waits for the word
+    for p in OTHERS:
+        say(f'leaving {p}')
+    took = spin(1.0, until=lambda: node.finished)
+    assert node.finished and took < 0.5 and lost not in node.drained, took

@@ -104,8 +104,9 @@ class RecorderNode(UwvNode):
             self.to_disk()
 
     def drain_complete(self) -> bool:
-        """Every node has drained and the bag holds what each one published."""
-        if not super().drain_complete():
+        """Every node has drained and the bag holds what each one published (by the counts
+        of its 'drained': a 'leaving' does not stand for it here)."""
+        if not self.peers() <= set(self.drained):
             return False
         return not self.shortfall()
 
