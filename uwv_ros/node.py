@@ -335,6 +335,9 @@ class UwvNode(Node):
             self.leaving.add(rest)
         else:
             self.ready.add(word)
+            return
+        if self._drain_start is not None and not self.finished:
+            self._drain_tick()  # at once, not at the next tick: the last words end the run
 
     def loop_connected(self) -> bool:
         """Every node of the control loop (graph.LOOP) has announced that its endpoints are
