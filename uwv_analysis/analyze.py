@@ -196,9 +196,44 @@ def _report(rows: list[dict]) -> str:
     return '\n'.join(parts)
 
 
+LOGS = '.logs'  # <bag>.logs: the node logs a run keeps beside its bag (run_scenario.sh, run_paper.sh)
+
+
+def _is_bag_folder(path: Path) -> bool:
+    return path.is_dir() and any(path.glob('*.mcap'))
+
+
+def expand_bags(paths: Sequence[Path]) -> tuple[list[Path], list[str]]:
+    """The bags the arguments name, and a line for each argument that is none.
+
+    A folder of bags (``run_paper.sh``'s ``bags/paper_<time>/``) stands for the bags in it, in
+    name order. A run's ``<bag>.logs`` folder is left out where its bag is given too (``*_*``
+    matches both), and named as the logs of that bag where it is given alone."""
+    out: list[Path] = []
+    for path in paths:
+        if path.is_dir() and not _is_bag_folder(path):
+            inner = sorted(p for p in path.iterdir() if _is_bag_folder(p) or (p.is_file() and p.suffix == '.mcap'))
+            out.extend(inner or [path])  # a folder with no bag in it: read_bag says what it is
+        else:
+            out.append(path)
+    given = {p.resolve() for p in out}
+    bags, errors = [], []
+    for path in out:
+        if path.name.endswith(LOGS) and not _is_bag_folder(path):
+            bag = path.with_name(path.name[:-len(LOGS)])
+            if bag.resolve() in given:
+                continue
+            if _is_bag_folder(bag):
+                errors.append(f"{path}: a run's node logs, not a bag (the run's bag is {bag})")
+                continue
+        bags.append(path)
+    return bags, errors
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='uwv-analyze', description=__doc__.split('\n\n')[0])
-    ap.add_argument('bags', nargs='+', type=Path, help='rosbag2 folders or .mcap files')
+    ap.add_argument('bags', nargs='+', type=Path,
+                    help='rosbag2 folders, .mcap files, or folders of bags (run_paper.sh\'s bags/paper_<time>)')
     ap.add_argument('--json', action='store_true', help='print the per-run results as JSON')
     ap.add_argument('--csv', type=Path, help='write the per-run summary to this CSV file')
     ap.add_argument('--report', type=Path, help='write Tables 5-8 and the INT ratios (Markdown) to this file')
@@ -211,12 +246,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.t1 < args.t2:
         print('uwv-analyze: --t1 must be smaller than --t2', file=sys.stderr)
         return 2
-    rows, runs, failed = [], [], []
-    iterator = args.bags
-    if len(args.bags) > 1:
+    rows, runs = [], []
+    bags, failed = expand_bags(args.bags)
+    for line in failed:
+        print(f'uwv-analyze: {line}', file=sys.stderr)
+    iterator = bags
+    if len(bags) > 1:
         from tqdm import tqdm
 
-        iterator = tqdm(args.bags, desc='analysing', unit='bag', file=sys.stderr)
+        iterator = tqdm(bags, desc='analysing', unit='bag', file=sys.stderr)
     for bag in iterator:
         try:
             run = read_bag(bag)

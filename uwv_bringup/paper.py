@@ -276,7 +276,8 @@ def run(out: Path, extra: list[str], jobs: int, fail_fast: bool = False) -> int:
         print(f'run_paper: stopped at the first failed case (--fail-fast): {ended} ended ({failed} failed), '
               f'{stopped} stopped, {len(todo)} not started; bags in {out}', flush=True)
         return 1
-    print(f'run_paper: 12 cases in {time.monotonic() - t_start:.0f} s, {failed} failed; bags in {out}', flush=True)
+    print(f'run_paper: 12 cases in {time.monotonic() - t_start:.0f} s, {failed} failed; bags in {out} '
+          f'(uwv-analyze {out} --report FILE: Tables 5-8)', flush=True)
     return 1 if failed else 0
 
 

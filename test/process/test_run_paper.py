@@ -4,11 +4,14 @@ per node."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -39,6 +42,12 @@ def test_twelve_short_cases_with_the_defaults(ros_env, tmp_path):
         assert bag.t.size == 30 and not bag.incomplete, (scenario, controller)
         pids = (out / f'{scenario}_{controller}.logs' / 'pids').read_text().split()[::2]
         assert pids == ['uwv_composed', 'uwv_recorder']  # composed by default (the recorder's bag writer last)
+    # the command its last line gives reads the twelve bags (the logs beside them left out)
+    assert f'(uwv-analyze {out} --report FILE: Tables 5-8)' in res.stdout.strip().splitlines()[-1]
+    ana = subprocess.run([str(Path(sys.executable).parent / 'uwv-analyze'), str(out), '--json'], env=ros_env,
+                         capture_output=True, text=True, timeout=120)
+    assert ana.returncode == 0, ana.stderr
+    assert sorted((r['scenario'], r['controller']) for r in json.loads(ana.stdout)) == sorted(CASES)
 
 
 BROKEN_ESO = '''

@@ -324,3 +324,25 @@ def test_the_report_keeps_each_observers_runs_apart(tmp_path):
     assert '0.0100 / 0.0031' in agsta and '0.0200 / 0.0031' in leso  # RMSE_z of each run / the paper's ABS
     assert analyze_main([str(a), '--report', str(tmp_path / 'one.md')]) == 0
     assert '## With' not in (tmp_path / 'one.md').read_text()  # the paper's observer alone: as before
+
+
+def test_a_folder_of_bags_stands_for_its_bags_and_the_logs_beside_them_are_no_bags(tmp_path, capsys):
+    """run_paper.sh writes bags/paper_<time>/<case> and <case>.logs beside each: the folder
+    stands for its bags, and the README's glob (paper_*/*_*, which matches the logs too) reads
+    the bags alone. Before, both failed: 'not a bag (no .mcap file in the folder)', exit 1."""
+    paper = tmp_path / 'paper_20261218T040219Z'
+    paper.mkdir()
+    for name, z in (('nominal_bs', 0.31), ('nominal_abs', 0.305)):
+        write_bag(paper / name, np.full(STEPS, z), np.full(STEPS, 0.3), np.zeros(STEPS), controller=name[8:])
+        (paper / f'{name}.logs').mkdir()
+        (paper / f'{name}.logs' / 'uwv_sim.log').write_text('[INFO] ...')
+    assert analyze_main([str(paper), '--json']) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r['controller'] for r in rows] == ['abs', 'bs']  # in name order
+    assert [r['rmse_z_m'] for r in rows] == [pytest.approx(0.005, rel=1e-9), pytest.approx(0.01, rel=1e-9)]
+    assert analyze_main([*map(str, sorted(paper.glob('*_*'))), '--json']) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 2
+    assert analyze_main([str(paper / 'nominal_bs.logs')]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"uwv-analyze: {paper / 'nominal_bs.logs'}: a run's node logs, not a bag "
+                   f"(the run's bag is {paper / 'nominal_bs'})"], err
