@@ -478,11 +478,11 @@ def main(argv: list[str] | None = None) -> int:
     except UWVError as exc:
         print(f'uwv: {exc}', file=sys.stderr)
         return 1
+    from .metrics import summary_lines
+
     m = run.metrics()
-    print(f'  RMSE_z   {m["rmse_z_m"]:.5f} m')
-    print(f'  RMSE_psi {m["rmse_psi_deg"]:.4f} deg')
-    print(f'  INT_z    {m["int_z"]:.1f} N s      (t in [3, 50] s)')
-    print(f'  INT_psi  {m["int_psi"]:.1f} N m s')
+    period = float(np.median(np.diff(run.t))) if run.t.size > 1 else 0.0
+    print('\n'.join(summary_lines(m, float(run.t[-1]) + period if run.t.size else 0.0)))
     print(f'  bag      {run.path}  ({sum(run.counts.values())} messages, {run.t.size} steps)')
     if not run.has_truth:
         print('  state    estimated (/uwv/odom; no ground truth in the bag); t = 0 at the first /uwv/reference')

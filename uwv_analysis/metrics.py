@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-__all__ = ['T1', 'T2', 'rmse', 'integral_abs', 'wrap_error', 'tracking_metrics', 'estimation_metrics']
+__all__ = ['T1', 'T2', 'rmse', 'integral_abs', 'wrap_error', 'tracking_metrics', 'estimation_metrics',
+           'summary_lines']
 
 T1 = 3.0  # [s] Eq. (82)
 T2 = 50.0  # [s]
@@ -36,7 +37,8 @@ def rmse(e: np.ndarray) -> float:
 def integral_abs(t: np.ndarray, u: np.ndarray, t1: float = T1, t2: float = T2, period: float | None = None) -> float:
     """Eq. (82) for a zero-order-held signal u_k on [t_k, t_{k+1}).
 
-    The last sample is held for ``period`` (default: the median sample spacing).
+    The last sample is held for ``period`` (default: the median sample spacing). NaN when the
+    samples end before t1: a run that never reaches the window has no INT (not 0).
     """
     t = np.asarray(t, dtype=float)
     u = np.abs(np.asarray(u, dtype=float))
@@ -45,6 +47,8 @@ def integral_abs(t: np.ndarray, u: np.ndarray, t1: float = T1, t2: float = T2, p
     if period is None:
         period = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     t_end = np.append(t[1:], t[-1] + period)
+    if t_end[-1] <= t1:
+        return math.nan
     lo = np.clip(t, t1, t2)
     hi = np.clip(t_end, t1, t2)
     return float(np.sum(u * np.maximum(hi - lo, 0.0)))
@@ -81,3 +85,22 @@ def estimation_metrics(t: np.ndarray, d_hat_force: np.ndarray, d_true_force: np.
         e = np.asarray(d_hat_force)[s, i] - np.asarray(d_true_force)[s, i]
         out[key] = rmse(e[np.isfinite(e)])
     return out
+
+
+def summary_lines(m: dict[str, float], t_end: float, t1: float = T1, t2: float = T2) -> list[str]:
+    """The four metrics as uwv-batch and run_scenario.sh print them, with the INT window the
+    run covers: [t1, t2] (Eq. 82), [t1, t_end] for a run that ends inside it, none before t1."""
+    if t_end <= t1:
+        window = f'none: the run ends at {t_end:g} s, the window is t in [{t1:g}, {t2:g}] s'
+    elif t_end < t2:
+        window = f't in [{t1:g}, {t_end:g}] s: the run ends before {t2:g} s'
+    else:
+        window = f't in [{t1:g}, {t2:g}] s'
+
+    def num(v: float, fmt: str, unit: str) -> str:
+        return 'n/a' if math.isnan(v) else f'{v:{fmt}} {unit}'
+
+    return [f'  RMSE_z   {num(m["rmse_z_m"], ".5f", "m")}',
+            f'  RMSE_psi {num(m["rmse_psi_deg"], ".4f", "deg")}',
+            f'  INT_z    {num(m["int_z"], ".1f", "N s"):<14s} ({window})',
+            f'  INT_psi  {num(m["int_psi"], ".1f", "N m s")}']

@@ -29,6 +29,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from uwv_analysis.metrics import summary_lines
 from uwv_analysis.paper_data import PAPER
 from uwv_analysis.report import KEYS, aggregate_seeds, hold_offsets, paper_markdown
 from uwv_control.registry import CONTROLLERS
@@ -188,10 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             who = args.controller + ('' if args.observer == DEFAULT_OBSERVER else f' / {args.observer}')
             print(f'{sc.name} / {who}: {sc.duration:g} s simulated in {r.wall_time:.2f} s '
                   f'({r.realtime_factor:.0f}x real time), seed {sc.seed}')
-            print(f'  RMSE_z   {m["rmse_z_m"]:.5f} m')
-            print(f'  RMSE_psi {m["rmse_psi_deg"]:.4f} deg')
-            print(f'  INT_z    {m["int_z"]:.1f} N s      (t in [3, 50] s)')
-            print(f'  INT_psi  {m["int_psi"]:.1f} N m s')
+            print('\n'.join(summary_lines(m, sc.duration)))
         return 0
     except UWVError as exc:
         print(f'uwv-batch: {exc}', file=sys.stderr)

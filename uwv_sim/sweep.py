@@ -510,6 +510,9 @@ def summary_markdown(rows: list[dict], spec: SweepSpec) -> str:
             cells = []
             for k in METRICS[:4]:
                 v = np.array([r[k] for r in rs])
+                if np.isnan(v).all():  # INT of runs that end before Eq. 82's window opens (t = 3 s)
+                    cells.append('n/a')
+                    continue
                 p5, q1, med, q3, p95 = np.percentile(v, [5, 25, 50, 75, 95])
                 cells.append(f'{med:.4g} [{q1:.4g}-{q3:.4g}] ({p5:.4g}-{p95:.4g})')
             lines.append(f'| {scen} | {ctrl if label == ctrl.upper() else label} | {len(rs)} | '

@@ -218,14 +218,16 @@ def write_run_bag(path, steps: int, short: dict[str, int], mode: str = 'lockstep
 
 
 def test_incomplete_bag_is_reported_per_topic_with_the_expected_count(tmp_path, capsys):
-    bag = write_run_bag(tmp_path / 'b', 300, {'/uwv/controller/tau_eta': 187})
+    # (tau_eta past t = 3 s: an INT to compute; one that ends before has none, and the run then
+    # has no metric at all, exit 1)
+    bag = write_run_bag(tmp_path / 'b', 500, {'/uwv/controller/tau_eta': 387})
     run = read_bag(bag)
-    assert run.summary == {'steps': 300, 'mode': 'lockstep'}
-    assert run.incomplete['/uwv/controller/tau_eta'] == (187, 300)
+    assert run.summary == {'steps': 500, 'mode': 'lockstep'}
+    assert run.incomplete['/uwv/controller/tau_eta'] == (387, 500)
     assert '/uwv/ground_truth/odom' not in run.incomplete
     assert analyze_main([str(bag)]) == 0  # reported, not fatal
     out = capsys.readouterr().out
-    assert 'incomplete bag' in out and '/uwv/controller/tau_eta 187 of 300' in out
+    assert 'incomplete bag' in out and '/uwv/controller/tau_eta 387 of 500' in out
 
 
 def test_realtime_bag_expects_only_the_simulators_topics_per_step(tmp_path):

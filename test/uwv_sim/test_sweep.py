@@ -66,6 +66,8 @@ def test_local_cluster_rows_are_paired_and_equal_uwv_batch(tmp_path, capsys):
         assert r[k] == pytest.approx(ref[k], rel=1e-9, abs=1e-12)
     summary = (tmp_path / 's' / 'summary.md').read_text()
     assert '| parametric | ABS / BS | rmse_z_m |' in summary
+    row = next(ln for ln in summary.splitlines() if ln.startswith('| parametric | abs | '))
+    assert row.endswith(' | n/a | n/a |'), row  # 2 s runs have no INT (Eq. 82's window opens at 3 s)
     figs = sorted(p.name for p in (tmp_path / 's' / 'figures').glob('*.png'))
     assert figs == ['box_nominal.png', 'box_parametric.png', 'vs_plant.damping_linear_scale_5_.png',
                     'vs_plant.net_buoyancy_scale.png', 'vs_thrusters.time_constant.png']
@@ -348,8 +350,8 @@ def test_a_case_that_never_ends_is_a_timeout_row_and_the_sweep_finishes(tmp_path
     assert ok['status'] == 'ok', ok
     ref = run_case(load_case('nominal', 'deep_hang:DeepHang', duration=2.0, seed=1,
                              overrides={'scenario': {'initial_eta': [0.0] * 6}})).metrics()
-    for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'rmse_z_true_m'):
-        assert ok[k] == ref[k], k
+    for k in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'rmse_z_true_m'):  # (a 2 s run has no INT: NaN in both)
+        assert ok[k] == ref[k] or (np.isnan(ok[k]) and np.isnan(ref[k])), k
 
 
 def _family(pid: int) -> dict[int, int]:

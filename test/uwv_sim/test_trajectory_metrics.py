@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from uwv_analysis.metrics import integral_abs, rmse, tracking_metrics
+from uwv_analysis.metrics import integral_abs, rmse, summary_lines, tracking_metrics
 from uwv_dynamics import ConfigError
 from uwv_sim.trajectory import Trajectory, Waypoints
 
@@ -67,6 +67,25 @@ def test_integral_of_constant_input():
     # uneven sampling and an interval straddling t1
     t2 = np.array([0.0, 2.5, 3.5, 49.0, 51.0])
     assert integral_abs(t2, np.full(5, 1.0), period=1.0) == pytest.approx(47.0)
+
+
+def test_a_run_that_ends_before_the_window_has_no_int_and_the_lines_say_the_window_covered():
+    """Eq. 82's window is t in [3, 50] s. A 2 s run has no INT (it printed 'INT_z 0.0 N s
+    (t in [3, 50] s)'); a 20 s run has the integral over [3, 20] s, and says so (it printed
+    [3, 50] too)."""
+    t = np.arange(0.0, 2.0, 0.01)
+    assert math.isnan(integral_abs(t, np.ones(t.size)))
+    t = np.arange(0.0, 3.0, 0.01)  # the last sample held to 3.0 s: still nothing inside
+    assert math.isnan(integral_abs(t, np.ones(t.size)))
+    t = np.arange(0.0, 20.0, 0.01)
+    assert integral_abs(t, np.ones(t.size)) == pytest.approx(17.0, rel=1e-9)
+    m = {'rmse_z_m': 0.001234, 'rmse_psi_deg': 0.01, 'int_z': 17.0, 'int_psi': 1.5}
+    assert summary_lines(m, 60.0) == ['  RMSE_z   0.00123 m', '  RMSE_psi 0.0100 deg',
+                                      '  INT_z    17.0 N s       (t in [3, 50] s)', '  INT_psi  1.5 N m s']
+    assert summary_lines(m, 20.0)[2] == '  INT_z    17.0 N s       (t in [3, 20] s: the run ends before 50 s)'
+    short = summary_lines(dict(m, int_z=math.nan, int_psi=math.nan), 2.0)
+    assert short[2:] == ['  INT_z    n/a            (none: the run ends at 2 s, the window is t in [3, 50] s)',
+                         '  INT_psi  n/a']
 
 
 def test_tracking_metrics_yaw_in_degrees_and_wrapped():
