@@ -152,7 +152,7 @@ def _print_table(rows: list[dict]) -> None:
             holds = r.get(f'holds_{name}') or []
             if holds:
                 offs = ', '.join(f'{h["offset"]:+.4f}' for h in holds)
-                sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', []))
+                sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', [])) or 'none (no move)'
                 print(f'    {name}: hold offsets [{unit}] {offs}; settling after moves [s] {sets}')
         gaps = r.get('command_gaps') or []
         if gaps:
