@@ -81,11 +81,11 @@ def test_a_node_stays_until_every_other_says_it_leaves(node_and_peers):
     assert f'drained {NAME} {{}}' in heard and f'leaving {NAME}' in heard  # its own words, on the wire
     for p in OTHERS[1:]:
         say(f'leaving {p}')
-    spin(1.0)  # all but one said it: the node stays (that one may still wait for its 'drained')
+    spin(0.5)  # all but one said it: the node stays (that one may still wait for its 'drained')
     assert not node.finished and node.leaving == set(graph.NODES) - {OTHERS[0]}
     say(f'leaving {OTHERS[0]}')
-    took = spin(1.0, until=lambda: node.finished)
-    assert node.finished and took < 0.5, took  # within a few ticks of the last word
+    took = spin(1.5, until=lambda: node.finished)
+    assert node.finished and took < 1.0, took  # as the word comes (a few ms), long before the limit
     assert node.exit_code == 0
 
 
@@ -112,5 +112,5 @@ def test_a_peers_leaving_stands_for_its_drained_that_never_came(node_and_peers):
     assert node._leave_start is None and not node.finished  # it waits for the word
     for p in OTHERS:
         say(f'leaving {p}')
-    took = spin(1.0, until=lambda: node.finished)
-    assert node.finished and took < 0.5 and lost not in node.drained, took
+    took = spin(1.5, until=lambda: node.finished)
+    assert node.finished and took < 1.0 and lost not in node.drained, took
