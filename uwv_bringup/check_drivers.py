@@ -67,11 +67,12 @@ class SensorReport:
         self.problems: dict[str, list] = {}  # kind -> [the first text, how many times]
         self.last = None  # the newest reading, parsed
 
-    def problem(self, text: str) -> None:
-        """Said the first time; the same problem again (other numbers) is counted."""
+    def problem(self, text: str, live: bool = True) -> None:
+        """Said the first time while listening (``live``: the report's PROBLEM lines say the
+        rest); the same problem again (other numbers) is counted."""
         seen = self.problems.setdefault(kind_of(text), [text, 0])
         seen[1] += 1
-        if seen[1] == 1:
+        if seen[1] == 1 and live:
             _say(f'{self.topic}: {text}')
 
     def timing(self, stamp_ns: int, now_ns: int) -> None:
@@ -210,7 +211,8 @@ def check(opts: argparse.Namespace) -> int:
             head += '; for a best-effort publisher, run_vehicle.sh --sensor-qos best_effort'
         if not r.count:
             r.problem('no reading heard' + ('' if publishers else
-                      f' and no publisher (the drivers running, on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}?)'))
+                      f' and no publisher (the drivers running, on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}?)'),
+                      live=False)
         _say(head)
         if r.count:
             rate = (f'{r.rate.measured:.4g} Hz' if r.rate.measured is not None else 'too few readings for the rate')
@@ -235,7 +237,8 @@ def check(opts: argparse.Namespace) -> int:
             _say(f'  depth now {statistics.fmean(last):+.4f} m, noise {spread * 1e3:.2f} mm over the last second '
                  f'(sensors.depth.noise_std {sensors.depth.noise_std * 1e3:g} mm){more}')
         if publishers > 1:
-            r.problem(f'{publishers} publishers: the estimator would take the readings of each as one sensor\'s')
+            r.problem(f'{publishers} publishers: the estimator would take the readings of each as one sensor\'s',
+                      live=False)
         for text, times in r.problems.values():
             _say(f'  PROBLEM: {text}' + (f' ({times} times)' if times > 1 else ''))
         failed |= bool(r.problems)

@@ -77,9 +77,12 @@ def test_every_mistake_of_the_drivers_is_named_at_once(ros_env, tmp_path):
 def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):
     rc, err = _check(ros_env, tmp_path, None, duration='1.5')
     assert rc == 1, err
+    lines = err.splitlines()
     for topic in ('/uwv/sensors/imu', '/uwv/sensors/depth'):
-        assert f'check_drivers: {topic}: no reading heard and no publisher (the drivers running, on ROS_DOMAIN_ID=' \
-            f'{ros_env["ROS_DOMAIN_ID"]}?)' in err, err
+        at = lines.index(f'check_drivers: {topic}: 0 publishers')  # its report, the problem under it, once
+        assert lines[at + 1] == ('check_drivers:   PROBLEM: no reading heard and no publisher (the drivers running, '
+                                 f'on ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]}?)'), err
+    assert err.count('no reading heard') == 2, err
 
 
 @pytest.mark.parametrize('args,env_drop,expected', [
