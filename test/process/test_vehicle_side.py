@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -940,12 +941,15 @@ def test_drivers_clock_behind_is_said_on_the_console_and_the_loop_runs(ros_env, 
 OBSERVER_STOP_S = 1.0
 
 
-@ALONE
-def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
-    """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s
-    (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
-    (SIGSTOP) for 1 s later is named as the observer, with its input live; each silence's end
-    is said, and at Ctrl-C a summary line; the run itself is unharmed (exit 0, bag complete)."""
+def _observer_stopped_once(ros_env, tmp_path: Path):
+    """run_vehicle.sh on the stand-in drivers (800 ticks, the sensors silent for ticks
+    150-250), the observer stopped (SIGSTOP) for OBSERVER_STOP_S once the sensors are back:
+    (proc, bag, err, driver), the run going on, once the estimate's silence has ended. Or, with
+    that run stopped, driver None when the stop froze other processes: once in CI (2026-12-18)
+    the drivers' and the trajectory's publish calls waited in Fast DDS for the whole stop (the
+    watch named the sensors and the reference, not the estimate; it never said the estimate
+    again). A process stopped inside a shared-memory critical section of Fast DDS holds its
+    peers there (docs/reliability.md, "Not covered"); that is DDS's, not the watch's."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--stall-timeout', '0.3')
     driver = None
@@ -954,13 +958,46 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         _wait_for_text(err, 'connected after', proc, 60)
         _wait_for_text(err, '/uwv/sensors/imu again after', proc, 30)
         time.sleep(1.0)
+        mark = len(err.read_text())
         observer = _pids(bag)['uwv_observer']
         os.kill(observer, signal.SIGSTOP)
         try:
             time.sleep(OBSERVER_STOP_S)
         finally:
             os.kill(observer, signal.SIGCONT)
-        _wait_for_text(err, '/uwv/disturbance_estimate again after', proc, 30)
+        end = time.monotonic() + 30
+        while time.monotonic() < end and proc.poll() is None:
+            since = err.read_text()[mark:]
+            if '/uwv/disturbance_estimate again after' in since:
+                return proc, bag, err, driver
+            others = [ln for ln in since.splitlines() if ln.startswith('run_vehicle: no /uwv/')
+                      and not ln.startswith('run_vehicle: no /uwv/disturbance_estimate')]
+            if others and '/uwv/disturbance_estimate' not in since:
+                time.sleep(1.0)  # (the estimate's lines, if they come after all)
+                if '/uwv/disturbance_estimate' not in err.read_text()[mark:]:
+                    warnings.warn(f'the observer\'s stop froze other processes, run again: {others}', stacklevel=2)
+                    _stop(proc, bag, driver)
+                    return proc, bag, err, None
+            time.sleep(0.1)
+        raise AssertionError(f"no '/uwv/disturbance_estimate again after' in 30 s: {err.read_text()}")
+    except BaseException:
+        _stop(proc, bag, driver)
+        raise
+
+
+@ALONE
+def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
+    """Once connected, the script watches the loop's topics. The drivers' sensors silent for 1 s
+    (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
+    (SIGSTOP) for 1 s later is named as the observer, with its input live; each silence's end
+    is said, and at Ctrl-C a summary line; the run itself is unharmed (exit 0, bag complete)."""
+    proc, bag, err, driver = _observer_stopped_once(ros_env, tmp_path)
+    if driver is None:  # the stop froze other processes: a second run (see the helper)
+        again = tmp_path / 'again'
+        again.mkdir()
+        proc, bag, err, driver = _observer_stopped_once(ros_env, again)
+        assert driver is not None, f'the observer\'s stop froze other processes in two runs of two: {err.read_text()}'
+    try:
         assert driver.wait(timeout=120) == 0, driver.stderr.read()
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=60)
