@@ -71,10 +71,9 @@ def command_gaps(run: BagRun, min_periods: float = 1.5) -> dict:
     ``command_gaps`` [{after_s, length_s}] and ``longest_command_gap_s`` (0 without one)."""
     if not run.has('f_cmd') or run.t.size < 2:
         return {'command_gaps': [], 'longest_command_gap_s': math.nan}
-    period = float(np.median(np.diff(run.t)))
     t = run.t[~np.isnan(run.series['f_cmd'][:, 0])]
     d = np.diff(t)
-    gaps = [{'after_s': float(t[i]), 'length_s': float(d[i])} for i in np.flatnonzero(d > min_periods * period)]
+    gaps = [{'after_s': float(t[i]), 'length_s': float(d[i])} for i in np.flatnonzero(d > min_periods * run.period)]
     return {'command_gaps': gaps, 'longest_command_gap_s': max((g['length_s'] for g in gaps), default=0.0)}
 
 

@@ -225,6 +225,16 @@ class BagRun:
     def tau_eta(self) -> np.ndarray:
         return self.series['tau_eta']
 
+    @property
+    def period(self) -> float:
+        """[s] the step: the median spacing of the steps (0.01 for a run of one step)."""
+        return float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.01
+
+    @property
+    def end_s(self) -> float:
+        """[s] where the run's last step ends (0 for a run of none)."""
+        return float(self.t[-1]) + self.period if self.t.size else 0.0
+
     def metrics(self, t1: float = T1, t2: float = T2) -> dict[str, float]:
         """RMSE_z [m], RMSE_psi [deg] over the steps that have both the state and the reference,
         from the estimated state (/uwv/odom, what the vehicle knows, as the paper measured);
@@ -242,9 +252,8 @@ class BagRun:
                 out[f'rmse_psi{suffix}_deg'] = math.degrees(rmse(e_psi))
         if self.has('tau_eta'):
             ok = ~np.isnan(self.tau_eta[:, 0])
-            period = float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.01
-            out['int_z'] = integral_abs(self.t[ok], self.tau_eta[ok, 2], t1, t2, period)
-            out['int_psi'] = integral_abs(self.t[ok], self.tau_eta[ok, 5], t1, t2, period)
+            out['int_z'] = integral_abs(self.t[ok], self.tau_eta[ok, 2], t1, t2, self.period)
+            out['int_psi'] = integral_abs(self.t[ok], self.tau_eta[ok, 5], t1, t2, self.period)
         if self.has('d_hat_force', 'd_true_force'):
             out.update(estimation_metrics(self.t, self.series['d_hat_force'], self.series['d_true_force'], t1))
         else:
@@ -481,8 +490,7 @@ def main(argv: list[str] | None = None) -> int:
     from .metrics import summary_lines
 
     m = run.metrics()
-    period = float(np.median(np.diff(run.t))) if run.t.size > 1 else 0.0
-    print('\n'.join(summary_lines(m, float(run.t[-1]) + period if run.t.size else 0.0)))
+    print('\n'.join(summary_lines(m, run.end_s)))
     print(f'  bag      {run.path}  ({sum(run.counts.values())} messages, {run.t.size} steps)')
     if not run.has_truth:
         print('  state    estimated (/uwv/odom; no ground truth in the bag); t = 0 at the first /uwv/reference')
