@@ -119,6 +119,7 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
                     settle.append({'move_end_s': a, 'settling_s': ts})
             out[f'holds_{name}'] = holds
             out[f'settling_{name}'] = settle
+            out[f'moves_{name}'] = sum(kind == 'move' for kind, _, _ in segs)
         out.update(hold_offsets(run, eta))
     out.update(command_gaps(run))
     if run.has('gains'):
@@ -151,7 +152,8 @@ def _print_table(rows: list[dict]) -> None:
             holds = r.get(f'holds_{name}') or []
             if holds:
                 offs = ', '.join(f'{h["offset"]:+.4f}' for h in holds)
-                sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', [])) or 'none (no move)'
+                sets = ', '.join(_fmt(s['settling_s'], 2) for s in r.get(f'settling_{name}', [])) or (
+                    'none (the run ends before a move is over)' if r.get(f'moves_{name}') else 'none (no move)')
                 print(f'    {name}: hold offsets [{unit}] {offs}; settling after moves [s] {sets}')
         gaps = r.get('command_gaps') or []
         if gaps:

@@ -25,7 +25,7 @@ T = np.arange(STEPS) * 0.01
 
 
 def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=None, scenario='nominal',
-              controller='bs', observer=None):
+              controller='bs', observer=None, dz_ref=None):
     store = get_typestore(Stores.ROS2_JAZZY)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     w.set_custom_data('uwv.scenario', scenario)
@@ -44,6 +44,7 @@ def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=No
     conns = {t: w.add_connection(t, types[t], typestore=store) for t in topics}
     psi_true = np.zeros(STEPS) if psi_true is None else psi_true
     psi_ref = np.zeros(STEPS) if psi_ref is None else psi_ref
+    dz_ref = np.zeros(STEPS) if dz_ref is None else dz_ref
     for k in range(STEPS):
         ns = k * 10_000_000
         eta = np.array([0, 0, z_true[k], 0, 0, psi_true[k]])
@@ -51,7 +52,7 @@ def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=No
         data = {
             '/uwv/odom': cdr.write_odometry(ns, eta, np.zeros(6)),
             '/uwv/ground_truth/odom': cdr.write_odometry(ns, eta, np.zeros(6)),
-            '/uwv/reference': cdr.write_reference(ns, ref, np.zeros(6), np.zeros(6)),
+            '/uwv/reference': cdr.write_reference(ns, ref, np.array([0, 0, dz_ref[k], 0, 0, 0]), np.zeros(6)),
             '/uwv/controller/tau_eta': cdr.write_wrench(ns, [0, 0, tau_z[k], 0, 0, 0.5], 'world_ned'),
             '/uwv/observer/gains': cdr.write_gains(np.full(12, 0.5 + k * 1e-4)),
         }
@@ -348,3 +349,24 @@ def test_a_folder_of_bags_stands_for_its_bags_and_the_logs_beside_them_are_no_ba
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"uwv-analyze: {paper / 'nominal_bs.logs'}: a run's node logs, not a bag "
                    f"(the run's bag is {paper / 'nominal_bs'})"], err
+
+
+@pytest.mark.parametrize('move_end, says', [
+    (20.0, 'settling after moves [s] 2.00'),  # the move ends at 20 s, the error is in the band from 22 s
+    (None, 'settling after moves [s] none (the run ends before a move is over)'),
+    (False, 'settling after moves [s] none (no move)'),
+])
+def test_settling_says_whether_a_move_ended_in_the_run(tmp_path, capsys, move_end, says):
+    """A depth move from 10 s: ending at 20 s (the error leaves the 2 mm band until 22 s),
+    still going when the run ends, or no move at all; the hold before it is one hold in each."""
+    if move_end is False:
+        z_ref, dz = np.full(STEPS, 0.3), np.zeros(STEPS)
+    else:
+        end = 60.0 if move_end is None else move_end
+        dz = np.where((T >= 10.0) & (T < end), 0.01, 0.0)
+        z_ref = 0.3 + 0.01 * np.clip(T - 10.0, 0.0, end - 10.0)
+    z = z_ref + np.where((T >= 10.0) & (T < 22.0), 0.005, 0.0)
+    bag = write_bag(tmp_path / 'b', z, z_ref, np.zeros(STEPS), dz_ref=dz)
+    assert analyze_main([str(bag)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith('z:'))
+    assert says in line, line
