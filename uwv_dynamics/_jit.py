@@ -57,13 +57,12 @@ CACHED_CODE_MODULES = (
 def import_cached_code_modules() -> None:
     """Import what loading our cached kernels needs (the supervisor's shared warm-up, before it
     forks the nodes); with ``UWV_NUMBA_REFRESH=1``, numba's whole registry instead."""
-    if REFRESH:
-        from numba.core.registry import cpu_target
+    from numba.core.registry import cpu_target
 
+    if REFRESH:
         cpu_target.target_context.refresh()
         cpu_target.typing_context.refresh()
         return
-    from numba.core.registry import cpu_target
     from numba.core.runtime import rtsys
 
     for name in CACHED_CODE_MODULES:

@@ -252,6 +252,11 @@ def _wait_for_text(path: Path, text: str, proc: subprocess.Popen, timeout: float
         if text in out:
             return out
         time.sleep(0.1)
+    out = path.read_text()  # (what the script wrote as it exited, too)
+    if text in out:
+        return out
+    if proc.poll() is not None:
+        raise AssertionError(f'no {text!r}: the script exited ({proc.returncode}): {path.read_text()}')
     raise AssertionError(f'no {text!r} in {timeout:g} s: {path.read_text()}')
 
 
