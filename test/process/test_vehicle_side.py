@@ -527,6 +527,7 @@ def _late_trajectory_once(ros_env, tmp_path: Path) -> tuple[list[dict], np.ndarr
     procs: dict[str, subprocess.Popen] = {}
     logs = {exe: open(tmp_path / f'{exe}.log', 'w') for exe in VEHICLE_SIDE}
     out = tmp_path / 'driver.json'
+    driver = None
     try:
         for exe in ('uwv-estimator', 'uwv-observer', 'uwv-controller', 'uwv-allocator'):
             procs[exe] = subprocess.Popen(_cmd(exe, *own.get(exe, ('-p', 'expect_recorder:=false')), *wall),
@@ -548,6 +549,11 @@ def _late_trajectory_once(ros_env, tmp_path: Path) -> tuple[list[dict], np.ndarr
         cmds = json.loads(out.read_text())['commands']
         delays = np.array([c['delay_ms'] for c in cmds if c['delay_ms'] is not None])
     finally:
+        if driver is not None:
+            if driver.poll() is None:
+                driver.kill()
+                driver.wait(timeout=10)
+            driver.stderr.close()
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
