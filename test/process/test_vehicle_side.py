@@ -517,6 +517,21 @@ def test_the_vehicle_bag_check_allows_only_what_came_before_the_recorder(tmp_pat
     assert vehicle_bag_problems(bag, logs)[-1] == 'no publication counts from uwv_estimator'
 
 
+def _once_more_if_stalled(run, stalled, tmp_path: Path):
+    """``run(tmp_path)``, and once more in ``tmp_path/'again'`` when ``stalled(result)`` names
+    (a non-empty text, warned) a stall of the host or of Fast DDS that the test is not about
+    (docs/reliability.md, "Not covered"): the result of the last run, for the test's own
+    assertions, so that two such runs of two fail."""
+    result = run(tmp_path)
+    why = stalled(result)
+    if why:
+        warnings.warn(f'{why}: run again', stacklevel=2)
+        again = tmp_path / 'again'
+        again.mkdir()
+        result = run(again)
+    return result
+
+
 def _late_trajectory_once(ros_env, tmp_path: Path) -> tuple[list[dict], np.ndarray, str, str]:
     """The loop by hand on the stand-in drivers (wall clock), the trajectory started once the
     controller has said it has no reference, half a second later: (the drivers' commands, their
@@ -587,15 +602,17 @@ def test_a_late_trajectory_brings_no_burst_of_stale_commands(ros_env, tmp_path):
     were missing or the controller that the estimate was stale (the single 348 ms late command
     in CI below is likely the same). It passed 12 runs alone that day. A run that shows that
     stall runs once more, and two such runs of two fail."""
-    cmds, delays, ctrl, obs = _late_trajectory_once(ros_env, tmp_path)
-    late = delays[delays > MAX_DELAY_MS / 5]
-    stalled = [s for s in _LOOP_STALLED if s in ctrl + obs]
-    if late.size > 2 and late.max() < 500.0 and stalled:
-        warnings.warn(f'the loop stalled after the trajectory came ({late.size} commands late, '
-                      f'at most {late.max():.0f} ms; {stalled}), run again', stacklevel=1)
-        again = tmp_path / 'again'
-        again.mkdir()
-        cmds, delays, ctrl, obs = _late_trajectory_once(ros_env, again)
+    def stalled(result) -> str:
+        _, delays, ctrl, obs = result
+        late = delays[delays > MAX_DELAY_MS / 5]
+        said = [s for s in _LOOP_STALLED if s in ctrl + obs]
+        if late.size > 2 and late.max() < 500.0 and said:
+            return (f'the loop stalled after the trajectory came ({late.size} commands late, '
+                    f'at most {late.max():.0f} ms; {said})')
+        return ''
+
+    cmds, delays, ctrl, obs = _once_more_if_stalled(lambda folder: _late_trajectory_once(ros_env, folder), stalled,
+                                                    tmp_path)
     assert len(cmds) > 50, f'{len(cmds)} commands'
     # a burst of stale commands is many commands each long after its step: the backlog of
     # odometry the loop ran through without a reference, 0.5 s or more, 50+ steps. A single
@@ -697,13 +714,14 @@ def test_a_hung_recorder_never_holds_the_loop_back(ros_env, tmp_path, history):
     its writers there (docs/reliability.md, "Not covered"; docs/vehicle.md); it passed 6 runs of
     6 alone right after. So a bounded run whose loop processes paused runs once more, and two
     such runs of two fail."""
-    cmds, delays, code, text, bag = _recorder_hung_once(ros_env, tmp_path, history)
-    if history == 'bounded' and (len(cmds) < 0.9 * HUNG_STEPS or delays.max() >= 500.0) and _froze_the_loop(text):
-        warnings.warn(f'the recorder\'s stop froze the loop ({len(cmds)} commands), run again: '
-                      f'{_froze_the_loop(text)}', stacklevel=1)
-        again = tmp_path / 'again'
-        again.mkdir()
-        cmds, delays, code, text, bag = _recorder_hung_once(ros_env, again, history)
+    def stalled(result) -> str:
+        cmds, delays, _, text, _ = result
+        if history == 'bounded' and (len(cmds) < 0.9 * HUNG_STEPS or delays.max() >= 500.0) and _froze_the_loop(text):
+            return f'the recorder\'s stop froze the loop ({len(cmds)} commands): {_froze_the_loop(text)}'
+        return ''
+
+    cmds, delays, code, text, bag = _once_more_if_stalled(
+        lambda folder: _recorder_hung_once(ros_env, folder, history), stalled, tmp_path)
     if history == 'bounded':
         assert len(cmds) >= 0.9 * HUNG_STEPS, f'{len(cmds)} commands: {text}'
         # (15-23 ms on a quiet machine, 242 ms once beside three busy processes; a publish
@@ -1015,12 +1033,13 @@ OBSERVER_STOP_S = 1.0
 def _observer_stopped_once(ros_env, tmp_path: Path):
     """run_vehicle.sh on the stand-in drivers (800 ticks, the sensors silent for ticks
     150-250), the observer stopped (SIGSTOP) for OBSERVER_STOP_S once the sensors are back:
-    (proc, bag, err, driver), the run going on, once the estimate's silence has ended. Or, with
-    that run stopped, driver None when the stop froze other processes: once in CI (2026-12-18)
-    the drivers' and the trajectory's publish calls waited in Fast DDS for the whole stop (the
-    watch named the sensors and the reference, not the estimate; it never said the estimate
-    again). A process stopped inside a shared-memory critical section of Fast DDS holds its
-    peers there (docs/reliability.md, "Not covered"); that is DDS's, not the watch's."""
+    (proc, bag, err, driver, ''), the run going on, once the estimate's silence has ended. Or,
+    with that run stopped, driver None and what went silent when the stop froze other
+    processes: once in CI (2026-12-18) the drivers' and the trajectory's publish calls waited
+    in Fast DDS for the whole stop (the watch named the sensors and the reference, not the
+    estimate; it never said the estimate again). A process stopped inside a shared-memory
+    critical section of Fast DDS holds its peers there (docs/reliability.md, "Not covered");
+    that is DDS's, not the watch's."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--stall-timeout', '0.3')
     driver = None
@@ -1040,15 +1059,14 @@ def _observer_stopped_once(ros_env, tmp_path: Path):
         while time.monotonic() < end and proc.poll() is None:
             since = err.read_text()[mark:]
             if '/uwv/disturbance_estimate again after' in since:
-                return proc, bag, err, driver
+                return proc, bag, err, driver, ''
             others = [ln for ln in since.splitlines() if ln.startswith('run_vehicle: no /uwv/')
                       and not ln.startswith('run_vehicle: no /uwv/disturbance_estimate')]
             if others and '/uwv/disturbance_estimate' not in since:
                 time.sleep(1.0)  # (the estimate's lines, if they come after all)
                 if '/uwv/disturbance_estimate' not in err.read_text()[mark:]:
-                    warnings.warn(f'the observer\'s stop froze other processes, run again: {others}', stacklevel=2)
                     _stop(proc, bag, driver)
-                    return proc, bag, err, None
+                    return proc, bag, err, None, f"the observer's stop froze other processes: {others}"
             time.sleep(0.1)
         raise AssertionError(f"no '/uwv/disturbance_estimate again after' in 30 s: {err.read_text()}")
     except BaseException:
@@ -1062,12 +1080,9 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
     (ticks 150-250) are the drivers' silence, not the estimator's; the observer stopped
     (SIGSTOP) for 1 s later is named as the observer, with its input live; each silence's end
     is said, and at Ctrl-C a summary line; the run itself is unharmed (exit 0, bag complete)."""
-    proc, bag, err, driver = _observer_stopped_once(ros_env, tmp_path)
-    if driver is None:  # the stop froze other processes: a second run (see the helper)
-        again = tmp_path / 'again'
-        again.mkdir()
-        proc, bag, err, driver = _observer_stopped_once(ros_env, again)
-        assert driver is not None, f'the observer\'s stop froze other processes in two runs of two: {err.read_text()}'
+    proc, bag, err, driver, _ = _once_more_if_stalled(lambda folder: _observer_stopped_once(ros_env, folder),
+                                                      lambda result: result[4], tmp_path)
+    assert driver is not None, f'the observer\'s stop froze other processes in two runs of two: {err.read_text()}'
     try:
         assert driver.wait(timeout=120) == 0, driver.stderr.read()
         proc.send_signal(signal.SIGINT)
