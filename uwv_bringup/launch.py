@@ -381,6 +381,36 @@ def run_steps(opts: Options, scenario: dict) -> tuple[float, int] | None:
     return float(duration), int(math.ceil(duration / period))
 
 
+def lock_domain(dom: int, lock_dir: Path | None = None):
+    """The lock of ROS domain ``dom`` for this process (an open file: closing it, or the process
+    ending, gives it back), or None if another run holds it.
+
+    The lock files are shared by every user of the host, as the ROS domains are. So a file is
+    opened read-only (all ``flock`` needs: another user's file, mode 0644, opens so, where
+    ``open(path, 'w')`` fails), and one made here is made readable by all whatever the umask.
+    A file that another user left unreadable counts as held. A folder this user cannot write to
+    is a UsageError that names it."""
+    path = (LOCK_DIR if lock_dir is None else lock_dir) / f'uwv-ros-domain-{dom}.lock'
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        os.fchmod(fd, 0o644)  # (the umask may have taken the others' read)
+    except FileExistsError:
+        try:
+            fd = os.open(path, os.O_RDONLY)
+        except (PermissionError, FileNotFoundError):  # another user's, unreadable; or just removed
+            return None
+    except OSError as exc:
+        raise UsageError(f'cannot make the ROS domain lock file {path} ({exc.strerror}): '
+                         'UWV_LOCK_DIR must be a folder this user can write to') from None
+    fh = os.fdopen(fd, 'rb')
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return None
+    return fh
+
+
 class DomainLock:
     """A ROS domain id held for this process's lifetime (flock on a file in LOCK_DIR)."""
 
@@ -393,15 +423,11 @@ class DomainLock:
         ids = list(range(lo, hi))
         random.shuffle(ids)
         for dom in ids:
-            fh = open(LOCK_DIR / f'uwv-ros-domain-{dom}.lock', 'w')
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            self.domain, self._fh = dom, fh
-            return dom
-        raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run')
+            if (fh := lock_domain(dom)) is not None:
+                self.domain, self._fh = dom, fh
+                return dom
+        raise UsageError(f'no free ROS domain id in [{lo}, {hi}): every one is held by another run '
+                         f'(lock files {LOCK_DIR}/uwv-ros-domain-N.lock; or set ROS_DOMAIN_ID)')
 
 
 class _Tee(io.TextIOBase):

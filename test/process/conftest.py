@@ -8,7 +8,6 @@ every process started is stopped by PID at the end.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import signal
 import subprocess
@@ -17,6 +16,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from uwv_bringup.launch import lock_domain
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'run_scenario.sh'
@@ -46,16 +47,11 @@ def reserve_domain(offset: int = 0):
     """A ROS_DOMAIN_ID in [120, 220) that no other uwv test holds (a lock file), while inside."""
     for i in range(100):
         dom = 120 + (os.getpid() + offset + i) % 100
-        fh = open(f'/tmp/uwv-ros-domain-{dom}.lock', 'w')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
+        if (fh := lock_domain(dom)) is None:  # the scripts' lock files (another user's too)
             continue
         try:
             yield dom
         finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
             fh.close()
         return
     pytest.fail('no free ROS domain id')

@@ -6,7 +6,6 @@ concurrent runs stay complete and apart, and realtime mode has a thruster failsa
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import re
@@ -22,6 +21,7 @@ import pytest
 from test.conftest import busy_cores
 from test.process.conftest import ROOT, SCRIPT, Run, alive
 from uwv_analysis.bagio import SIM_STEP_TOPICS, TOPICS, read_bag
+from uwv_bringup.launch import lock_domain
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
@@ -302,12 +302,8 @@ def test_realtime_a_plugin_law_in_a_dead_loop_stops_the_run_at_the_stall_limit(s
 def _other_domain(ros_domain: int):
     for k in range(1, 100):
         cand = 120 + (ros_domain - 120 + k) % 100
-        fh = open(f'/tmp/uwv-ros-domain-{cand}.lock', 'w')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        if (fh := lock_domain(cand)) is not None:
             return cand, fh
-        except OSError:
-            fh.close()
     pytest.fail('no second free ROS domain id')
 
 
