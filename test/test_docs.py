@@ -19,8 +19,10 @@ def test_the_parameter_reference_is_current():
 
 def test_the_citation_file_and_the_license_agree_with_the_package():
     """CITATION.cff is valid YAML with the fields a citation needs, and its version and licence
-    are the package's (pyproject.toml), whose licence text is LICENSE."""
+    are the package's (pyproject.toml, and the metadata of the installed package, so the build
+    backend read them), whose licence text is LICENSE."""
     import tomllib
+    from importlib import metadata
 
     import yaml
 
@@ -28,7 +30,10 @@ def test_the_citation_file_and_the_license_agree_with_the_package():
     cff = yaml.safe_load((ROOT / 'CITATION.cff').read_text())
     assert cff['cff-version'] == '1.2.0' and cff['type'] == 'software'
     assert str(cff['version']) == project['version']
-    assert cff['license'] == project['license']['text'] == 'Apache-2.0'
+    assert cff['license'] == project['license'] == 'Apache-2.0'
+    installed = metadata.metadata('uwv')
+    assert installed['Version'] == project['version'] and installed['License-Expression'] == 'Apache-2.0'
+    assert 'LICENSE' in installed.get_all('License-File')
     paper = cff['preferred-citation']
     assert paper['journal'] == 'Ocean Engineering' and paper['year'] == 2020 and paper['start'] == 107080
     assert [a['family-names'] for a in paper['authors']] == ['Guerrero', 'Torres', 'Creuze', 'Chemori']
