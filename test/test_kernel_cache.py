@@ -196,7 +196,7 @@ def _cache_dir_in_child(env: dict[str, str]) -> str:
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr
-    first, second = out.stdout.split()
+    first, second = out.stdout.splitlines()  # (paths may have spaces)
     assert first == second  # numba uses the folder that the environment names
     return first
 

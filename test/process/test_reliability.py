@@ -620,7 +620,7 @@ def test_runs_started_at_once_with_the_default_name_get_a_bag_each(ros_env):
     outs = [p.communicate(timeout=180) for p in procs]
     bags = []
     for _out, err in outs:
-        m = re.search(r', bag (\S+)\n', err)
+        m = re.search(r', bag (.+)\n', err)  # (a path may have spaces)
         if m:
             bags.append(Path(m.group(1)))
     try:
