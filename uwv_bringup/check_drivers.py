@@ -13,7 +13,8 @@ the same params files (``params/sensors.yaml`` and ``--params``), and reports fo
   (``DelayCheck``), against ``sensors.*.rate`` and ``sensors.*.delay``;
 - IMU: the frame of every reading against ``sensors.imu.frame_id``, the attitude now, and the
   rates against the orientation over every turn of 20 deg (``uwv_estimation.imu_check``):
-  turn the vehicle by hand, clockwise seen from above, and the heading must grow;
+  turn the vehicle by hand, clockwise seen from above, and the heading must grow; and the
+  gyro's bias about the heading, turning or still (``GyroBias``: more than 0.1 deg/s fails);
 - depth: readings more than 1 m above the surface (hPa, gauge) rejected, the depth now and
   its noise: lower the vehicle and the depth must grow.
 
@@ -109,7 +110,7 @@ def check(opts: argparse.Namespace) -> int:
     from uwv_dynamics.errors import ConfigError
     from uwv_dynamics.paramfile import load_params_file, merge
     from uwv_estimation.estimator import quaternion_to_euler
-    from uwv_estimation.imu_check import ImuRateCheck
+    from uwv_estimation.imu_check import GyroBias, ImuRateCheck
     from uwv_estimation.specs import SensorSpecs
     from uwv_estimation.timing import sensor_checks
     from uwv_ros import graph
@@ -126,6 +127,8 @@ def check(opts: argparse.Namespace) -> int:
     period = float(doc.get('scenario', {}).get('control_period', 0.01))
     reports = {name: SensorReport(name, checks) for name, checks in sensor_checks(sensors, period).items()}
     imu_check = ImuRateCheck()
+    gyro_bias = GyroBias()
+    disagree = [0]  # the windows the ratio check found out of its band
     ratios: list[float] = []
     frames: dict[str, int] = {}
     depths: list[tuple[int, float]] = []
@@ -155,9 +158,11 @@ def check(opts: argparse.Namespace) -> int:
         r.last = (att, (float(w[0]), float(w[1]), float(w[2])))
         judged = imu_check.judged
         why = imu_check.add(ns, *att, *r.last[1])
+        gyro_bias.add(ns, *att, *r.last[1])
         if imu_check.judged > judged:
             ratios.append(imu_check.ratio)
         if why is not None:
+            disagree[0] += 1
             r.problem(why)
 
     def on_depth(raw: bytes) -> None:
@@ -230,6 +235,7 @@ def check(opts: argparse.Namespace) -> int:
                      f'{min(ratios):.3f} to {max(ratios):.3f} (1 expected, 0.5-2 taken)')
             else:
                 _say('  rates against the orientation: not judged (no turn of 20 deg within 5 s)')
+            _gyro_bias_report(r, gyro_bias, disagree[0])
         if name == 'depth' and depths:
             last = [d for ns, d in depths if ns >= depths[-1][0] - NS]
             spread = statistics.pstdev(last) if len(last) > 1 else 0.0
@@ -244,6 +250,25 @@ def check(opts: argparse.Namespace) -> int:
         failed |= bool(r.problems)
     _say('FAILED: see the problems above' if failed else 'every check passed')
     return 1 if failed else 0
+
+
+def _gyro_bias_report(r: SensorReport, gyro_bias, disagree: int) -> None:
+    """The line of the gyro's bias about the heading, and a problem beyond ``GyroBias.LIMIT`` by
+    more than twice its standard error (not when the rates and the orientation disagree: the
+    ratio's problem says more then)."""
+    est = gyro_bias.estimate()
+    limit = math.degrees(gyro_bias.LIMIT)
+    if est is None:
+        _say(f'  gyro bias about the heading: not measured (fewer than {gyro_bias.MIN_SPAN_S:g} s of readings)')
+        return
+    b, se, span = (math.degrees(est[0]), math.degrees(est[1]), est[2])
+    _say(f'  gyro bias about the heading: {b:+.3f} deg/s (standard error {se:.3f}) over {span:.1f} s of readings: '
+         f'the rates\' integral against the orientation ({limit:g} deg/s taken)')
+    if abs(b) - 2.0 * se > limit and not disagree:
+        r.problem(f'a gyro bias of {b:+.2f} deg/s about the heading: in {span:.1f} s the rates integrate to '
+                  f'{b * span:+.1f} deg more than the orientation turned (a boot calibration leaves about 0.01 '
+                  f'deg/s; {limit:g} taken): calibrate the gyro, the vehicle still while the AHRS starts, or turn '
+                  "on the AHRS's own bias estimate (docs/vehicle.md)", live=False)
 
 
 def main(argv: list[str] | None = None) -> int:

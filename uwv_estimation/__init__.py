@@ -16,5 +16,6 @@ _EXPORTS = {
     'EstimatorGains': 'estimator',
     'StateEstimator': 'estimator',
     'ImuRateCheck': 'imu_check',
+    'GyroBias': 'imu_check',
 }
 __getattr__, __all__ = lazy_exports(__name__, _EXPORTS)

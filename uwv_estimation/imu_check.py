@@ -26,13 +26,22 @@ and the check goes on. What keeps it from judging a consistent IMU wrong:
   docs/plant_realism.md (0.5 deg).
 
 A vehicle that never turns 20 deg within 5 s is never judged (the check says nothing then).
+
+``GyroBias`` measures what the ratio tolerates: a bias of the gyro's heading rate. The
+difference y(t) = (integral of psi_dot) - (change of psi) grows as b t for a bias b, turning or
+not, so b is the least-squares slope of y over every reading (pooled over the stretches that a
+gap or a steep pitch cuts, as above), with its standard error from the residuals. White heading
+noise averages out over the readings (0.5 deg over 10 s at 100 Hz: 0.005 deg/s). A boot
+calibration leaves about 0.01 deg/s (docs/plant_realism.md, ``gyro_bias``, range +-0.06); the
+simulated loop's yaw RMSE grows by half at 0.1 deg/s, and at 0.5 deg/s the adaptive laws lose
+their yaw lead (docs/vehicle.md), so ``LIMIT`` is 0.1 deg/s.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ['ImuRateCheck']
+__all__ = ['GyroBias', 'ImuRateCheck']
 
 
 def _wrap(a: float) -> float:
@@ -101,3 +110,71 @@ class ImuRateCheck:
                 f'{math.degrees(turned):+.1f} deg in yaw, the rates integrate to {math.degrees(integral):+.1f} '
                 f'deg (ratio {k:.3g}, expected 1): {hint} (docs/vehicle.md; estimator.check_imu_rates: '
                 'false turns this check off)')
+
+
+class GyroBias:
+    """``add(stamp_ns, phi, theta, psi, p, q, r)`` per reading, in stamp order; ``estimate()``:
+    (bias [rad/s], its standard error [rad/s], seconds of readings) or None before ``MIN_SPAN_S``
+    of them. The bias is that of psi_dot (Fossen Eq. 2.29) against the orientation's heading."""
+
+    LIMIT = math.radians(0.1)  # [rad/s] beyond a boot calibration (module docstring)
+    MIN_SPAN_S = 1.0  # [s] of readings before an estimate (its standard error says how good)
+    GAP_NS = ImuRateCheck.GAP_NS
+    PITCH_LIMIT = ImuRateCheck.PITCH_LIMIT
+
+    def __init__(self) -> None:
+        self._last: tuple[int, float, float] | None = None  # stamp, psi, psi_dot of the newest reading
+        self._seg: list[float] | None = None  # the stretch now: [t0_ns, y, n, St, Sy, Stt, Sty, Syy]
+        self._done = [0.0, 0.0, 0.0, 0.0]  # the stretches ended: n - 2 per stretch, Sxx, Sxy, Syy (centred)
+        self.span_s = 0.0
+
+    def _close(self) -> None:
+        seg = self._seg
+        if seg is not None and seg[2] >= 3:
+            n, st, sy, stt, sty, syy = seg[2:]
+            self._done[0] += n - 2
+            self._done[1] += stt - st * st / n
+            self._done[2] += sty - st * sy / n
+            self._done[3] += syy - sy * sy / n
+        self._seg = None
+
+    def add(self, stamp_ns: int, phi: float, theta: float, psi: float, p: float, q: float, r: float) -> None:
+        del p
+        if abs(theta) > self.PITCH_LIMIT:
+            self._close()
+            self._last = None
+            return
+        psi_dot = (math.sin(phi) * q + math.cos(phi) * r) / math.cos(theta)  # Fossen Eq. 2.29
+        last = self._last
+        if last is not None and stamp_ns <= last[0]:
+            return  # a reading older than the newest one
+        if last is None or stamp_ns - last[0] > self.GAP_NS:
+            self._close()
+            self._seg = [float(stamp_ns), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            y = 0.0
+        else:
+            dt = (stamp_ns - last[0]) * 1e-9
+            y = self._seg[1] + 0.5 * (psi_dot + last[2]) * dt - _wrap(psi - last[1])  # trapezoid
+            self.span_s += dt
+        self._last = (stamp_ns, psi, psi_dot)
+        seg = self._seg
+        t = (stamp_ns - seg[0]) * 1e-9
+        seg[1] = y
+        seg[2] += 1.0
+        seg[3] += t
+        seg[4] += y
+        seg[5] += t * t
+        seg[6] += t * y
+        seg[7] += y * y
+
+    def estimate(self) -> tuple[float, float, float] | None:
+        dof, sxx, sxy, syy = self._done
+        seg = self._seg
+        if seg is not None and seg[2] >= 3:
+            n, st, sy, stt, sty, syy_ = seg[2:]
+            dof, sxx, sxy, syy = dof + n - 2, sxx + stt - st * st / n, sxy + sty - st * sy / n, syy + syy_ - sy * sy / n
+        if self.span_s < self.MIN_SPAN_S or sxx <= 0.0 or dof < 1:
+            return None
+        b = sxy / sxx
+        residual = max(syy - b * sxy, 0.0)  # the sum of squared residuals about the pooled line
+        return b, math.sqrt(residual / dof / sxx), self.span_s

@@ -65,6 +65,7 @@ def main() -> None:
     ap.add_argument('--wait-for', default='', help='node names, comma-separated')
     ap.add_argument('--yaw', type=float, default=0.0, help='the heading [deg]')
     ap.add_argument('--turn', type=float, default=0.0, help='the heading turns at this rate [deg/s]')
+    ap.add_argument('--gyro-bias', type=float, default=0.0, help='added to the z rate [deg/s]')
     ap.add_argument('--rate-scale', type=float, default=1.0,
                     help="the gyro's z rate is the turn's times this (57.3: in deg/s; -1: FLU's sign)")
     ap.add_argument('--imu-every', type=int, default=1, help='an IMU reading every N ticks (2: 50 Hz)')
@@ -159,7 +160,7 @@ def main() -> None:
             yaw = math.radians(a.yaw + a.turn * (sample - first_sample[0]) * 1e-9)
             imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
             imu.orientation.z = math.sin(yaw / 2)
-            imu.angular_velocity.z = math.radians(a.turn) * a.rate_scale
+            imu.angular_velocity.z = math.radians(a.turn) * a.rate_scale + math.radians(a.gyro_bias)
             imu.linear_acceleration_covariance[0] = -1.0
             pub_imu.publish(imu)
         if (k + before) % a.depth_every == 0:

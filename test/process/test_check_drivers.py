@@ -49,6 +49,8 @@ def test_drivers_that_match_the_params_pass_and_their_figures_are_reported(ros_e
                       err)
     assert turns and int(turns.group(1)) >= 1, err
     assert [float(turns.group(2)), float(turns.group(3))] == pytest.approx([1.0, 1.0], abs=0.01)
+    bias = re.search(r'gyro bias about the heading: ([+-][\d.]+) deg/s \(standard error [\d.]+\) over ([\d.]+) s', err)
+    assert bias and abs(float(bias.group(1))) <= 0.001 and float(bias.group(2)) > 1.0, err
     assert 'depth now +0.1000 m' in err
     assert err.count('/standin_driver (best effort); for a best-effort publisher, run_vehicle.sh --sensor-qos '
                      'best_effort') == 2, err
@@ -72,6 +74,17 @@ def test_every_mistake_of_the_drivers_is_named_at_once(ros_env, tmp_path):
         assert any(text in p for p in problems), (text, err)
     assert len(problems) == len(expected), err
     assert err.strip().splitlines()[-1] == 'check_drivers: FAILED: see the problems above'
+
+
+def test_a_gyro_bias_is_measured_on_a_vehicle_at_rest_and_named(ros_env, tmp_path):
+    """A gyro that reads 0.5 deg/s with the vehicle still (no turn to judge the ratio on): the
+    bias is measured against the orientation and is the one PROBLEM line, exit 1."""
+    rc, err = _check(ros_env, tmp_path, '--gyro-bias', '0.5', duration='4')
+    assert rc == 1, err
+    assert 'rates against the orientation: not judged' in err
+    problems = [ln for ln in err.splitlines() if ln.startswith('check_drivers:   PROBLEM: ')]
+    assert len(problems) == 1 and problems[0].startswith(
+        'check_drivers:   PROBLEM: a gyro bias of +0.50 deg/s about the heading: in '), err
 
 
 def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):

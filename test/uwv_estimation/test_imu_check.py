@@ -1,6 +1,7 @@
 """The IMU's rates against its orientation: a consistent IMU is judged and passes; rates in
 deg/s, of the other sign convention, of a dead axis or of an uncalibrated gyro are stopped
-within the first turn, with a line that says which."""
+within the first turn, with a line that says which. The gyro's bias is measured against the
+orientation (``GyroBias``), turning or at rest, and with a noisy AHRS."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 
 from uwv_dynamics.errors import SensorError
 from uwv_estimation.estimator import EstimatorGains, StateEstimator, euler_to_quaternion, quaternion_to_euler
-from uwv_estimation.imu_check import ImuRateCheck
+from uwv_estimation.imu_check import GyroBias, ImuRateCheck
 from uwv_estimation.specs import ImuReading, SensorSpecs
 from uwv_sim.sensors import LeonardSensors
 
@@ -184,3 +185,60 @@ def test_a_gap_or_a_steep_pitch_starts_a_new_window():
         if why:
             break
     assert check.judged == 1 and 'ratio 10' in why
+
+
+def _bias_of(n: int, motion=_turns, seed: int = 3, **imu) -> tuple[float, float, float] | None:
+    """GyroBias over the simulated IMU's readings of ``motion``: (bias, its error, span), deg/s and s."""
+    gb = GyroBias()
+    for _, _, readings in _readings(n, seed=seed, motion=motion, **imu):
+        for r in readings:
+            gb.add(r.stamp_ns, *quaternion_to_euler(r.quaternion), *r.angular_velocity.tolist())
+    est = gb.estimate()
+    return None if est is None else (math.degrees(est[0]), math.degrees(est[1]), est[2])
+
+
+@pytest.mark.parametrize('motion', [_turns, _at_rest], ids=['turns', 'at_rest'])
+@pytest.mark.parametrize('bias_deg_s', [0.0, 0.05, 0.3, -1.0])
+def test_the_gyro_bias_is_measured_turning_or_at_rest(motion, bias_deg_s):
+    """The simulated AHRS (its heading noise 0.003 deg and drift 0.0012 deg/s, gyro noise), 30 s,
+    a bias on r: the estimate within 0.003 deg/s + 1 % (the heading's drift, and cos(phi)/cos(theta)
+    of the turns' roll and pitch), its standard error under 0.001 deg/s."""
+    b, se, span = _bias_of(3000, motion, gyro_bias=[0.0, 0.0, math.radians(bias_deg_s)])
+    assert span == pytest.approx(29.99, abs=0.02)
+    assert b == pytest.approx(bias_deg_s, abs=0.003 + 0.01 * abs(bias_deg_s))
+    assert se < 0.001
+
+
+def test_the_gyro_bias_of_a_noisy_ahrs_is_measured_in_10_s():
+    """0.5 deg of heading noise (the noisiest AHRS of docs/plant_realism.md), 10 s at rest, seeds
+    1-5: the estimate within 0.02 deg/s of 0.2 deg/s (theory: 0.005 deg/s), the error said
+    0.003-0.01 deg/s; judged against GyroBias.LIMIT (0.1 deg/s) it is clear either way."""
+    for seed in range(1, 6):
+        b, se, _ = _bias_of(1000, _at_rest, seed=seed, gyro_bias=[0.0, 0.0, math.radians(0.2)],
+                            yaw_noise_std=math.radians(0.5))
+        assert b == pytest.approx(0.2, abs=0.02) and 0.003 < se < 0.01, (seed, b, se)
+
+
+def test_no_gyro_bias_before_a_second_and_a_gap_or_a_steep_pitch_costs_only_its_offset():
+    gb = GyroBias()
+    bias = math.radians(0.5)
+    psi, t, k = 0.0, 0, 0
+
+    def feed(steps, theta=0.0):
+        nonlocal psi, t, k
+        for _ in range(steps):
+            psi += math.radians(3.0) * T
+            gb.add(t + k * NS, 0.0, theta, psi, 0.0, 0.0, math.radians(3.0) + bias)
+            k += 1
+
+    feed(100)
+    assert gb.estimate() is None  # 0.99 s of readings
+    feed(50)
+    t += 700 * NS  # a gap of 0.7 s, the heading 40 deg on: a new stretch, its own offset
+    psi += math.radians(40.0)
+    feed(100)
+    feed(1, theta=math.radians(70.0))  # a steep pitch: left out, and the stretch ends
+    feed(100)
+    b, se, span = gb.estimate()
+    assert span == pytest.approx(1.49 + 0.99 + 0.99, abs=1e-9)
+    assert b == pytest.approx(bias, rel=1e-6) and se < 1e-9
