@@ -264,11 +264,8 @@ def _gyro_bias_report(r: SensorReport, gyro_bias, disagree: int) -> None:
     b, se, span = (math.degrees(est[0]), math.degrees(est[1]), est[2])
     _say(f'  gyro bias about the heading: {b:+.3f} deg/s (standard error {se:.3f}) over {span:.1f} s of readings: '
          f'the rates\' integral against the orientation ({limit:g} deg/s taken)')
-    if abs(b) - 2.0 * se > limit and not disagree:
-        r.problem(f'a gyro bias of {b:+.2f} deg/s about the heading: in {span:.1f} s the rates integrate to '
-                  f'{b * span:+.1f} deg more than the orientation turned (a boot calibration leaves about 0.01 '
-                  f'deg/s; {limit:g} taken): calibrate the gyro, the vehicle still while the AHRS starts, or turn '
-                  "on the AHRS's own bias estimate (docs/vehicle.md)", live=False)
+    if not disagree and (why := gyro_bias.problem()) is not None:
+        r.problem(why, live=False)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -178,3 +178,15 @@ class GyroBias:
         b = sxy / sxx
         residual = max(syy - b * sxy, 0.0)  # the sum of squared residuals about the pooled line
         return b, math.sqrt(residual / dof / sxx), self.span_s
+
+    def problem(self) -> str | None:
+        """Why the bias is too large (beyond ``LIMIT`` by more than twice its standard error), or
+        None (within, or not measured yet)."""
+        est = self.estimate()
+        if est is None or abs(est[0]) - 2.0 * est[1] <= self.LIMIT:
+            return None
+        b, span = math.degrees(est[0]), est[2]
+        return (f'a gyro bias of {b:+.2f} deg/s about the heading: in {span:.1f} s the rates integrate to '
+                f'{b * span:+.1f} deg more than the orientation turned (a boot calibration leaves about 0.01 '
+                f'deg/s; {math.degrees(self.LIMIT):g} taken): calibrate the gyro, the vehicle still while the '
+                "AHRS starts, or turn on the AHRS's own bias estimate (docs/vehicle.md)")

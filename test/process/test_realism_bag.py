@@ -98,3 +98,28 @@ def test_the_produced_thrust_lags_the_command_by_at_least_40_ms(parametric_abs):
         tau = -0.01 / math.log(a)
         assert tau >= 0.040, (i, d, a, tau)
         assert tau == pytest.approx(0.05, rel=0.1)  # params/vehicle.yaml, thrusters.time_constant
+
+
+def test_the_default_gyro_gives_no_bias_warning(parametric_abs):
+    """The default plant's gyro (0.006 deg/s on r), judged at 10 s of readings: no warning."""
+    bag = parametric_abs[0]
+    log = (bag.parent / (bag.name + '.logs') / 'uwv_estimator.log').read_text()
+    assert '[INFO]' in log  # the node's log, with its lines
+    assert 'gyro bias' not in log, log[-2000:]
+
+
+def test_a_biased_gyro_is_one_warning_and_the_run_goes_on(start_run, tmp_path):
+    """0.5 deg/s on r (sensors.imu.gyro_bias), 12 s: the estimator warns once, at 10 s of IMU
+    readings, with the bias measured; the run ends normally (exit 0, a complete bag)."""
+    params = tmp_path / 'biased_gyro.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n'
+                      f'        gyro_bias: [0.0, 0.0, {math.radians(0.5)!r}]\n')
+    run = start_run('nominal', 'anlpd', '--duration', '12', '--params', str(params))
+    assert run.wait() == 0, run.stderr
+    log = (run.logs / 'uwv_estimator.log').read_text()
+    warned = [ln for ln in log.splitlines() if 'gyro bias' in ln]
+    assert len(warned) == 1, log[-2000:]
+    assert warned[0].startswith('[WARN]') and '/uwv/sensors/imu: a gyro bias of +0.50 deg/s about the heading: in ' \
+        '10.0 s the rates integrate to +5.0 deg more than the orientation turned' in warned[0], warned[0]
+    assert warned[0].endswith('; the yaw loop pays for it'), warned[0]
+    assert read_bag(run.bag).counts['/uwv/odom'] == 1200

@@ -46,7 +46,9 @@ reading's frame (``sensors.imu.frame_id``), each pressure (more than 1 m above t
 rejected), the rates on the first readings (``uwv_estimation.timing``: under 0.75 times
 ``sensors.*.rate``; realtime, a note when they arrive much later than ``sensors.*.delay``
 says, or before they were sampled) and the IMU's rates against its orientation over every turn
-(``uwv_estimation.imu_check``, ``estimator.check_imu_rates``).
+(``uwv_estimation.imu_check``, ``estimator.check_imu_rates``). The gyro's bias about the
+heading (``GyroBias``) is a warning, once, when it is beyond 0.1 deg/s after 10 s of readings
+(and at every minute after): the loop runs on, with a yaw error that grows with it.
 
 ``sensor_qos`` (``reliable``, the default, or ``best_effort``): the QoS of the two sensor
 subscriptions (:func:`uwv_ros.params.declare_sensor_qos`). Drivers that publish with the
@@ -62,6 +64,7 @@ from rclpy.parameter import Parameter
 from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
+from uwv_estimation.imu_check import GyroBias
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_estimation.timing import sensor_checks
 from uwv_ros import graph
@@ -77,6 +80,9 @@ from uwv_ros.params import (
 )
 from uwv_wire.cdr import HEADER_FRAME_AT, MessageError, frame_prefix, header_frame_id
 from uwv_wire.codec import wire as cdr
+
+BIAS_FIRST_S = 10.0  # [s] of IMU readings before the gyro's bias is first judged
+BIAS_EVERY_S = 60.0  # [s] and then every so often, until it is said
 
 
 class EstimatorNode(UwvNode):
@@ -116,6 +122,10 @@ class EstimatorNode(UwvNode):
         self.rate_checks = {name: rate for name, (rate, _delay) in checks.items()}
         self.delay_checks = {name: delay for name, (_rate, delay) in checks.items()} if self.mode == 'realtime' else {}
         self.estimator = StateEstimator(EstimatorGains.from_mapping(doc.get('estimator', {})), self.sensors, period)
+        # the gyro's bias about the heading (uwv_estimation.imu_check.GyroBias), judged once 10 s of
+        # readings are in and every minute after: a warning, once (the loop runs on, and pays for it)
+        self.gyro_bias = GyroBias() if self.estimator.gains.check_imu_rates else None
+        self.bias_judged_at = BIAS_FIRST_S
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
             for name, spec in (('depth', self.sensors.depth), ('imu', self.sensors.imu)):
@@ -219,6 +229,18 @@ class EstimatorNode(UwvNode):
         self.fail(f'/uwv/sensors/{sensor}: {message}', code=2)
         return False
 
+    def _watch_gyro_bias(self) -> None:
+        """The newest IMU reading to the bias measurement; judged at ``bias_judged_at`` s of
+        readings (10 s, then every 60 s); a bias beyond GyroBias.LIMIT is a warning, once."""
+        est, gb = self.estimator, self.gyro_bias
+        gb.add(est.imu_stamp_ns, *est.att, *est.rates)
+        if gb.span_s < self.bias_judged_at:
+            return
+        self.bias_judged_at += BIAS_EVERY_S
+        if (why := gb.problem()) is not None:
+            self.get_logger().warning(f'/uwv/sensors/imu: {why}; the yaw loop pays for it')
+            self.gyro_bias = None
+
     def _alive(self, sensor: str, stamp_ns: int) -> None:
         if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:
             self.newest[sensor] = stamp_ns
@@ -297,6 +319,8 @@ class EstimatorNode(UwvNode):
                 self.ticks.clear()
                 self.fail(f'/uwv/sensors/imu: {e}', code=2)
                 return
+            if imu and self.gyro_bias is not None:
+                self._watch_gyro_bias()
             self.last_ns = ns
             if self.mode == 'realtime':
                 stale = self._stale(ns)
