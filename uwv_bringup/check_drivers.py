@@ -16,7 +16,8 @@ the same params files (``params/sensors.yaml`` and ``--params``), and reports fo
   turn the vehicle by hand, clockwise seen from above, and the heading must grow; and the
   gyro's bias about the heading, turning or still (``GyroBias``: more than 0.1 deg/s fails);
 - depth: readings more than 1 m above the surface (hPa, gauge) rejected, the depth now and
-  its noise: lower the vehicle and the depth must grow.
+  its noise (lower the vehicle: the depth must grow), and the pressure now: at the surface,
+  the ``sensors.depth.atmospheric_pressure`` to give.
 
 A problem is said as it is found and again in the report. Exit 0 when every check passed,
 1 when one failed (or a sensor was not heard), 2 for a bad argument or params file.
@@ -242,6 +243,12 @@ def check(opts: argparse.Namespace) -> int:
             more = f'; {rejected[0]} rejected' if rejected[0] else ''
             _say(f'  depth now {statistics.fmean(last):+.4f} m, noise {spread * 1e3:.2f} mm over the last second '
                  f'(sensors.depth.noise_std {sensors.depth.noise_std * 1e3:g} mm){more}')
+            # the weather moves the surface pressure by up to 4 kPa (0.4 m): the reading to put in
+            # the params when the sensor is at the surface now (docs/vehicle.md)
+            surface = sensors.depth.pressure(statistics.fmean(last))
+            _say(f'  pressure now {surface:.0f} Pa: with the sensor at the surface, that is the '
+                 f'sensors.depth.atmospheric_pressure to give (--params; now {sensors.depth.atmospheric_pressure:.0f} '
+                 'Pa)')
         if publishers > 1:
             r.problem(f'{publishers} publishers: the estimator would take the readings of each as one sensor\'s',
                       live=False)

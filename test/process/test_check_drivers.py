@@ -52,6 +52,9 @@ def test_drivers_that_match_the_params_pass_and_their_figures_are_reported(ros_e
     bias = re.search(r'gyro bias about the heading: ([+-][\d.]+) deg/s \(standard error [\d.]+\) over ([\d.]+) s', err)
     assert bias and abs(float(bias.group(1))) <= 0.001 and float(bias.group(2)) > 1.0, err
     assert 'depth now +0.1000 m' in err
+    # 101325 Pa + 997 * 9.81 * 0.10 m: what to give as the surface pressure if the sensor were at the surface
+    assert ('pressure now 102303 Pa: with the sensor at the surface, that is the sensors.depth.atmospheric_pressure '
+            'to give (--params; now 101325 Pa)') in err, err
     assert err.count('/standin_driver (best effort); for a best-effort publisher, run_vehicle.sh --sensor-qos '
                      'best_effort') == 2, err
     assert 'PROBLEM' not in err
