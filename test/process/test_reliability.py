@@ -534,6 +534,21 @@ def test_bad_end_limits_stop_the_start_naming_them(ros_env, tmp_path, name, valu
     assert not (tmp_path / 'bag.logs' / 'pids').exists()
 
 
+def test_a_domain_lock_folder_that_cannot_be_written_is_one_line(ros_env, tmp_path):
+    """No ROS_DOMAIN_ID, so the run reserves one, in a UWV_LOCK_DIR that is not there: one line
+    naming the folder, exit 2, nothing started (test/test_domain_lock.py has the other cases)."""
+    env = {k: v for k, v in ros_env.items() if k != 'ROS_DOMAIN_ID'}
+    env['UWV_LOCK_DIR'] = str(tmp_path / 'no locks here')
+    out = subprocess.run(['bash', str(SCRIPT), '--duration', '1', '--bag', str(tmp_path / 'bag')], env=env,
+                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert out.returncode == 2, out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert re.fullmatch(rf'run_scenario: cannot make the ROS domain lock file {re.escape(str(tmp_path))}/no locks '
+                        r'here/uwv-ros-domain-1\d\d\.lock \(No such file or directory\): UWV_LOCK_DIR must be a '
+                        'folder this user can write to', last), out.stderr
+    assert 'Traceback' not in out.stderr and not (tmp_path / 'bag.logs' / 'pids').exists()
+
+
 @pytest.mark.alone  # the recorder (nice 10) catches up on 3 s of samples, or the run names what it lacks
 def test_recorder_stalled_for_seconds_never_gives_a_silent_short_bag(start_run):
     """A recorder stopped for 3 s: with Fast DDS's default writer history (400 samples, 0.1 s
