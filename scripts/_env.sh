@@ -18,7 +18,7 @@ if [ ! -x "$UWV_VENV/bin/python" ] || [ ! -f "$stamp" ] || [ "$UWV_ROOT/pyprojec
     echo "uwv: Python 3.11 is required (the ROS 2 Jazzy wheels on PyPI are built for it)" >&2
     exit 2
   fi
-  echo "uwv: setting up the virtual environment in $UWV_VENV (first run only)" >&2
+  echo "uwv: setting up the virtual environment in $UWV_VENV (first run only: pip installs the pinned packages, ROS 2 Jazzy included, about 3 minutes here)" >&2
   [ -x "$UWV_VENV/bin/python" ] || "$UWV_PYTHON_BIN" -m venv "$UWV_VENV"
   "$UWV_VENV/bin/python" -m pip install --quiet --upgrade pip >&2
   "$UWV_VENV/bin/python" -m pip install --quiet -e "$UWV_ROOT[test]" >&2
