@@ -87,6 +87,12 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
                  'steps': int(run.t.size), 'duration_s': float(run.t[-1] - run.t[0] + 0.01) if run.t.size else 0.0}
     out.update(run.metrics(t1, t2))
     out['problems'] = list(run.problems)
+    # the gyro's bias about the heading over the run (uwv_estimation.imu_check.GyroBias)
+    bias = run.gyro_bias
+    out['gyro_bias_deg_s'] = math.degrees(bias[0]) if bias else math.nan
+    out['gyro_bias_se_deg_s'] = math.degrees(bias[1]) if bias else math.nan
+    if run.gyro_problem:
+        out['problems'].append(f'/uwv/sensors/imu: {run.gyro_problem}')
     # the holds, settling and largest error: of the true state, or on a vehicle of the estimate
     out['state'] = run.state_source
     eta = run.eta_state if run.has_tracking else None

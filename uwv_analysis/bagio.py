@@ -19,7 +19,9 @@ error figures need the ground truth and are NaN.
 :func:`read_bag` never raises for a partial bag: :attr:`BagRun.problems` says what was
 missing or damaged (including an incomplete bag: per-step topics short of the run's steps,
 from the simulator's end-of-run record), and :meth:`BagRun.metrics` computes what the data
-allow.
+allow. The IMU's readings (``/uwv/sensors/imu``, at their own rate) are not aligned; they give
+:attr:`BagRun.gyro_bias`, the gyro's bias about the heading over the run
+(``uwv_estimation.imu_check.GyroBias``), and :attr:`BagRun.gyro_problem` when it is too large.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrust
 # missing from the bag of a run on a vehicle's drivers.
 SIM_ONLY_TOPICS = ('/uwv/ground_truth/odom', '/uwv/ground_truth/disturbance', '/uwv/thrusters/state')
 VEHICLE_RUN = 'a run without uwv-sim'
+IMU = '/uwv/sensors/imu'
 
 
 class BagError(UWVError, RuntimeError):
@@ -108,9 +111,9 @@ def _blocks(topic: str, raw: bytes) -> list[tuple[int, int]] | None:
     """(offset, count) of the double blocks of a little-endian message (see uwv_wire.cdr)."""
     if raw[1] != 1:
         return None
-    kind = TOPICS[topic][1]
-    probe = {_odom: cdr.odometry_blocks, _wrench: cdr.wrench_blocks, _ref: cdr.reference_blocks,
-             _efforts: cdr.effort_blocks, _gains: cdr.float64_multiarray_blocks}.get(kind)
+    probe = cdr.imu_blocks if topic == IMU else {
+        _odom: cdr.odometry_blocks, _wrench: cdr.wrench_blocks, _ref: cdr.reference_blocks,
+        _efforts: cdr.effort_blocks, _gains: cdr.float64_multiarray_blocks}.get(TOPICS[topic][1])
     try:
         return probe(raw) if probe else None
     except (cdr.MessageError, struct.error):
@@ -171,6 +174,8 @@ class BagRun:
     summary: dict | None = None  # the simulator's end-of-run record (/uwv/sim/status 'done')
     incomplete: dict[str, tuple[int, int]] = field(default_factory=dict)  # topic -> (in bag, expected)
     origin_ns: int = 0  # the stamp of t = 0: the simulator's clock zero, or a vehicle run's first reference
+    gyro_bias: tuple[float, float, float] | None = None  # (bias, its standard error) [rad/s], readings [s]
+    gyro_problem: str | None = None  # why that bias is too large (GyroBias.problem)
 
     @property
     def has_truth(self) -> bool:
@@ -335,6 +340,7 @@ def read_bag(path: str | Path) -> BagRun:
     except (ValueError, OSError) as exc:
         raise BagError(f'{path}: not a readable MCAP file ({exc})') from None
     datas: dict[str, tuple[list[bytes], list[int]]] = {}
+    imu: list[bytes] = []
     summary = None
     for topic, log_time, data in messages:
         counts[topic] = counts.get(topic, 0) + 1
@@ -344,6 +350,8 @@ def read_bag(path: str | Path) -> BagRun:
             d, lt = datas.setdefault(topic, ([], []))
             d.append(data)
             lt.append(log_time)
+        elif topic == IMU:
+            imu.append(data)
     for topic, (msgs, log_times) in datas.items():
         stamps, rows, rest = _bulk(topic, msgs, log_times)
         extra_st, extra_rows = [], []
@@ -437,9 +445,40 @@ def read_bag(path: str | Path) -> BagRun:
         ok = grid[idx] == st_arr
         out[idx[ok]] = arr[ok]
         series[TOPICS[topic][0]] = out
+    gyro = _gyro_bias(imu)
     return BagRun(path=path, t=(grid - origin) * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
                   problems=problems, rejected=rejected, summary=summary, incomplete=incomplete,
-                  origin_ns=origin)
+                  origin_ns=origin, gyro_bias=gyro.estimate(), gyro_problem=gyro.problem())
+
+
+def _gyro_bias(msgs: list[bytes]):
+    """``GyroBias`` over the IMU readings, in stamp order, decoded as the aligned topics are
+    (malformed, non-finite or non-unit ones left out: the bag's own checks are of those topics)."""
+    from uwv_estimation.imu_check import GyroBias
+
+    gyro = GyroBias()
+    if not msgs:
+        return gyro
+    stamps, rows, rest = _bulk(IMU, msgs, [])
+    extra = []
+    for k in rest:
+        try:
+            ns, q, w = cdr.imu(msgs[k], IMU)
+        except (cdr.MessageError, struct.error, IndexError):
+            continue
+        extra.append((ns, (*q, *w)))
+    if extra:
+        stamps = np.concatenate([stamps, np.asarray([ns for ns, _ in extra], dtype=np.int64)])
+        add = np.asarray([row for _, row in extra], dtype=float)
+        rows = add if rows.size == 0 else np.concatenate([rows, add])
+    if rows.size == 0:
+        return gyro
+    att, bad = _euler_columns(rows, 0)  # phi, theta, psi, p, q, r
+    bad |= ~np.all(np.isfinite(rows), axis=1)
+    order = np.argsort(stamps[~bad], kind='stable')
+    for ns, row in zip(stamps[~bad][order].tolist(), att[~bad][order].tolist()):
+        gyro.add(ns, *row)
+    return gyro
 
 
 def _done_summary(raw: bytes) -> dict | None:

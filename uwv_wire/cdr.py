@@ -143,6 +143,11 @@ def odometry_blocks(raw: bytes) -> list[tuple[int, int]]:
     return [(p, 7), (p + 56 + 288, 6)]  # pose (position, orientation); twist after the covariance
 
 
+def imu_blocks(raw: bytes) -> list[tuple[int, int]]:
+    p = _a8(_skip_string(raw, 12))  # header.frame_id
+    return [(p, 4), (p + 32 + 72, 3)]  # orientation; angular_velocity after the orientation's covariance
+
+
 def wrench_blocks(raw: bytes) -> list[tuple[int, int]]:
     return [(_a8(_skip_string(raw, 12)), 6)]
 

@@ -106,6 +106,8 @@ def test_the_default_gyro_gives_no_bias_warning(parametric_abs):
     log = (bag.parent / (bag.name + '.logs') / 'uwv_estimator.log').read_text()
     assert '[INFO]' in log  # the node's log, with its lines
     assert 'gyro bias' not in log, log[-2000:]
+    recorded = read_bag(bag)  # the bag's IMU readings: the simulated 0.006 deg/s, less the AHRS's drift
+    assert abs(math.degrees(recorded.gyro_bias[0])) < 0.01 and recorded.gyro_problem is None
 
 
 def test_a_biased_gyro_is_one_warning_and_the_run_goes_on(start_run, tmp_path):
@@ -122,4 +124,8 @@ def test_a_biased_gyro_is_one_warning_and_the_run_goes_on(start_run, tmp_path):
     assert warned[0].startswith('[WARN]') and '/uwv/sensors/imu: a gyro bias of +0.50 deg/s about the heading: in ' \
         '10.0 s the rates integrate to +5.0 deg more than the orientation turned' in warned[0], warned[0]
     assert warned[0].endswith('; the yaw loop pays for it'), warned[0]
-    assert read_bag(run.bag).counts['/uwv/odom'] == 1200
+    recorded = read_bag(run.bag)
+    assert recorded.counts['/uwv/odom'] == 1200
+    # and uwv-analyze's reading of the bag's IMU topic says the same
+    assert math.degrees(recorded.gyro_bias[0]) == pytest.approx(0.5, abs=0.005)
+    assert recorded.gyro_problem.startswith('a gyro bias of +0.50 deg/s about the heading: in 12.0 s ')

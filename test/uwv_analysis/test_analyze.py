@@ -25,7 +25,9 @@ T = np.arange(STEPS) * 0.01
 
 
 def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=None, scenario='nominal',
-              controller='bs', observer=None, dz_ref=None):
+              controller='bs', observer=None, dz_ref=None, imu=None):
+    """A bag of STEPS steps; ``imu``: a list of serialised sensor_msgs/Imu written besides,
+    one a step while they last."""
     store = get_typestore(Stores.ROS2_JAZZY)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     w.set_custom_data('uwv.scenario', scenario)
@@ -42,6 +44,8 @@ def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=No
     }
     topics = topics or list(types)
     conns = {t: w.add_connection(t, types[t], typestore=store) for t in topics}
+    if imu is not None:
+        conns['/uwv/sensors/imu'] = w.add_connection('/uwv/sensors/imu', 'sensor_msgs/msg/Imu', typestore=store)
     psi_true = np.zeros(STEPS) if psi_true is None else psi_true
     psi_ref = np.zeros(STEPS) if psi_ref is None else psi_ref
     dz_ref = np.zeros(STEPS) if dz_ref is None else dz_ref
@@ -58,6 +62,8 @@ def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=No
         }
         for t in topics:
             w.write(conns[t], ns, data[t])
+        if imu is not None and k < len(imu):
+            w.write(conns['/uwv/sensors/imu'], ns, imu[k])
     w.close()
     return path
 
@@ -370,3 +376,48 @@ def test_settling_says_whether_a_move_ended_in_the_run(tmp_path, capsys, move_en
     assert analyze_main([str(bag)]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith('z:'))
     assert says in line, line
+
+
+def _turning_imu(bias_deg_s: float, n: int = STEPS) -> list[bytes]:
+    """IMU readings of a vehicle turning at 10 deg/s (the heading wrapping through +-180 deg),
+    the gyro reading the turn plus ``bias_deg_s``; readings 100-109 are left out (a gap under
+    the 0.5 s that starts a new stretch), and reading 50 has a quaternion that is not unit."""
+    out = []
+    for k in range(n):
+        if 100 <= k < 110:
+            continue
+        psi = math.radians(10.0 * k * 0.01)
+        q = [0.0, 0.0, math.sin(psi / 2), math.cos(psi / 2)]
+        if k == 50:
+            q = [0.0, 0.0, 0.5, 0.5]
+        out.append(cdr.write_imu(k * 10_000_000, q, [0.0, 0.0, math.radians(10.0 + bias_deg_s)], 0.0, 0.0))
+    return out
+
+
+@pytest.mark.parametrize('bias', [0.0, 0.5])
+def test_the_gyro_bias_over_a_bags_imu_readings_is_reported(tmp_path, capsys, bias):
+    """The gyro's bias about the heading, from the bag's IMU readings (60 s turning, so 600 deg:
+    the heading wraps): measured to 1e-6 deg/s, in the JSON; beyond 0.1 deg/s a note."""
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, -11.6),
+                    imu=_turning_imu(bias))
+    run = read_bag(bag)
+    b, se, span = run.gyro_bias
+    # (the non-unit reading left out, or its heading jump would show in the error)
+    assert math.degrees(b) == pytest.approx(bias, abs=1e-6) and se < 1e-9
+    assert span == pytest.approx(59.99, abs=1e-6)  # one stretch: the 0.11 s gap is under 0.5 s
+    assert analyze_main([str(bag), '--json']) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row['gyro_bias_deg_s'] == pytest.approx(bias, abs=1e-6)
+    notes = [p for p in row['problems'] if p.startswith('/uwv/sensors/imu: ')]
+    if bias:
+        assert len(notes) == 1 and notes[0].startswith('/uwv/sensors/imu: a gyro bias of +0.50 deg/s about the heading')
+        assert run.gyro_problem and run.gyro_problem in notes[0]
+    else:
+        assert notes == [] and run.gyro_problem is None
+
+
+def test_a_bag_without_imu_readings_has_no_gyro_bias(tmp_path, capsys):
+    bag = write_bag(tmp_path / 'b', np.full(STEPS, 0.3), np.full(STEPS, 0.3), np.full(STEPS, -11.6))
+    assert read_bag(bag).gyro_bias is None
+    assert analyze_main([str(bag), '--json']) == 0
+    assert math.isnan(json.loads(capsys.readouterr().out)[0]['gyro_bias_deg_s'])
