@@ -358,12 +358,16 @@ def test_figures_from_a_short_run(two_runs, tmp_path):
 def test_recorder_killed_with_sigkill_bag_still_analysable(start_run):
     run = start_run('nominal', 'abs', '--duration', '60', '--timeout', '2')
     run.wait_running()
-    # killed once the bag on disk holds about 3 s of the run (the recorder's chunks reach the
+    # killed once the bag on disk holds about 4 s of the run (the recorder's chunks reach the
     # disk at least every second, ~0.35 MB per simulated second), not after a fixed wall time:
-    # beside other tests the nice-10 recorder can be that far behind the loop
+    # beside other tests the nice-10 recorder can be that far behind the loop. Past 1.5 MB a
+    # whole chunk is on disk: a chunk closes at 1 MiB at the most (rosbags' writer), and a
+    # recorder catching up can fill one before its once-a-second close; at 1,000,000 bytes the
+    # file was once exactly 1,048,576 bytes, the first chunk cut by a buffered write, nothing to
+    # analyse (exit 1, as it should for a bag with no complete chunk)
     end = time.monotonic() + 60
-    while sum(f.stat().st_size for f in run.bag.glob('*.mcap')) < 1_000_000:
-        assert time.monotonic() < end and run.proc.poll() is None, 'the bag never reached 1 MB on disk'
+    while sum(f.stat().st_size for f in run.bag.glob('*.mcap')) < 1_500_000:
+        assert time.monotonic() < end and run.proc.poll() is None, 'the bag never reached 1.5 MB on disk'
         time.sleep(0.1)
     os.kill(run.pids()['uwv_recorder'], signal.SIGKILL)
     rc = run.wait(timeout=60)
