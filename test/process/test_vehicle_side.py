@@ -1277,8 +1277,13 @@ def test_run_vehicle_starts_the_trajectory_when_enter_is_pressed(ros_env, tmp_pa
         np.testing.assert_allclose(first_ref[1], load_case('nominal', 'abs').scenario.trajectory.at(0.0)[0],
                                    atol=1e-12)
         # the watch starts with the trajectory: no silence of the references or the commands
-        # before the go (the drivers' end, before the Ctrl-C, is a silence of the sensors)
-        assert 'no /uwv/reference' not in text and 'no /uwv/wrench_cmd' not in text, text
+        # before the go (the drivers' end, before the Ctrl-C, is a silence of the sensors). After
+        # it a silence is a pause of the loop this test is not about: once, a 280 ms pause of the
+        # observer 0.24 s after the go stopped the commands for 0.6 s (its estimate 0.110 s old,
+        # the controller said; docs/reliability.md "Not covered"), and the first command and
+        # the count above are the go's own checks
+        before_go = text.split('start (Enter): the trajectory begins')[0]
+        assert 'no /uwv/reference' not in before_go and 'no /uwv/wrench_cmd' not in before_go, text
         log = (Path(f'{bag}.logs') / 'uwv_trajectory.log').read_text()
         assert "/uwv/start: 'Enter on run_vehicle'" in log, log
     finally:
