@@ -189,4 +189,5 @@ class GyroBias:
         return (f'a gyro bias of {b:+.2f} deg/s about the heading: in {span:.1f} s the rates integrate to '
                 f'{b * span:+.1f} deg more than the orientation turned (a boot calibration leaves about 0.01 '
                 f'deg/s; {math.degrees(self.LIMIT):g} taken): calibrate the gyro, the vehicle still while the '
-                "AHRS starts, or turn on the AHRS's own bias estimate (docs/vehicle.md)")
+                "AHRS starts, or turn on the AHRS's own bias estimate; or, if the heading moves with no turn, "
+                "it is the AHRS's heading (its magnetometer near steel?) (docs/vehicle.md)")
