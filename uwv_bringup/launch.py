@@ -94,6 +94,9 @@ STACK_LINES = 12  # of a stalled process's stacks, shown by the supervisor (the 
 # realtime tests can make: Fast DDS's shared-memory port watch (1000 ms) may take a node
 # stopped longer for a dead one (docs/reliability.md, "Not covered").
 STALL_NOTE = 0.8
+# [s] every pause of a loop of this or more goes to the run's `pauses` file, with the process's
+# state and CPU share (uwv_ros.heartbeat.PauseLog): for the pauses too short to name
+PAUSE_LOG = 0.2
 START_NOTE = 10.0  # [s] a process not at its loop this long after its start: named beside a failure
 # [s] run_vehicle.sh: the loop of a node whose topic went silent (--stall-timeout, 0.5 s) not run
 # this long, three beats, is named with it (a busy loop beats every 0.1 s)
@@ -780,6 +783,7 @@ class Processes:
         self.codes: dict[str, int] = {}
         self.interrupted = 0
         self.stalls = heartbeat.StallWatch({})  # filled by started()
+        self.pause_log = heartbeat.PauseLog({}, None, PAUSE_LOG)
         self.stacks_asked: set[tuple[str, float]] = set()  # (name, start) of the pauses whose stacks were asked for
 
     def heartbeat_env(self, env: dict[str, str], proc: str) -> dict[str, str]:
@@ -796,6 +800,7 @@ class Processes:
         (self.logs / 'pids').write_text(''.join(f'{n} {p.pid}\n' for n, p in self.procs.items()))
         (self.logs / 'commands').write_text(''.join(f'{n} {shlex.join(p.args)}\n' for n, p in self.procs.items()))
         self.stalls = heartbeat.StallWatch({n: (p.pid, self.logs / f'{n}.heartbeat') for n, p in self.procs.items()})
+        self.pause_log = heartbeat.PauseLog(self.stalls.files, self.stalls.t0, PAUSE_LOG)
 
     def proc_of(self, node: str) -> str:
         return next(p for p, members in self.members.items() if node in members)
@@ -838,6 +843,7 @@ class Processes:
         try:
             self.logs.mkdir(parents=True, exist_ok=True)
             (self.logs / 'exit_codes').write_text(''.join(f'{n} {self.codes.get(n, "none")}\n' for n in self.procs))
+            (self.logs / 'pauses').write_text(self.pause_log.text(time.monotonic()))
         except OSError as exc:  # a full disk: the run's own message matters more than this file
             _say(f'cannot write {self.logs / "exit_codes"} ({exc.strerror})', self.PROG)
 
@@ -869,6 +875,7 @@ class Processes:
         for name, start in self.stalls.track_pauses(now, STALL_NOTE, names=names):
             if running() and heartbeat.ask_for_stacks(self.procs[name].pid):
                 self.stacks_asked.add((name, start))
+        self.pause_log.track(now, names)
 
     def pause_lines(self) -> list[str]:
         """A line for every pause of a process's loop longer than STALL_NOTE that the run lived

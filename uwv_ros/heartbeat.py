@@ -307,6 +307,45 @@ class StallWatch:
         return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid, started=False)})'
 
 
+
+class PauseLog:
+    """Every pause of a loop of ``threshold`` s or more (shorter than the pauses the
+    supervisors name on the console), with the state of the process's main thread when the
+    pause was noted and the share of a core the process had from then to the pause's end. That
+    tells a starved process (R, a share near 0) from one waiting in a call (S: a lock, a full
+    queue) and one busy in Python (R, near 1). ``track(now, names)`` every beat period;
+    ``text(now)`` for the run's ``pauses`` file (docs/reliability.md, "Not covered")."""
+
+    HEAD = ('# process, start [s after the start], length [s], state when noted (R running or runnable, '
+            'S waiting in a call, D on the disk, T stopped), share of a core from then to its end\n')
+
+    def __init__(self, files: dict[str, tuple[int, Path]], t0: float | None, threshold: float) -> None:
+        self.watch = StallWatch(files, t0)
+        self.threshold = threshold
+        self._noted: dict[tuple[str, float], tuple[str | None, float | None, float]] = {}
+        self._done = 0
+        self.lines: list[str] = []
+
+    def track(self, now: float, names=None) -> None:
+        for name, start in self.watch.track_pauses(now, self.threshold, names=names):
+            pid = self.watch.files[name][0]
+            self._noted[(name, start)] = (_state(pid), _cpu_seconds(pid), now)
+        for name, start, length in self.watch.paused[self._done:]:
+            self.lines.append(f'{name} {start:.3f} {length:.3f} {self._how(name, start, now)}')
+        self._done = len(self.watch.paused)
+
+    def _how(self, name: str, start: float, now: float) -> str:
+        state, cpu, noted = self._noted.pop((name, start), (None, None, now))
+        end = _cpu_seconds(self.watch.files[name][0])
+        share = (end - cpu) / (now - noted) if cpu is not None and end is not None and now > noted else None
+        return f'{state or "?"} {"?" if share is None else f"{share:.2f}"}'
+
+    def text(self, now: float) -> str:
+        going = [f'{name} {since - self.watch.t0:.3f} {now - since:.3f} (still) '
+                 f'{self._how(name, since - self.watch.t0, now)}' for name, since in self.watch._open.items()]
+        return self.HEAD + ''.join(f'{ln}\n' for ln in [*self.lines, *going])
+
+
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _PR_SET_NAME = 15
 

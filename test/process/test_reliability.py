@@ -248,6 +248,12 @@ def test_a_pause_of_a_live_loop_is_named_at_the_end_with_where_it_was(start_run,
     log = (run.logs / 'uwv_controller.log').read_text()
     frames = [ln.strip() for ln in log.splitlines() if ln.lstrip().startswith('File ')]
     assert any('pause_pid.py", line ' in f and f.endswith(' in step') for f in frames), log
+    # the run's pauses file (every pause of 0.2 s or more, uwv_ros.heartbeat.PauseLog): the
+    # controller's, in a call that sleeps (S) with next to no CPU
+    lines = (run.logs / 'pauses').read_text().splitlines()
+    assert lines[0].startswith('# process, start [s after the start], length [s], state when noted')
+    [mine] = [ln.split() for ln in lines[1:] if ln.startswith('uwv_controller ')]
+    assert 1.4 <= float(mine[2]) <= 2.5 and mine[3] == 'S' and float(mine[4]) < 0.3, lines
 
 
 @pytest.mark.parametrize('composed', [False, True])

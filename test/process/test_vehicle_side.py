@@ -1100,6 +1100,9 @@ def test_run_vehicle_names_the_node_that_stopped_publishing(ros_env, tmp_path):
         # and why: its heartbeat (uwv_ros.heartbeat) and its process's state
         assert 'uwv_observer has not run its loop for' in lines[obs[0]], text
         assert 'its process is stopped: SIGSTOP or a debugger' in lines[obs[0]], text
+        # and in the run's pauses file (uwv_ros.heartbeat.PauseLog): the observer, stopped (T)
+        pauses = [ln.split() for ln in (Path(str(bag) + '.logs') / 'pauses').read_text().splitlines()[1:]]
+        assert any(p[0] == 'uwv_observer' and p[3] == 'T' and 0.8 <= float(p[2]) <= 1.8 for p in pauses), pauses
         gap = float(re.search(r'/uwv/disturbance_estimate again after ([\d.]+) s', text).group(1))
         assert 0.8 <= gap <= 1.8, text
         # the sensors' silence silenced the estimator too, but that is not the estimator's
