@@ -341,8 +341,11 @@ class PauseLog:
         return f'{state or "?"} {"?" if share is None else f"{share:.2f}"}'
 
     def text(self, now: float) -> str:
+        """The file: every pause that ended, then those still going on in a live process (one
+        that has ended stops beating: not a pause)."""
         going = [f'{name} {since - self.watch.t0:.3f} {now - since:.3f} (still) '
-                 f'{self._how(name, since - self.watch.t0, now)}' for name, since in self.watch._open.items()]
+                 f'{self._how(name, since - self.watch.t0, now)}' for name, since in self.watch._open.items()
+                 if _state(self.watch.files[name][0]) not in (None, 'Z')]
         return self.HEAD + ''.join(f'{ln}\n' for ln in [*self.lines, *going])
 
 

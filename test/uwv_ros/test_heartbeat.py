@@ -22,6 +22,7 @@ from uwv_ros.heartbeat import (
     PERIOD,
     STARVED_RELOOK,
     Heartbeat,
+    PauseLog,
     StallWatch,
     ask_for_stacks,
     catches,
@@ -336,3 +337,29 @@ def test_a_pulse_beats_only_once_a_period_has_passed(tmp_path):
     assert beat.beats == before + 1 and last_beat(tmp_path / 'hb') - first >= PERIOD
     beat.pulse()  # and the next, at once, does not
     assert beat.beats == before + 1
+
+
+def test_the_pause_log_has_each_pause_with_the_state_and_cpu_share_of_its_process(tmp_path):
+    """PauseLog: a loop that does not beat for 0.35 s (its process asleep) is one line, S and a
+    share near 0; a pause still going on is written as such while its process lives, and not at
+    all once the process has ended (it stops beating because it is gone)."""
+    sleeper = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+    try:
+        beat = Heartbeat(tmp_path / 'loop.heartbeat')
+        log = PauseLog({'loop': (sleeper.pid, tmp_path / 'loop.heartbeat')}, None, 0.2)
+        log.track(time.monotonic())
+        time.sleep(0.3)
+        log.track(time.monotonic())  # 0.3 s since the last beat: noted
+        time.sleep(0.05)
+        beat.beat()
+        log.track(time.monotonic())  # it beats again: the pause ends
+        [line] = log.text(time.monotonic()).splitlines()[1:]
+        name, _start, length, state, share = line.split()
+        assert name == 'loop' and 0.33 <= float(length) < 0.6 and state == 'S' and float(share) < 0.1, line
+        time.sleep(0.3)
+        log.track(time.monotonic())  # a second pause, still going on
+        assert log.text(time.monotonic()).splitlines()[2].split()[3] == '(still)'
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert len(log.text(time.monotonic()).splitlines()) == 2  # the head and the first pause
