@@ -128,14 +128,17 @@ class GyroBias:
         self._done = [0.0, 0.0, 0.0, 0.0]  # the stretches ended: n - 2 per stretch, Sxx, Sxy, Syy (centred)
         self.span_s = 0.0
 
+    @staticmethod
+    def _centred(seg: list[float] | None) -> tuple[float, float, float, float]:
+        """A stretch's degrees of freedom (n - 2) and centred sums Sxx, Sxy, Syy; zeros for a
+        stretch of fewer than 3 readings (no line through it)."""
+        if seg is None or seg[2] < 3:
+            return 0.0, 0.0, 0.0, 0.0
+        n, st, sy, stt, sty, syy = seg[2:]
+        return n - 2, stt - st * st / n, sty - st * sy / n, syy - sy * sy / n
+
     def _close(self) -> None:
-        seg = self._seg
-        if seg is not None and seg[2] >= 3:
-            n, st, sy, stt, sty, syy = seg[2:]
-            self._done[0] += n - 2
-            self._done[1] += stt - st * st / n
-            self._done[2] += sty - st * sy / n
-            self._done[3] += syy - sy * sy / n
+        self._done = [a + b for a, b in zip(self._done, self._centred(self._seg))]
         self._seg = None
 
     def add(self, stamp_ns: int, phi: float, theta: float, psi: float, p: float, q: float, r: float) -> None:
@@ -168,11 +171,7 @@ class GyroBias:
         seg[7] += y * y
 
     def estimate(self) -> tuple[float, float, float] | None:
-        dof, sxx, sxy, syy = self._done
-        seg = self._seg
-        if seg is not None and seg[2] >= 3:
-            n, st, sy, stt, sty, syy_ = seg[2:]
-            dof, sxx, sxy, syy = dof + n - 2, sxx + stt - st * st / n, sxy + sty - st * sy / n, syy + syy_ - sy * sy / n
+        dof, sxx, sxy, syy = (a + b for a, b in zip(self._done, self._centred(self._seg)))
         if self.span_s < self.MIN_SPAN_S or sxx <= 0.0 or dof < 1:
             return None
         b = sxy / sxx

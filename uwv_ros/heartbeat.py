@@ -307,7 +307,6 @@ class StallWatch:
         return f'{name} has not reached its loop {age:.1f} s after its start ({process_state(pid, started=False)})'
 
 
-
 class PauseLog:
     """Every pause of a loop of ``threshold`` s or more (shorter than the pauses the
     supervisors name on the console), with the state of the process's main thread when the
@@ -332,10 +331,11 @@ class PauseLog:
             self._noted[(name, start)] = (_state(pid), _cpu_seconds(pid), now)
         for name, start, length in self.watch.paused[self._done:]:
             self.lines.append(f'{name} {start:.3f} {length:.3f} {self._how(name, start, now)}')
+            self._noted.pop((name, start), None)
         self._done = len(self.watch.paused)
 
     def _how(self, name: str, start: float, now: float) -> str:
-        state, cpu, noted = self._noted.pop((name, start), (None, None, now))
+        state, cpu, noted = self._noted.get((name, start), (None, None, now))
         end = _cpu_seconds(self.watch.files[name][0])
         share = (end - cpu) / (now - noted) if cpu is not None and end is not None and now > noted else None
         return f'{state or "?"} {"?" if share is None else f"{share:.2f}"}'
