@@ -14,6 +14,7 @@
         water_density: 997.0           # [kg/m^3] fresh water at 25 C
         atmospheric_pressure: 101325.0 # [Pa]
         gravity: 9.81                  # [m/s^2]
+        position: [0.0, 0.0, 0.0]      # [m] the pressure port, body FRD from the CG (Leonard's: not published; the CG's depth)
       imu:                             # AHRS (BNO055 / MPU-6000 class)
         rate: 100.0                    # [Hz] range 50-400
         delay: 0.01                    # [s] range 0.005-0.02 (fusion and tether link)
@@ -23,6 +24,7 @@
         yaw_drift: 2.1e-5              # [rad/s] 0.0012 deg/s: MPU-6050 bias instability 4.3 deg/h
         gyro_noise_density: 8.7e-5     # [rad/s/sqrt(Hz)] 0.005 deg/s/sqrt(Hz) (MPU-6000)
         gyro_bias: [2.0e-4, -1.5e-4, 1.0e-4]   # [rad/s] left after the boot calibration
+        mount_rpy: [0.0, 0.0, 0.0]     # [rad] the IMU's FRD axes in the body's (upside down: [3.141592653589793, 0, 0])
         frame_id: base_link_frd        # FRD body axes, orientation to world_ned; the estimator refuses other frames
     estimator:
       accel_std: 2.0                   # [m/s^2] depth filter process noise: the vehicle's peak heave acceleration
@@ -30,3 +32,4 @@
       initial_depth_std: 0.05          # [m]
       compensate_delay: true           # bring readings forward over their delay
       check_imu_rates: true            # stop when the gyro's yaw rate does not integrate to the heading's change (docs/vehicle.md)
+      tilt_limit: 1.0471975511965976   # [rad] 60 deg: stop at a reading of a roll or pitch beyond (an IMU mounted rotated)

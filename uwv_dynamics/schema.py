@@ -60,7 +60,7 @@ class Spec:
     def read(self, value: Any, name: str) -> Any:
         """The validated value (ConfigError naming ``name`` otherwise)."""
         if self.kind == 'float':
-            return as_float(value, name, minimum=self.minimum, strict_min=self.strict_min)
+            return as_float(value, name, minimum=self.minimum, maximum=self.maximum, strict_min=self.strict_min)
         if self.kind == 'int':
             return as_int(value, name, minimum=None if self.minimum is None else int(self.minimum))
         if self.kind == 'bool':

@@ -17,6 +17,13 @@ or v (no DVL, no positioning in the pool). So:
 - **x, y, u, v**: not observed; held at their initial values (0). The paper's experiments
   control depth and yaw only, and so do ours (``controller.controlled_dofs``).
 
+Each IMU reading is first turned into the body's axes (``sensors.imu.mount_rpy``), and each
+pressure reading's depth is the port's (``sensors.depth.position``): the CG's is taken with the
+roll and pitch of the IMU reading sampled with it (``uwv_estimation.mounting``; nothing of this
+runs when both are zero). A reading of a roll or pitch beyond ``tilt_limit`` raises
+:class:`uwv_dynamics.errors.SensorError`: no ROV floats so, and an IMU mounted rotated, unsaid,
+reads so (``uwv_estimation.imu_check.tilt_problem``).
+
 Every IMU reading also goes to :class:`uwv_estimation.imu_check.ImuRateCheck`: over a turn of
 20 deg the gyro's yaw rate must integrate to the orientation's change of heading, or ``update``
 raises :class:`uwv_dynamics.errors.SensorError` (``check_imu_rates``).
@@ -27,6 +34,7 @@ Before the first depth reading the filter holds its prior (z0, 0) with ``initial
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,37 +42,12 @@ import numpy as np
 from uwv_dynamics.errors import SensorError
 from uwv_dynamics.schema import build, param, specs
 
-from .imu_check import ImuRateCheck
+from .attitude import euler_to_quaternion, quaternion_to_euler, wrap
+from .imu_check import ImuRateCheck, tilt_problem
+from .mounting import DepthPort, ImuMount
 from .specs import DepthReading, ImuReading, SensorSpecs
 
-TWO_PI = 2.0 * math.pi
-
-
-def wrap(a: float) -> float:
-    """An angle wrapped to (-pi, pi] (plain Python: uwv_dynamics.kinematics.wrap_angle is the
-    compiled one, and a call into it from Python costs more than this)."""
-    w = math.remainder(a, TWO_PI)
-    return math.pi if w <= -math.pi else w
-
 __all__ = ['EstimatorGains', 'StateEstimator', 'quaternion_to_euler', 'euler_to_quaternion', 'wrap']
-
-
-def euler_to_quaternion(phi: float, theta: float, psi: float) -> np.ndarray:
-    """(x, y, z, w) of R_z(psi) R_y(theta) R_x(phi)."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
-
-
-def quaternion_to_euler(q: np.ndarray) -> tuple[float, float, float]:
-    """zyx Euler angles (phi, theta, psi) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q.tolist() if isinstance(q, np.ndarray) else q
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
 
 
 @dataclass(frozen=True)
@@ -82,6 +65,11 @@ class EstimatorGains:
     check_imu_rates: bool = param('check_imu_rates', 'bool', 'stop (SensorError) when the IMU\'s yaw rate does '
                                   'not integrate to its heading\'s change over a turn: rates in deg/s, or of the '
                                   'other sign convention (uwv_estimation.imu_check)', default=True)
+
+    tilt_limit: float = param('tilt_limit', 'float', 'stop (SensorError) at an IMU reading of a roll or pitch '
+                              'beyond this: no ROV floats so, and an IMU mounted rotated reads so until '
+                              'sensors.imu.mount_rpy says how (uwv_estimation.imu_check.tilt_problem); pi: never',
+                              'rad', minimum=0.0, strict_min=True, maximum=math.pi, default=math.radians(60.0))
 
     @classmethod
     def from_mapping(cls, d, where: str = 'estimator') -> EstimatorGains:
@@ -111,6 +99,12 @@ class StateEstimator:
         self.imu_stamp_ns: int | None = None
         self.started = False
         self.rate_check = ImuRateCheck() if gains.check_imu_rates else None
+        mount, port = ImuMount(sensors.imu.mount_rpy), DepthPort(sensors.depth.position)
+        self.mount = None if mount.identity else mount  # (None: nothing to do, and nothing done)
+        self.port = None if port.at_origin else port
+        # with a port off the origin: the IMU's recent roll and pitch, (stamp, phi, theta, p, q, r),
+        # for the attitude at each pressure reading's sample time
+        self.recent: deque[tuple[int, float, float, float, float, float]] = deque(maxlen=16)
 
     @property
     def z(self) -> np.ndarray:
@@ -121,6 +115,32 @@ class StateEstimator:
     def P(self) -> np.ndarray:
         return np.array([[self.p00, self.p01], [self.p01, self.p11]])
 
+    def _attitude_at(self, t_ns: int) -> tuple[float, float, float]:
+        """The newest IMU attitude brought to t_ns with its rates (Fossen Eq. 2.29,
+        Theta_dot = T(Theta) omega, over the time between)."""
+        phi, theta, psi = self.att
+        p, q, r = self.rates
+        dt = (t_ns - self.imu_stamp_ns) * 1e-9
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth = max(math.cos(theta), 1e-3)
+        phi_dot = p + (sphi * q + cphi * r) * math.tan(theta)
+        theta_dot = cphi * q - sphi * r
+        psi_dot = (sphi * q + cphi * r) / cth
+        return phi + phi_dot * dt, theta + theta_dot * dt, psi + psi_dot * dt
+
+    def _port_below_origin(self, stamp_ns: int) -> float:
+        """How far the pressure port was below the origin when a reading was sampled: with the
+        roll and pitch of the last IMU reading sampled by then (the oldest kept if none was),
+        brought to that time with its rates; level before any IMU reading."""
+        if not self.recent:
+            return self.port.below_origin(0.0, 0.0)
+        ns, phi, theta, p, q, r = max((e for e in self.recent if e[0] <= stamp_ns), default=min(self.recent))
+        if self.gains.compensate_delay:  # Fossen Eq. 2.29 over the time between
+            dt = (stamp_ns - ns) * 1e-9
+            cphi, sphi = math.cos(phi), math.sin(phi)
+            phi, theta = phi + (p + (sphi * q + cphi * r) * math.tan(theta)) * dt, theta + (cphi * q - sphi * r) * dt
+        return self.port.below_origin(phi, theta)
+
     def update(self, t_ns: int, depth: list[DepthReading], imu: list[ImuReading]) -> tuple[np.ndarray, np.ndarray]:
         T = self.T
         if self.started:  # predict from t_k-1 to t_k: x <- F x, P <- F P F^T + Q, F = [[1, T], [0, 1]]
@@ -129,38 +149,41 @@ class StateEstimator:
             self.p01 += T * self.p11 + self.q[1]
             self.p11 += self.q[2]
         self.started = True
+        check, mount, tilt = self.rate_check, self.mount, self.gains.tilt_limit
+        for r in (imu if check is not None else imu[-1:]):  # the state takes the newest; the check each
+            q, w = r.quaternion, r.angular_velocity
+            if mount is not None:  # the IMU's axes -> the body's (uwv_estimation.mounting)
+                q, w = mount.to_body(q, w)
+            self.att = quaternion_to_euler(q)
+            self.rates = (float(w[0]), float(w[1]), float(w[2]))
+            self.imu_stamp_ns = r.stamp_ns
+            if abs(self.att[0]) > tilt or abs(self.att[1]) > tilt:
+                raise SensorError(tilt_problem(self.att[0], self.att[1], tilt))
+            if self.port is not None:
+                self.recent.append((r.stamp_ns, self.att[0], self.att[1], *self.rates))
+            if check is not None:
+                why = check.add(r.stamp_ns, *self.att, *self.rates)
+                if why is not None:
+                    raise SensorError(why)
         for r in depth:  # update with H = [1, -lag]: the reading is compared at its sample time
             lag = (t_ns - r.stamp_ns) * 1e-9 if self.gains.compensate_delay else 0.0
             ph0 = self.p00 - lag * self.p01  # P H^T
             ph1 = self.p01 - lag * self.p11
             S = ph0 - lag * ph1 + self.R
             k0, k1 = ph0 / S, ph1 / S
-            innovation = self.sensors.depth.depth(r.pressure) - (self.z0 - lag * self.z1)
+            z = self.sensors.depth.depth(r.pressure)
+            if self.port is not None:  # the port's depth -> the origin's, at the reading's sample time
+                z -= self._port_below_origin(r.stamp_ns)
+            innovation = z - (self.z0 - lag * self.z1)
             self.z0 += k0 * innovation
             self.z1 += k1 * innovation
             self.p00 -= k0 * ph0
             self.p01 -= k0 * ph1
             self.p11 -= k1 * ph1
-        check = self.rate_check
-        for r in (imu if check is not None else imu[-1:]):  # the state takes the newest; the check each
-            self.att = quaternion_to_euler(r.quaternion)
-            w = r.angular_velocity
-            self.rates = (float(w[0]), float(w[1]), float(w[2]))
-            self.imu_stamp_ns = r.stamp_ns
-            if check is not None:
-                why = check.add(r.stamp_ns, *self.att, *self.rates)
-                if why is not None:
-                    raise SensorError(why)
         phi, theta, psi = self.att
         p, q, r_ = self.rates
         if self.imu_stamp_ns is not None and self.gains.compensate_delay:
-            lag = (t_ns - self.imu_stamp_ns) * 1e-9
-            cphi, sphi = math.cos(phi), math.sin(phi)
-            cth = max(math.cos(theta), 1e-3)
-            phi_dot = p + (sphi * q + cphi * r_) * math.tan(theta)
-            theta_dot = cphi * q - sphi * r_
-            psi_dot = (sphi * q + cphi * r_) / cth
-            phi, theta, psi = phi + phi_dot * lag, theta + theta_dot * lag, psi + psi_dot * lag
+            phi, theta, psi = self._attitude_at(t_ns)
         cphi, cth = math.cos(phi), math.cos(theta)
         w = self.z1 / max(cth * cphi, 1e-3)
         eta = np.array([0.0, 0.0, self.z0, wrap(phi), wrap(theta), wrap(psi)])

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ['GyroBias', 'ImuRateCheck']
+__all__ = ['GyroBias', 'ImuRateCheck', 'tilt_problem']
 
 
 def _wrap(a: float) -> float:
@@ -190,3 +190,21 @@ class GyroBias:
                 f'deg/s; {math.degrees(self.LIMIT):g} taken): calibrate the gyro, the vehicle still while the '
                 "AHRS starts, or turn on the AHRS's own bias estimate; or, if the heading moves with no turn, "
                 "it is the AHRS's heading (its magnetometer near steel?) (docs/vehicle.md)")
+
+
+def tilt_problem(phi: float, theta: float, limit: float) -> str | None:
+    """Why a roll or pitch beyond ``limit`` [rad] (``estimator.tilt_limit``) is no ROV's, or None.
+
+    An ROV floats upright: its centre of buoyancy above its centre of gravity (3 cm on Leonard,
+    params/vehicle.yaml) rights it in roll and pitch, and the paper's laws control depth and yaw
+    on that. A reading of the vehicle rolled 180 deg is an IMU mounted upside down, and one of
+    about 90 deg an IMU mounted on its side, with ``sensors.imu.mount_rpy`` not saying so. The
+    ratio check cannot see it, since such an IMU's orientation and rates agree with each other;
+    but the state would be of a vehicle upside down: the heave rate and the body's yaw rate of
+    the other sign, the restoring terms of the model and the thrust's direction in depth turned.
+    """
+    if abs(phi) <= limit and abs(theta) <= limit:
+        return None
+    return (f'the IMU reads roll {math.degrees(phi):+.1f}, pitch {math.degrees(theta):+.1f} deg, beyond '
+            f'estimator.tilt_limit ({math.degrees(limit):.0f} deg): an ROV floats upright; an IMU mounted upside '
+            'down or on its side needs sensors.imu.mount_rpy (upside down: pi 0 0; docs/vehicle.md)')

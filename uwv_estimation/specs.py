@@ -12,6 +12,7 @@ Values, ranges and sources: docs/plant_realism.md (from ../shared/reference/real
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -37,7 +38,7 @@ class ImuReading(NamedTuple):
 
 @dataclass(frozen=True)
 class DepthSensorSpec:
-    """A pressure sensor at the body origin (MS5837-02BA class, as a Bar02, at OSR 8192)."""
+    """A pressure sensor (MS5837-02BA class, as a Bar02, at OSR 8192) at ``position`` on the body."""
 
     rate: float = param('rate', 'float', 'sample rate (the estimator stops if the readings come at under 0.75 '
                         'times it: uwv_estimation.timing)', 'Hz', minimum=0.0, strict_min=True, default=50.0)
@@ -50,6 +51,10 @@ class DepthSensorSpec:
                                         minimum=0.0, default=101325.0)
     gravity: float = param('gravity', 'float', 'gravitational acceleration', 'm/s^2', minimum=0.0,
                            strict_min=True, default=9.81)
+    position: np.ndarray = param('position', 'floats', 'where the pressure port is, x y z in the body\'s FRD axes '
+                                 'from the body origin (the CG): the estimator takes the origin\'s depth from the '
+                                 'port\'s with its attitude (uwv_estimation.mounting). 0 0 0: at the origin',
+                                 'm', size=3, default=[0.0, 0.0, 0.0])
 
     #: [m] a reading that puts the sensor more than this above the surface is no vehicle's: the
     #: weather moves the surface pressure by +-4 kPa (+-0.4 m); a pressure in hPa, mbar or kPa, a
@@ -95,8 +100,13 @@ class ImuSpec:
                                       minimum=0.0, default=8.7e-5)
     gyro_bias: np.ndarray = param('gyro_bias', 'floats', 'rate bias left after the boot calibration, p q r',
                                   'rad/s', size=3, default=[2.0e-4, -1.5e-4, 1.0e-4])
-    frame_id: str = param('frame_id', 'str', 'header.frame_id of the readings: the body frame their rates are '
-                          'in, forward-starboard-down (FRD), with the orientation relative to world_ned. The '
+    mount_rpy: np.ndarray = param('mount_rpy', 'floats', 'how the IMU is mounted: roll pitch yaw (zyx Euler '
+                                  'angles) of its FRD axes in the body\'s; the estimator turns its readings into the '
+                                  'body\'s axes (uwv_estimation.mounting). 0 0 0: its axes are the body\'s; pi 0 0: '
+                                  'upside down', 'rad', size=3, default=[0.0, 0.0, 0.0])
+    frame_id: str = param('frame_id', 'str', 'header.frame_id of the readings: the frame their rates are '
+                          'in, forward-starboard-down (FRD; the body\'s unless mount_rpy says otherwise), with '
+                          'the orientation relative to world_ned. The '
                           'estimator stops at a reading in any other frame: a REP 103 driver (FLU body, ENU '
                           'world, frame base_link or imu_link) needs a conversion first (docs/vehicle.md)',
                           default='base_link_frd')
@@ -146,7 +156,22 @@ class SensorSpecs:
         if not imu.frame_id or imu.frame_id != imu.frame_id.strip():
             raise ConfigError(f'{where}.imu.frame_id: expected a frame name (no spaces around it), '
                               f'got {imu.frame_id!r}')
+        # zyx Euler angles describe every rotation with these bounds; a mount written in degrees
+        # is mostly out of them
+        phi, theta, psi = (float(a) for a in imu.mount_rpy)
+        if not (abs(phi) <= math.pi + 1e-9 and abs(theta) <= math.pi / 2 + 1e-9 and abs(psi) <= math.pi + 1e-9):
+            raise ConfigError(f'{where}.imu.mount_rpy: expected roll and yaw in [-pi, pi] and pitch in '
+                              f'[-pi/2, pi/2], in rad, got {imu.mount_rpy.tolist()} (if those are degrees: '
+                              f'{[round(math.radians(a), 6) for a in (phi, theta, psi)]} rad)')
+        if np.any(np.abs(depth.position) > cls.POSITION_LIMIT):
+            raise ConfigError(f'{where}.depth.position: expected each of x y z within '
+                              f'{cls.POSITION_LIMIT:g} m of the body origin, in m, got {depth.position.tolist()} '
+                              '(mm or cm?)')
         return cls(depth, imu)
+
+    #: [m] a pressure port further than this from the CG along any axis is on no vehicle the
+    #: package is for (Leonard is 0.75 m long; a work-class ROV some 3 m): a position in cm or mm
+    POSITION_LIMIT = 3.0
 
     def schedules(self, control_period: float, where: str = 'sensors') -> tuple[Schedule, Schedule]:
         """(depth, imu) schedules in control periods; rates and delays must be whole multiples."""

@@ -4,10 +4,13 @@ What the vehicle's drivers would publish, from the true state: readings sampled 
 sensor's rate, published after its delay (``uwv_estimation.specs``: whole numbers of control
 periods), with the noise, resolution, bias and drift of ``sensors.*``:
 
-- depth: p = p_atm + rho g z + n, n ~ N(0, (rho g s_z)^2), rounded to the resolution;
+- depth: p = p_atm + rho g z_p + n, n ~ N(0, (rho g s_z)^2), rounded to the resolution, with z_p
+  the depth of the pressure port (``sensors.depth.position``; the origin's z when it is zero);
 - IMU orientation: the true (phi, theta, psi) plus white noise, and on yaw the start offset and
   a drift growing linearly with time (the gyro's bias instability), as a quaternion;
-- IMU rates: the true (p, q, r) plus the residual bias and white noise of s = density sqrt(rate/2).
+- IMU rates: the true (p, q, r) plus the residual bias and white noise of s = density sqrt(rate/2),
+  the bias and noise in the IMU's own axes: an IMU mounted rotated (``sensors.imu.mount_rpy``)
+  reads the noisy orientation and the true rates in its axes (``uwv_estimation.mounting``).
 
 Seeded: the depth sensor and the IMU draw from two independent streams spawned from
 ``SeedSequence(seed)``, so the same seed gives the same readings in process and in the node.
@@ -19,7 +22,8 @@ from collections import deque
 
 import numpy as np
 
-from uwv_estimation.estimator import euler_to_quaternion, wrap
+from uwv_estimation.attitude import euler_to_quaternion, wrap
+from uwv_estimation.mounting import DepthPort, ImuMount
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 
 __all__ = ['LeonardSensors']
@@ -45,6 +49,9 @@ class LeonardSensors:
         self._id = self._ii = 0
         imu = specs.imu
         self._gyro = (float(imu.gyro_bias[0]), float(imu.gyro_bias[1]), float(imu.gyro_bias[2]), imu.gyro_std)
+        mount, port = ImuMount(imu.mount_rpy), DepthPort(specs.depth.position)
+        self.mount = None if mount.identity else mount
+        self.port = None if port.at_origin else port
 
     CHUNK = 512
 
@@ -55,7 +62,10 @@ class LeonardSensors:
             self._id = 0
         n = self._zd[self._id]
         self._id += 1
-        p = d.pressure(float(x[2])) + d.water_density * d.gravity * d.noise_std * n
+        z = float(x[2])
+        if self.port is not None:
+            z += self.port.below_origin(float(x[3]), float(x[4]))
+        p = d.pressure(z) + d.water_density * d.gravity * d.noise_std * n
         if d.resolution > 0.0:
             p = d.resolution * round(p / d.resolution)
         return DepthReading(k * self.period_ns, float(p))
@@ -72,8 +82,14 @@ class LeonardSensors:
         theta = float(x[4]) + s.roll_pitch_noise_std * z[1]
         psi = wrap(float(x[5]) + s.yaw_offset + s.yaw_drift * t + s.yaw_noise_std * z[2])
         bp, bq, br, sg = self._gyro
-        rates = np.array([float(x[9]) + bp + sg * z[3], float(x[10]) + bq + sg * z[4], float(x[11]) + br + sg * z[5]])
-        return ImuReading(k * self.period_ns, euler_to_quaternion(phi, theta, psi), rates)
+        q = euler_to_quaternion(phi, theta, psi)
+        if self.mount is None:
+            rp, rq, rr = float(x[9]), float(x[10]), float(x[11])
+        else:
+            q, rs = self.mount.to_sensor(q, x[9:12])
+            rp, rq, rr = rs.tolist()
+        rates = np.array([rp + bp + sg * z[3], rq + bq + sg * z[4], rr + br + sg * z[5]])
+        return ImuReading(k * self.period_ns, q, rates)
 
     def readings(self, k: int, x: np.ndarray) -> tuple[list[DepthReading], list[ImuReading]]:
         """Sample what is due at step k, then return what is published at step k (oldest first)."""

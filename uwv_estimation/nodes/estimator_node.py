@@ -65,6 +65,7 @@ from uwv_dynamics.errors import ConfigError, SensorError
 from uwv_dynamics.validation import as_seconds
 from uwv_estimation.estimator import EstimatorGains, StateEstimator
 from uwv_estimation.imu_check import GyroBias
+from uwv_estimation.mounting import ImuMount
 from uwv_estimation.specs import DepthReading, ImuReading, SensorSpecs
 from uwv_estimation.timing import sensor_checks
 from uwv_ros import graph
@@ -135,9 +136,10 @@ class EstimatorNode(UwvNode):
                                       f'readings (1/rate + delay + control period = {age:g} s); expected more')
         # load the compiled kernels now (a throw-away estimator), not in the first control step
         warm = StateEstimator(self.estimator.gains, self.sensors, period)
-        q = np.array([0.0, 0.0, 0.0, 1.0])
-        warm.update(0, [DepthReading(0, self.sensors.depth.pressure(0.0))], [ImuReading(0, q, np.zeros(3))])
-        cdr.imu(cdr.write_imu(0, q, np.zeros(3), 0.0, 0.0))
+        # (a level vehicle at rest, as its IMU reads it: mounted upside down, roll pi)
+        q, w = ImuMount(self.sensors.imu.mount_rpy).to_sensor(np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
+        warm.update(0, [DepthReading(0, self.sensors.depth.pressure(0.0))], [ImuReading(0, q, w)])
+        cdr.imu(cdr.write_imu(0, q, w, 0.0, 0.0))
         cdr.fluid_pressure(cdr.write_fluid_pressure(0, 1e5, 0.0))
         self.pub_odom = self.graph_publisher('/uwv/odom')
         self.graph_subscription('/clock', self.on_clock, raw=True)
