@@ -15,9 +15,13 @@ the same params files (``params/sensors.yaml`` and ``--params``), and reports fo
   rates against the orientation over every turn of 20 deg (``uwv_estimation.imu_check``):
   turn the vehicle by hand, clockwise seen from above, and the heading must grow; and the
   gyro's bias about the heading, turning or still (``GyroBias``: more than 0.1 deg/s fails);
+  a roll or pitch beyond ``estimator.tilt_limit`` (an IMU mounted rotated, unsaid). With
+  ``sensors.imu.mount_rpy`` the readings are turned into the body's axes first, as the
+  estimator turns them;
 - depth: readings more than 1 m above the surface (hPa, gauge) rejected, the depth now and
-  its noise (lower the vehicle: the depth must grow), and the pressure now: at the surface,
-  the ``sensors.depth.atmospheric_pressure`` to give.
+  its noise (lower the vehicle: the depth must grow), with ``sensors.depth.position`` the
+  body origin's depth beside the port's, and the pressure now: at the surface, the
+  ``sensors.depth.atmospheric_pressure`` to give.
 
 A problem is said as it is found and again in the report. Exit 0 when every check passed,
 1 when one failed (or a sensor was not heard), 2 for a bad argument or params file.
@@ -128,8 +132,9 @@ def check(opts: argparse.Namespace) -> int:
 
     from uwv_dynamics.errors import ConfigError
     from uwv_dynamics.paramfile import load_params_file, merge
-    from uwv_estimation.estimator import quaternion_to_euler
-    from uwv_estimation.imu_check import GyroBias, ImuRateCheck
+    from uwv_estimation.estimator import EstimatorGains, quaternion_to_euler
+    from uwv_estimation.imu_check import GyroBias, ImuRateCheck, tilt_problem
+    from uwv_estimation.mounting import DepthPort, ImuMount
     from uwv_estimation.specs import SensorSpecs
     from uwv_estimation.timing import sensor_checks
     from uwv_ros import graph
@@ -141,12 +146,15 @@ def check(opts: argparse.Namespace) -> int:
         for path in [*(PARAMS / n for n in BASE_FILES), *opts.params]:
             doc = merge(doc, load_params_file(path))
         sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
+        tilt_limit = EstimatorGains.from_mapping(doc.get('estimator', {})).tilt_limit
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     period = float(doc.get('scenario', {}).get('control_period', 0.01))
     reports = {name: SensorReport(name, checks) for name, checks in sensor_checks(sensors, period).items()}
     imu_check = ImuRateCheck()
     gyro_bias = GyroBias()
+    mount = ImuMount(sensors.imu.mount_rpy)  # the checks are of the body's axes, as the estimator's
+    port = DepthPort(sensors.depth.position)
     disagree = [0]  # the windows the ratio check found out of its band
     ratios: list[float] = []
     frames: dict[str, int] = {}
@@ -173,8 +181,12 @@ def check(opts: argparse.Namespace) -> int:
         if frame != sensors.imu.frame_id:
             r.problem(f'readings in frame {frame!r}, expected {sensors.imu.frame_id!r} (sensors.imu.frame_id): '
                       'the estimator stops at the first (a REP 103 driver: through uwv-imu-rep103; docs/vehicle.md)')
+        if not mount.identity:
+            q, w = mount.to_body(q, w)
         att = quaternion_to_euler(q)
         r.last = (att, (float(w[0]), float(w[1]), float(w[2])))
+        if (why := tilt_problem(att[0], att[1], tilt_limit)) is not None:
+            r.problem(why)
         judged = imu_check.judged
         why = imu_check.add(ns, *att, *r.last[1])
         gyro_bias.add(ns, *att, *r.last[1])
@@ -248,9 +260,12 @@ def check(opts: argparse.Namespace) -> int:
                  f'(sensors.{name}.delay {getattr(sensors, name).delay:g} s)')
         if name == 'imu' and r.last is not None:
             (phi, theta, psi), _rates = r.last
+            body = '' if mount.identity else (
+                ' of the body, the IMU mounted at roll {:+.1f}, pitch {:+.1f}, yaw {:+.1f} deg (sensors.imu.mount_rpy)'
+                .format(*(math.degrees(a) for a in mount.rpy)))
             _say(f'  frames: {", ".join(f"{f!r} x{n}" for f, n in frames.items())}; now roll {math.degrees(phi):+.1f}, '
-                 f'pitch {math.degrees(theta):+.1f}, heading {math.degrees(psi):+.1f} deg (NED: the heading grows '
-                 'turning to starboard)')
+                 f'pitch {math.degrees(theta):+.1f}, heading {math.degrees(psi):+.1f} deg{body} (NED: the heading '
+                 'grows turning to starboard)')
             if ratios:
                 _say(f'  rates against the orientation: {len(ratios)} turn(s) of 20 deg judged, ratios '
                      f'{min(ratios):.3f} to {max(ratios):.3f} (1 expected, 0.5-2 taken)')
@@ -263,6 +278,12 @@ def check(opts: argparse.Namespace) -> int:
             more = f'; {rejected[0]} rejected' if rejected[0] else ''
             _say(f'  depth now {statistics.fmean(last):+.4f} m, noise {spread * 1e3:.2f} mm over the last second '
                  f'(sensors.depth.noise_std {sensors.depth.noise_std * 1e3:g} mm){more}')
+            if not port.at_origin:  # what the estimator makes of it: the origin's depth, with the attitude
+                phi, theta = reports['imu'].last[0][:2] if reports['imu'].last is not None else (0.0, 0.0)
+                level = '' if reports['imu'].last is not None else ', taken level (no IMU reading)'
+                _say(f'  that is the pressure port\'s, at {", ".join(f"{v:+g}" for v in port.r)} m from the body '
+                     f'origin (sensors.depth.position): the origin at '
+                     f'{statistics.fmean(last) - port.below_origin(phi, theta):+.4f} m{level}')
             # the weather moves the surface pressure by up to 4 kPa (0.4 m): the reading to put in
             # the params when the sensor is at the surface now (docs/vehicle.md)
             surface = sensors.depth.pressure(statistics.fmean(last))

@@ -144,6 +144,18 @@ def standin_driver(ros_env, out, *args: str, stderr=subprocess.PIPE) -> subproce
                             stdout=subprocess.DEVNULL, stderr=stderr, text=True)
 
 
+# the params of the stand-in drivers' IMU with --upside-down, and of a pressure port 0.2 m aft of
+# and 0.1 m above the CG: level, the CG's depth is the port's + 0.1 m
+MOUNTED_PARAMS = """/**:
+  ros__parameters:
+    sensors:
+      imu:
+        mount_rpy: [3.141592653589793, 0.0, 0.0]
+      depth:
+        position: [-0.2, 0.0, -0.1]
+"""
+
+
 def run_standin_driver(ros_env, out, *args: str, timeout: float = 150) -> None:
     """``standin_driver`` to its end (at most ``timeout`` s); its stderr in the error if it fails."""
     driver = standin_driver(ros_env, out, *args)

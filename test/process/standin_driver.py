@@ -24,6 +24,8 @@ IMU reading: its stamp rounded down to the period, plus one.
 forward-left-up, the orientation to east-north-up (heading psi: ENU yaw 90 deg - psi), the rates
 of FLU's signs, the specific force at rest (+g up), all written out here, not with uwv code.
 ``--depth-topic TOPIC``: the pressure readings on TOPIC instead (a driver's own name).
+``--upside-down``: the IMU mounted rolled 180 deg (FRD readings): the orientation Rz(psi) Rx(pi),
+a rotation by pi about (cos psi/2, sin psi/2, 0), and the z rate of the other sign.
 ``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
@@ -78,6 +80,7 @@ def main() -> None:
     ap.add_argument('--frame', default='base_link_frd', help="the IMU readings' header.frame_id")
     ap.add_argument('--rep103', default='', metavar='TOPIC', help='REP 103 IMU readings (FLU, ENU) on TOPIC instead')
     ap.add_argument('--depth-topic', default='/uwv/sensors/depth', help="the pressure readings' topic")
+    ap.add_argument('--upside-down', action='store_true', help='the IMU mounted rolled 180 deg (not with --rep103)')
     ap.add_argument('--clock-offset', type=float, default=0.0,
                     help="--wall: the drivers' clock this many seconds ahead of the host's (unsynchronised)")
     ap.add_argument('--pressure-scale', type=float, default=1.0,
@@ -170,6 +173,12 @@ def main() -> None:
                 imu.orientation.z = math.sin((math.pi / 2 - yaw) / 2)
                 imu.angular_velocity.z = -rate
                 imu.linear_acceleration.z = G
+            elif a.upside_down:  # Rz(yaw) Rx(pi): pi about (cos yaw/2, sin yaw/2, 0); the IMU's z is up
+                imu.orientation.x = math.cos(yaw / 2)
+                imu.orientation.y = math.sin(yaw / 2)
+                imu.orientation.w = 0.0
+                imu.angular_velocity.z = -rate
+                imu.linear_acceleration_covariance[0] = -1.0
             else:
                 imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
                 imu.orientation.z = math.sin(yaw / 2)

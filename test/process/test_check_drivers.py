@@ -9,23 +9,28 @@ import subprocess
 
 import pytest
 
-from test.process.conftest import ROOT, standin_driver
+from test.process.conftest import MOUNTED_PARAMS, ROOT, standin_driver
 
 pytestmark = [pytest.mark.process, pytest.mark.ros]
 
 SCRIPT = ROOT / 'scripts' / 'check_drivers.sh'
 
 
-def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3') -> tuple[int, str]:
-    """The check for ``duration`` s beside stand-in drivers (None: no drivers); (exit, stderr)."""
+def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3', params=None) -> tuple[int, str]:
+    """The check for ``duration`` s beside stand-in drivers (None: no drivers), with a params
+    file of ``params`` (its text) if given; (exit, stderr)."""
     driver = None
     if driver_args != (None,):
         # --start-now: they tick at once and for as long as the check listens (no command comes)
         driver = standin_driver(ros_env, tmp_path / 'driver.json', '--wall', '--start-now', '--steps', '100',
                                 *driver_args)
     try:
-        done = subprocess.run(['bash', str(SCRIPT), '--duration', duration], env=ros_env, capture_output=True,
-                              text=True, timeout=120)
+        extra = []
+        if params is not None:
+            (tmp_path / 'mine.yaml').write_text(params)
+            extra = ['--params', str(tmp_path / 'mine.yaml')]
+        done = subprocess.run(['bash', str(SCRIPT), '--duration', duration, *extra], env=ros_env,
+                              capture_output=True, text=True, timeout=120)
     finally:
         if driver is not None:
             driver.kill()
@@ -61,10 +66,11 @@ def test_drivers_that_match_the_params_pass_and_their_figures_are_reported(ros_e
 
 
 def test_every_mistake_of_the_drivers_is_named_at_once(ros_env, tmp_path):
-    """A REP 103 frame name, FLU's rate sign, the IMU at 50 Hz and the pressure in hPa: each is a
-    PROBLEM line of the report (the estimator would stop at the first), exit 1."""
+    """A REP 103 frame name, FLU's rate sign, the IMU at 50 Hz and mounted upside down (unsaid),
+    and the pressure in hPa: each is a PROBLEM line of the report (the estimator would stop at
+    the first), exit 1."""
     rc, err = _check(ros_env, tmp_path, '--turn', '10', '--rate-scale', '-1', '--imu-every', '2', '--frame',
-                     'base_link', '--pressure-scale', '0.01', duration='3.5')
+                     'base_link', '--pressure-scale', '0.01', '--upside-down', duration='3.5')
     assert rc == 1, err
     problems = [ln for ln in err.splitlines() if ln.startswith('check_drivers:   PROBLEM: ')]
     expected = ["readings in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)",
@@ -72,11 +78,32 @@ def test_every_mistake_of_the_drivers_is_named_at_once(ros_env, tmp_path):
                 "the IMU's rates and its orientation disagree: in 2.00 s the orientation turned +20.0 deg in yaw, the "
                 'rates integrate to -20.0 deg (ratio -1, expected 1): the rates and the orientation of opposite '
                 'conventions',
-                'readings the estimator rejects: 1023.03 Pa is 10.26 m above the surface']
+                'readings the estimator rejects: 1023.03 Pa is 10.26 m above the surface',
+                'the IMU reads roll +180.0, pitch +0.0 deg, beyond estimator.tilt_limit (60 deg): an ROV floats '
+                'upright; an IMU mounted upside down or on its side needs sensors.imu.mount_rpy']
     for text in expected:
         assert any(text in p for p in problems), (text, err)
     assert len(problems) == len(expected), err
     assert err.strip().splitlines()[-1] == 'check_drivers: FAILED: see the problems above'
+
+
+def test_an_imu_mounted_upside_down_passes_once_the_params_say_so(ros_env, tmp_path):
+    """The IMU upside down at heading 30 deg, turning at 10 deg/s, with sensors.imu.mount_rpy
+    pi 0 0 and the pressure port 0.2 m aft of and 0.1 m above the CG: the attitude is the
+    body's (level, the heading from 30 deg on), the ratio 1, the origin's depth 0.1 m below the
+    port's; every check passes, exit 0."""
+    rc, err = _check(ros_env, tmp_path, '--upside-down', '--yaw', '30', '--turn', '10', params=MOUNTED_PARAMS)
+    assert rc == 0, err
+    assert err.strip().splitlines()[-1] == 'check_drivers: every check passed', err
+    att = re.search(r'now roll ([+-][\d.]+), pitch ([+-][\d.]+), heading ([+-][\d.]+) deg of the body, the IMU '
+                    r'mounted at roll \+180\.0, pitch \+0\.0, yaw \+0\.0 deg \(sensors\.imu\.mount_rpy\)', err)
+    assert att and float(att.group(1)) == 0.0 and float(att.group(2)) == 0.0, err
+    assert 30.0 < float(att.group(3)) < 90.0, err  # (turning at 10 deg/s from 30 deg for 3 s)
+    turns = re.search(r'judged, ratios ([\d.]+) to ([\d.]+)', err)
+    assert turns and [float(turns.group(1)), float(turns.group(2))] == pytest.approx([1.0, 1.0], abs=0.01), err
+    assert ('depth now +0.1000 m, ' in err and "that is the pressure port's, at -0.2, +0, -0.1 m from the body "
+            'origin (sensors.depth.position): the origin at +0.2000 m' in err), err
+    assert 'PROBLEM' not in err
 
 
 def test_a_gyro_bias_is_measured_on_a_vehicle_at_rest_and_named(ros_env, tmp_path):

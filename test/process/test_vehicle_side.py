@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from test.process.conftest import ROOT, alive, run_standin_driver, standin_driver
+from test.process.conftest import MOUNTED_PARAMS, ROOT, alive, run_standin_driver, standin_driver
 from uwv_ros.dds import DEFAULT_PROFILE
 from uwv_sim.scenarios import load_case
 from uwv_wire.codec import wire as cdr
@@ -412,13 +412,19 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
     process of the run: the estimator takes every reading (no frame or rate check stops it) and
     its heading is the NED 30 deg; the bag's IMU readings are the bridge's (frame base_link_frd,
     the driver's sample stamps, the specific force at rest -g on FRD z); the bridge stops with
-    the loop (exit 0, its log beside the nodes')."""
+    the loop (exit 0, its log beside the nodes').
+    Composed, the drivers' IMU is mounted upside down and the pressure port 0.1 m above the CG,
+    and a params file says so (sensors.imu.mount_rpy pi 0 0, sensors.depth.position -0.2 0 -0.1):
+    the state is of the vehicle level, heading 30 deg, its origin at 0.20 m."""
     out = tmp_path / 'driver.json'
     steps = 400
-    rep103 = () if composed else ('--rep103', '/imu/data', '--frame', 'base_link')
+    rep103 = ('--upside-down',) if composed else ('--rep103', '/imu/data', '--frame', 'base_link')
     bridge = () if composed else ('--imu-rep103', '/imu/data')
-    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry', *(('--composed',) * composed),
-                                    *bridge)
+    mounted = tmp_path / 'mounted.yaml'
+    mounted.write_text(MOUNTED_PARAMS)
+    z0 = 0.20 if composed else 0.10  # the origin's depth
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--origin-pose', 'odometry',
+                                    *(('--composed', '--params', str(mounted)) if composed else bridge))
     try:
         run_standin_driver(ros_env, out, '--wall', '--yaw', '30', '--steps', str(steps), '--wait-for',
                            ','.join(LOOP), *rep103)
@@ -432,7 +438,7 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
         assert len(refs) >= 0.9 * steps
         traj = load_case('nominal', 'abs').scenario.trajectory
         ns0, p0 = refs[0][0], refs[0][1]
-        assert p0[2] == pytest.approx(0.10, abs=0.002) and np.degrees(p0[5]) == pytest.approx(30.0, abs=0.2), p0
+        assert p0[2] == pytest.approx(z0, abs=0.002) and np.degrees(p0[5]) == pytest.approx(30.0, abs=0.2), p0
         moved = traj.shifted(p0 - traj.at(0.0)[0])
         for ns, p, v, a in refs:
             q, w, b = moved.at((ns - ns0) * 1e-9)
@@ -441,10 +447,12 @@ def test_run_vehicle_starts_the_trajectory_at_the_vehicles_pose(ros_env, tmp_pat
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
         assert max(p[2] for _ns, p, _v, _a in refs) > p0[2] + 0.01  # the ramp (from 2 s) is in the run
         log = (Path(f'{bag}.logs') / f'{"uwv_composed" if composed else "uwv_trajectory"}.log').read_text()
-        assert "from the vehicle's pose: z = 0.10" in log and 'psi = 30.0 deg' in log, log
+        assert f"from the vehicle's pose: z = {z0:.2f}" in log and 'psi = 30.0 deg' in log, log
         assert 'the first commands drive it there' not in log, log
         headings = np.degrees([eta[5] for _ns, eta, _nu in odom])
         assert len(odom) >= 0.9 * steps and np.allclose(headings, 30.0, atol=1e-9), headings[:5]
+        assert np.abs([eta[3] for _ns, eta, _nu in odom]).max() < 1e-9  # level (upside down: pi unsaid)
+        assert np.mean([eta[2] for _ns, eta, _nu in odom]) == pytest.approx(z0, abs=0.002)
         assert len(imu) >= 0.9 * steps and {m.header.frame_id for m in imu} == {'base_link_frd'}
         # the driver's sample grid, half a period off the nodes' (standin_driver.py): its stamps kept
         assert all(m.header.stamp.nanosec % PERIOD == PERIOD // 2 for m in imu)
@@ -868,17 +876,24 @@ def test_imu_readings_in_another_frame_stop_the_run_before_any_command(ros_env, 
     """A driver of REP 103's conventions (body FLU, frame ``base_link``) on the vehicle: the
     estimator refuses its first reading, naming the frame and ``sensors.imu.frame_id``, and the
     script ends (exit 2, the estimator's line last) before any odometry or command has gone out.
-    Named in ``sensors.imu.frame_id`` (a params file), the same frame is taken (the loop connects)."""
+    Named in ``sensors.imu.frame_id`` (a params file), the same frame is taken (the loop connects).
+    Composed, an IMU in the right frame but mounted upside down, which the params do not say:
+    its readings agree with themselves (a vehicle upside down), and the estimator refuses the
+    first for its roll of 180 deg, naming sensors.imu.mount_rpy, the same way."""
     out = tmp_path / 'driver.json'
     proc, bag, err = _start_vehicle(ros_env, tmp_path, *(('--composed',) if composed else ()))
     driver = None
     try:
-        driver = _driver(ros_env, out, '--wall', '--steps', '300', '--frame', 'base_link', '--wait-for', ','.join(LOOP))
+        mistake = ('--upside-down',) if composed else ('--frame', 'base_link')
+        driver = _driver(ros_env, out, '--wall', '--steps', '300', *mistake, '--wait-for', ','.join(LOOP))
         assert proc.wait(timeout=90) == 2, err.read_text()
         text = err.read_text()
         last = text.strip().splitlines()[-1]
-        assert "/uwv/sensors/imu: a reading in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)" \
-            in last and 'uwv_estimator' in last, text
+        said = ('/uwv/sensors/imu: the IMU reads roll +180.0, pitch +0.0 deg, beyond estimator.tilt_limit (60 deg): '
+                'an ROV floats upright; an IMU mounted upside down or on its side needs sensors.imu.mount_rpy'
+                if composed else
+                "/uwv/sensors/imu: a reading in frame 'base_link', expected 'base_link_frd' (sensors.imu.frame_id)")
+        assert said in last and 'uwv_estimator' in last, text
         assert not any(alive(p) for p in _pids(bag).values())
         # the bag closed and readable: no state, no command in it (the first reading, refused, may
         # have ended the loop before the recorder had it)
