@@ -344,6 +344,7 @@ def check_params_files(files: list[Path]) -> dict:
     import yaml
 
     from uwv_dynamics.paramfile import safe_load
+    from uwv_ros import rcl_params
 
     scenario: dict = {}
     for path in files:
@@ -371,6 +372,10 @@ def check_params_files(files: list[Path]) -> dict:
                     raise UsageError(f'{path}: {key}: unknown parameter group; expected one of {", ".join(GROUPS)}')
             if isinstance(params.get('scenario'), dict):
                 scenario.update(params['scenario'])
+        # what PyYAML reads, rcl may not (a list of integers and doubles): every node would end
+        # at its start with rcl's traceback
+        if (why := rcl_params.problem(path)) is not None:
+            raise UsageError(f'{path}: {why}')
     return scenario
 
 

@@ -8,6 +8,7 @@ one nested mapping, which the dataclasses of the core validate.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,18 @@ __all__ = ['load_params_file', 'merge', 'nest', 'safe_load']
 # libyaml's parser when PyYAML has it (the wheels do): the same documents as yaml.safe_load,
 # about 9x faster (the ten params files: 90 ms -> 10 ms; test_params checks they agree). Every
 # node, the run's supervisor and each Dask worker read these files at start.
-_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+class _Loader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """The safe loader, with YAML 1.2's numbers in exponent form (1e-9, 1.0e5) read as floats,
+    as rcl's parser reads them for the nodes (strtod): PyYAML's YAML 1.1 rule wants a point and
+    a signed exponent, and read them as strings, so a value the nodes took was refused in process."""
+
+
+_Loader.add_implicit_resolver('tag:yaml.org,2002:float',
+                              re.compile(r'^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$'),
+                              list('-+0123456789.'))
+_LOADER = _Loader
 
 
 def safe_load(text: str) -> Any:

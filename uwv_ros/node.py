@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import struct
 import sys
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -781,7 +783,18 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
     """
     enable_dumps()  # under a supervisor: its stacks on request, a start that hangs included
     dds.use_default_profile()  # before the participant exists: Fast DDS reads it then
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # a params file rcl cannot read, a bad --ros-args: one line, not rcl's traceback
+        name = getattr(node_factories[0], 'NODE_NAME', 'uwv') if node_factories else 'uwv'
+        why = re.sub(r', at /\S+:\d+', '', str(exc))
+        bad = re.search(r"Couldn't parse params file: '--params-file (.+?)'", why)
+        if bad:  # the parameter at rcl's line, and what to write instead
+            from .rcl_params import problem
+
+            why = f'{bad.group(1)}: {problem(bad.group(1)) or why}'
+        print(f'{name}: ROS 2 could not start: {why}', file=sys.stderr, flush=True)
+        sys.exit(2)
     NODE_ARGS.update(node_args or {})
     stop: list[int] = []
 

@@ -182,8 +182,18 @@ def _one_line_error(proc_out: subprocess.CompletedProcess, name: str) -> str:
      "events.thruster.name: unknown thruster 'V9'"),
     ('uwv-sim', ['-p', 'events.wrench.start:=[1.0]', '-p', 'events.wrench.end:=[2.0]'],
      'events.wrench.value: missing required parameter'),
+    # a list rcl's parser refuses (an integer among doubles): rcl's error, the parameter named
+    ('uwv-estimator', ['--params-file', '@mixed'], 'ROS 2 could not start: @mixed: sensors.imu.mount_rpy: ROS 2 '
+     "cannot read this params file (Sequence should be of same type. Value type 'integer' do not belong at "
+     'line_num 5): every entry of a list must be of one type (write 0.0, not 0'),
+    ('uwv-estimator', ['-p', 'sensors.imu.mount_rpy:=[3.14, 0, 0]'], 'ROS 2 could not start: failed to initialize '
+     'rcl'),
 ])
-def test_bad_parameter_stops_the_node_with_one_line(ros_env, node, args, text):
+def test_bad_parameter_stops_the_node_with_one_line(ros_env, tmp_path, node, args, text):
+    mixed = tmp_path / 'mixed.yaml'
+    mixed.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n        mount_rpy: [3.14, 0, 0]\n')
+    args = [str(mixed) if a == '@mixed' else a for a in args]
+    text = text.replace('@mixed', str(mixed))
     out = subprocess.run(node_cmd(node, *args), env=ros_env, capture_output=True, text=True, timeout=120)
     line = _one_line_error(out, node.replace('-', '_'))
     assert text in line

@@ -43,7 +43,9 @@ def bad_files(tmp_path):
     typo.write_text((ROOT / 'params/nominal.yaml').read_text().replace('duration: 60.0', 'durration: 60.0'))
     listed = tmp_path / 'list.yaml'
     listed.write_text('- nominal\n- parametric\n')
-    return {'broken': str(broken), 'typo': str(typo), 'list': str(listed)}
+    mixed = tmp_path / 'mixed.yaml'  # valid YAML that rcl's parser refuses: an integer among doubles
+    mixed.write_text('/**:\n  ros__parameters:\n    thrusters:\n      force_max: [51.5, 51.5, 51.5, 51.5, 51.5, 51]\n')
+    return {'broken': str(broken), 'typo': str(typo), 'list': str(listed), 'mixed': str(mixed)}
 
 
 @pytest.mark.parametrize('args, text', [
@@ -55,6 +57,9 @@ def bad_files(tmp_path):
     (['@broken'], 'not valid YAML at line 4'),
     (['@typo'], 'scenario.durration: unknown parameter'),
     (['@list'], 'expected a ROS 2 params file (a mapping of node name -> ros__parameters), got a list'),
+    (['--params', '@mixed'], "mixed.yaml: thrusters.force_max: ROS 2 cannot read this params file (Sequence "
+                             "should be of same type. Value type 'integer' do not belong at line_num 4): every entry "
+                             'of a list must be of one type'),
     (['nominal', 'anlpd', '--duration', '0.001'], 'scenario.duration: expected at least one control period'),
     (['--cpu-latency', '1.5'], "--cpu-latency: expected an integer number of microseconds in [0, 2000000000], "
                                "got '1.5'"),

@@ -100,11 +100,21 @@ def test_the_fast_yaml_parser_reads_every_params_file_as_pyyaml_does():
     from test.conftest import ROOT
     from uwv_dynamics.paramfile import _LOADER, safe_load
 
-    assert _LOADER is yaml.CSafeLoader
+    assert issubclass(_LOADER, yaml.CSafeLoader)
     files = sorted(PARAMS.glob('*.yaml')) + sorted((ROOT / 'examples').rglob('*.yaml'))
     assert len(files) >= 10
     for f in files:
         text = f.read_text()
         assert safe_load(text) == yaml.safe_load(text), f
-    odd = 'a: [1e3, .5, -0.0, 0x1f, 1_000, ~, yes, "x: y", 2026-12-16]\n'
+    odd = 'a: [.5, -0.0, 0x1f, 1_000, ~, yes, "x: y", 2026-12-16, 2.0e-4]\n'
     assert repr(safe_load(odd)) == repr(yaml.safe_load(odd))
+
+
+def test_numbers_in_exponent_form_are_floats_as_rcl_reads_them():
+    """YAML 1.2's 1e-9 and 1.0e5 (PyYAML's YAML 1.1 rule wants a point and a signed exponent,
+    and gave strings): floats, as rcl's parser gives the nodes; quoted, still strings."""
+    from uwv_dynamics.paramfile import safe_load
+
+    got = safe_load('a: [1e-9, 1.0e5, 1E3, -3e+2, .5e1, "1e3", x1e3]\n')['a']
+    assert got[:5] == [1e-9, 1.0e5, 1000.0, -300.0, 5.0] and all(type(v) is float for v in got[:5])
+    assert got[5:] == ['1e3', 'x1e3']
