@@ -50,6 +50,18 @@ from .specs import DepthReading, ImuReading, SensorSpecs
 __all__ = ['EstimatorGains', 'StateEstimator', 'quaternion_to_euler', 'euler_to_quaternion', 'wrap']
 
 
+def _brought(phi: float, theta: float, psi: float, p: float, q: float, r: float,
+             dt: float) -> tuple[float, float, float]:
+    """An attitude dt seconds on with body rates (p, q, r): Fossen Eq. 2.29,
+    Theta_dot = T(Theta) omega, over dt."""
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth = max(math.cos(theta), 1e-3)
+    phi_dot = p + (sphi * q + cphi * r) * math.tan(theta)
+    theta_dot = cphi * q - sphi * r
+    psi_dot = (sphi * q + cphi * r) / cth
+    return phi + phi_dot * dt, theta + theta_dot * dt, psi + psi_dot * dt
+
+
 @dataclass(frozen=True)
 class EstimatorGains:
     """The ``estimator`` group."""
@@ -116,17 +128,8 @@ class StateEstimator:
         return np.array([[self.p00, self.p01], [self.p01, self.p11]])
 
     def _attitude_at(self, t_ns: int) -> tuple[float, float, float]:
-        """The newest IMU attitude brought to t_ns with its rates (Fossen Eq. 2.29,
-        Theta_dot = T(Theta) omega, over the time between)."""
-        phi, theta, psi = self.att
-        p, q, r = self.rates
-        dt = (t_ns - self.imu_stamp_ns) * 1e-9
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        cth = max(math.cos(theta), 1e-3)
-        phi_dot = p + (sphi * q + cphi * r) * math.tan(theta)
-        theta_dot = cphi * q - sphi * r
-        psi_dot = (sphi * q + cphi * r) / cth
-        return phi + phi_dot * dt, theta + theta_dot * dt, psi + psi_dot * dt
+        """The newest IMU attitude brought to t_ns with its rates."""
+        return _brought(*self.att, *self.rates, (t_ns - self.imu_stamp_ns) * 1e-9)
 
     def _port_below_origin(self, stamp_ns: int) -> float:
         """How far the pressure port was below the origin when a reading was sampled: with the
@@ -135,10 +138,8 @@ class StateEstimator:
         if not self.recent:
             return self.port.below_origin(0.0, 0.0)
         ns, phi, theta, p, q, r = max((e for e in self.recent if e[0] <= stamp_ns), default=min(self.recent))
-        if self.gains.compensate_delay:  # Fossen Eq. 2.29 over the time between
-            dt = (stamp_ns - ns) * 1e-9
-            cphi, sphi = math.cos(phi), math.sin(phi)
-            phi, theta = phi + (p + (sphi * q + cphi * r) * math.tan(theta)) * dt, theta + (cphi * q - sphi * r) * dt
+        if self.gains.compensate_delay:
+            phi, theta, _ = _brought(phi, theta, 0.0, p, q, r, (stamp_ns - ns) * 1e-9)
         return self.port.below_origin(phi, theta)
 
     def update(self, t_ns: int, depth: list[DepthReading], imu: list[ImuReading]) -> tuple[np.ndarray, np.ndarray]:
