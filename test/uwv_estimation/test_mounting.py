@@ -211,3 +211,27 @@ def test_an_imu_upside_down_that_the_params_do_not_mention_stops_the_estimator_a
 def test_a_tilt_limit_out_of_its_range_is_named(value):
     with pytest.raises(ConfigError, match=r'^estimator\.tilt_limit: expected a number'):
         EstimatorGains.from_mapping({'tilt_limit': value})
+
+
+def test_a_rep103_imu_mounted_rotated_through_the_bridge_and_the_mount(rng):
+    """A REP 103 IMU whose FLU axes are turned by zyx angles (a, b, c) in the body's FLU axes:
+    after the bridge's conversion its FRD axes are turned by (a, -b, -c) in the body's FRD axes
+    (B R B with B = R_x(pi); docs/vehicle.md), and with that mount the estimator's reading is the
+    body's own attitude and rates, over 200 random attitudes and mounts."""
+    from uwv_estimation.rep103 import Q_FLU_FRD, Q_NED_ENU, orientation_to_ned_frd, vector_to_frd
+
+    B = Rotation.from_quat(Q_FLU_FRD)
+    A = Rotation.from_quat(Q_NED_ENU)
+    for _ in range(200):
+        body = rng.uniform([-1.0, -1.0, -3.1], [1.0, 1.0, 3.1])
+        a, b, c = rng.uniform([-math.pi, -1.5, -math.pi], [math.pi, 1.5, math.pi])
+        omega_b = rng.normal(0.0, 0.5, 3)
+        R_nb = _scipy(body)  # NED <- body FRD
+        R_enu_flu_body = A.inv() * R_nb * B.inv()  # the body's own FLU axes in ENU
+        M_flu = _scipy([a, b, c])  # the IMU's FLU axes in the body's FLU axes
+        q_reading = (R_enu_flu_body * M_flu).as_quat()  # what the REP 103 driver gives
+        w_reading = M_flu.inv().apply(B.inv().apply(omega_b))  # body rates in the IMU's FLU axes
+        q_frd, w_frd = orientation_to_ned_frd(q_reading), vector_to_frd(w_reading)
+        q_b, w_b = ImuMount([a, -b, -c]).to_body(q_frd, w_frd)
+        assert (Rotation.from_quat(q_b) * R_nb.inv()).magnitude() < 1e-9
+        assert np.allclose(w_b, omega_b, atol=1e-12)
