@@ -389,16 +389,18 @@ def run_steps(opts: Options, scenario: dict) -> tuple[float, int] | None:
     return float(duration), int(math.ceil(duration / period))
 
 
-def lock_domain(dom: int, lock_dir: Path | None = None):
+def lock_domain(dom: int, lock_dir: Path | None = None, kind: str = 'ros'):
     """The lock of ROS domain ``dom`` for this process (an open file: closing it, or the process
-    ending, gives it back), or None if another run holds it.
+    ending, gives it back), or None if another run holds it. ``kind`` names the lock: ``ros``,
+    a domain reserved for a run (run_scenario.sh, the tests); ``vehicle``, the one loop on a
+    vehicle's domain (run_vehicle.sh).
 
     The lock files are shared by every user of the host, as the ROS domains are. So a file is
     opened read-only (all ``flock`` needs: another user's file, mode 0644, opens so, where
     ``open(path, 'w')`` fails), and one made here is made readable by all whatever the umask.
     A file that another user left unreadable counts as held. A folder this user cannot write to
     is a UsageError that names it."""
-    path = (LOCK_DIR if lock_dir is None else lock_dir) / f'uwv-ros-domain-{dom}.lock'
+    path = lock_path(dom, lock_dir, kind)
     try:
         fd = os.open(path, os.O_RDONLY | os.O_CREAT | os.O_EXCL, 0o644)
         os.fchmod(fd, 0o644)  # (the umask may have taken the others' read)
@@ -417,6 +419,28 @@ def lock_domain(dom: int, lock_dir: Path | None = None):
         fh.close()
         return None
     return fh
+
+
+def lock_path(dom: int, lock_dir: Path | None = None, kind: str = 'ros') -> Path:
+    return (LOCK_DIR if lock_dir is None else lock_dir) / f'uwv-{kind}-domain-{dom}.lock'
+
+
+def lock_holder(path: Path) -> int | None:
+    """The PID of the process that holds the flock on ``path`` (/proc/locks), or None."""
+    try:
+        inode = path.stat().st_ino
+        lines = Path('/proc/locks').read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        f = line.split()
+        if len(f) > 5 and f[1] == 'FLOCK':
+            try:
+                if int(f[5].rsplit(':', 1)[1]) == inode:
+                    return int(f[4])
+            except ValueError:
+                continue
+    return None
 
 
 class DomainLock:

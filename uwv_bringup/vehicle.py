@@ -88,6 +88,9 @@ from .launch import (
     claim_bag,
     hold_cpu_latency,
     keep_output,
+    lock_domain,
+    lock_holder,
+    lock_path,
     new_bag,
     preload,
     recorder_nice,
@@ -799,6 +802,21 @@ def drivers_domain(env) -> int:
     return int(given)
 
 
+def hold_the_loop(domain: int):
+    """This computer's one vehicle loop on ``domain`` (a lock file, ``launch.lock_domain``):
+    the lock for this process, or UsageError naming the run_vehicle.sh that holds it. Two loops
+    on one vehicle would both command its thrusters, each its own trajectory, and each would
+    take the other's nodes' ``/uwv/ready`` for its own."""
+    held = lock_domain(domain, kind='vehicle')
+    if held is not None:
+        return held
+    pid = lock_holder(lock_path(domain, kind='vehicle'))
+    who = f'(PID {pid}) ' if pid else ''
+    raise UsageError(f'ROS_DOMAIN_ID={domain}: another run_vehicle.sh {who}runs the loop on this domain: two loops '
+                     'would both command the thrusters; stop it first (Ctrl-C in its terminal'
+                     + (f', or kill -INT {pid})' if pid else ')'))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
@@ -813,7 +831,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise UsageError(problem)
         profile = dds.use_default_profile()  # for the nodes and the supervisor's own watcher
         env = dict(os.environ)
-        drivers_domain(env)
+        _loop_lock = hold_the_loop(drivers_domain(env))  # held to the end of the process (and its nodes)
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
         recorder_nice(False)

@@ -206,5 +206,5 @@ def tilt_problem(phi: float, theta: float, limit: float) -> str | None:
     if abs(phi) <= limit and abs(theta) <= limit:
         return None
     return (f'the IMU reads roll {math.degrees(phi):+.1f}, pitch {math.degrees(theta):+.1f} deg, beyond '
-            f'estimator.tilt_limit ({math.degrees(limit):.0f} deg): an ROV floats upright; an IMU mounted upside '
+            f'estimator.tilt_limit ({math.degrees(limit):.3g} deg): an ROV floats upright; an IMU mounted upside '
             'down or on its side needs sensors.imu.mount_rpy (upside down: pi 0 0; docs/vehicle.md)')

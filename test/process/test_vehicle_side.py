@@ -473,7 +473,9 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
     """No drivers: after --ready-timeout it names what the loop waits for, and keeps waiting; a
     node killed (composed: the loop's process; with --imu-rep103, the bridge) then ends the run:
     exit 1 naming it, the other nodes stopped. With the bridge, what is missing is the drivers'
-    own IMU topic."""
+    own IMU topic. Meanwhile a second run_vehicle.sh on the same domain ends at once (exit 2,
+    one line naming the first's PID, no bag, nothing started): two loops would both command the
+    thrusters."""
     bridge = ('--imu-rep103', '/imu/data') if victim == 'uwv_imu_rep103' else ()
     proc, bag, err = _start_vehicle(ros_env, tmp_path, '--ready-timeout', '1.5', *(('--composed',) if composed else ()),
                                     *bridge)
@@ -483,6 +485,17 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
         assert f'no publisher of {imu}, /uwv/sensors/depth' in text, text
         assert 'uwv_estimator' in text and 'takes /uwv/thrusters/cmd' in text, text
         assert proc.poll() is None  # it waits on
+        if victim == 'uwv_controller':
+            second = tmp_path / 'second'
+            second.mkdir()
+            t0 = time.monotonic()
+            other, other_bag, other_err = _start_vehicle(ros_env, second)
+            assert other.wait(timeout=60) == 2, other_err.read_text()
+            lines = [ln for ln in other_err.read_text().strip().splitlines() if not ln.startswith('uwv:')]
+            assert lines == [f'run_vehicle: ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]}: another run_vehicle.sh (PID '
+                             f'{proc.pid}) runs the loop on this domain: two loops would both command the thrusters; '
+                             f'stop it first (Ctrl-C in its terminal, or kill -INT {proc.pid})'], lines
+            assert time.monotonic() - t0 < 10.0 and not other_bag.exists() and proc.poll() is None
         os.kill(_pids(bag)[victim], signal.SIGKILL)
         assert proc.wait(timeout=30) == 1, err.read_text()
         assert f'FAILED: {victim} died (killed by signal 9)' in err.read_text()
