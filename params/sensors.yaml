@@ -33,3 +33,5 @@
       compensate_delay: true           # bring readings forward over their delay
       check_imu_rates: true            # stop when the gyro's yaw rate does not integrate to the heading's change (docs/vehicle.md)
       tilt_limit: 1.0471975511965976   # [rad] 60 deg: stop at a reading of a roll or pitch beyond (an IMU mounted rotated)
+      depth_gate: 10.0                 # [sigma] leave out a pressure reading this far from the prediction (a glitch)
+      depth_gate_reset: 5              # readings in a row left out before the depth filter starts again from them

@@ -29,6 +29,16 @@ Every IMU reading also goes to :class:`uwv_estimation.imu_check.ImuRateCheck`: o
 raises :class:`uwv_dynamics.errors.SensorError` (``check_imu_rates``).
 
 Before the first depth reading the filter holds its prior (z0, 0) with ``initial_depth_std``.
+
+**The depth gate** (``depth_gate``, ``depth_gate_reset``). A pressure sensor on a tether or an
+I2C bus gives the odd reading that no vehicle's motion explains; taken, one reading metres off
+moves the state by most of it (the gain on a reading is about 0.6 here) and the heave rate by
+hundreds of m/s, and the depth loop answers with full thrust. A reading whose innovation
+exceeds ``depth_gate`` standard deviations of S (10 by default, a normalised innovation test,
+Bar-Shalom et al. 2001 Sec. 5.4.2; the 12 paper cases reach 1.4) is left out and counted
+(``left_out``). After ``depth_gate_reset`` such readings in a row the depth did change (or the
+filter was wrong): it starts again from the reading (z = the reading, z_dot = 0, the prior's
+covariance; ``restarts``). The prior is a guess, so the first reading is never gated.
 """
 
 from __future__ import annotations
@@ -83,6 +93,14 @@ class EstimatorGains:
                               'sensors.imu.mount_rpy says how (uwv_estimation.imu_check.tilt_problem); pi: never',
                               'rad', minimum=0.0, strict_min=True, maximum=math.pi, default=math.radians(60.0))
 
+    depth_gate: float = param('depth_gate', 'float', 'leave out a pressure reading whose depth is more than this '
+                              'many standard deviations of the filter\'s prediction from it (a glitch of the sensor '
+                              'or its link; the 12 paper cases reach 1.4); 0: take every reading', 'sigma',
+                              minimum=0.0, default=10.0)
+    depth_gate_reset: int = param('depth_gate_reset', 'int', 'after this many pressure readings in a row left out, '
+                                  'the depth filter restarts from the reading (the depth did change)',
+                                  minimum=1, default=5)
+
     @classmethod
     def from_mapping(cls, d, where: str = 'estimator') -> EstimatorGains:
         return build(cls, d or {}, where)
@@ -117,6 +135,11 @@ class StateEstimator:
         # with a port off the origin: the IMU's recent roll and pitch, (stamp, phi, theta, p, q, r),
         # for the attitude at each pressure reading's sample time
         self.recent: deque[tuple[int, float, float, float, float, float]] = deque(maxlen=16)
+        # the depth gate: readings left out in all and in a row, restarts, the last one left out
+        # (its stamp, depth, distance from the prediction [m] and in standard deviations)
+        self.depth_taken = False  # the prior is a guess, not gated against
+        self.left_out = self.out_in_a_row = self.restarts = 0
+        self.last_left_out: tuple[int, float, float, float] | None = None
 
     @property
     def z(self) -> np.ndarray:
@@ -176,6 +199,21 @@ class StateEstimator:
             if self.port is not None:  # the port's depth -> the origin's, at the reading's sample time
                 z -= self._port_below_origin(r.stamp_ns)
             innovation = z - (self.z0 - lag * self.z1)
+            gate = self.gains.depth_gate
+            if gate > 0.0 and self.depth_taken and innovation * innovation > gate * gate * S:
+                self.left_out += 1
+                self.out_in_a_row += 1
+                self.last_left_out = (r.stamp_ns, z, innovation, abs(innovation) / math.sqrt(S))
+                if self.out_in_a_row < self.gains.depth_gate_reset:
+                    continue
+                # that many in a row: the depth did change; the filter starts again from this reading
+                self.restarts += 1
+                self.out_in_a_row = 0
+                self.z0, self.z1 = z, 0.0
+                self.p00, self.p01, self.p11 = self.gains.initial_depth_std ** 2, 0.0, 0.1 ** 2
+                continue
+            self.depth_taken = True
+            self.out_in_a_row = 0
             self.z0 += k0 * innovation
             self.z1 += k1 * innovation
             self.p00 -= k0 * ph0

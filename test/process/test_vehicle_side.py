@@ -57,7 +57,7 @@ def _cmd(exe: str, *extra: str) -> list[str]:
 
 
 def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[int, int] = (0, 0),
-         wall: bool = False) -> tuple[dict, Path, dict[str, int]]:
+         wall: bool = False, driver_args: tuple[str, ...] = ()) -> tuple[dict, Path, dict[str, int]]:
     bag = tmp_path / 'bag'
     own = {'uwv-estimator': ('-p', 'mode:=realtime', '-p', f'sensor_qos:={sensor_qos}', '-p', 'prior:=none'),
            'uwv-trajectory': ('-p', 'time_origin:=first'),
@@ -75,7 +75,7 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
         # (the nodes use it by themselves)
         run_standin_driver(ros_env, out, '--steps', str(STEPS), '--qos', driver_qos, '--gap', f'{gap[0]}-{gap[1]}',
                            '--wait-for', ','.join(n for n in LOOP if n != 'uwv_estimator' or hears),
-                           *(('--wall',) if wall else ('--t0', str(T0))))
+                           *(('--wall',) if wall else ('--t0', str(T0))), *driver_args)
         result = json.loads(out.read_text())
         for exe, p in procs.items():  # Ctrl-C, as a user ends a run on the vehicle
             assert p.poll() is None, f'{exe} ended on its own: {(tmp_path / f"{exe}.log").read_text()[-2000:]}'
@@ -95,8 +95,11 @@ def _run(ros_env, tmp_path: Path, driver_qos: str, sensor_qos: str, gap: tuple[i
 def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env, tmp_path):
     """A command for every tick while the sensors speak, none while they are silent (the
     odometry stops after sensor_timeout, so the drivers' failsafe can stop the thrusters),
-    commands again when they are back; Ctrl-C ends every node and leaves a closed bag."""
-    result, bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='best_effort', gap=GAP)
+    commands again when they are back; Ctrl-C ends every node and leaves a closed bag. One
+    pressure reading 3 m off (tick 60, a glitch of the link) is left out by the depth gate, said
+    in the estimator's log, and the state's depth stays at the drivers' 0.10 m."""
+    result, bag, codes = _run(ros_env, tmp_path, driver_qos='best_effort', sensor_qos='best_effort', gap=GAP,
+                              driver_args=('--depth-spike', '60:3.0'))
     ticks = result['ticks']
     assert len(ticks) == STEPS
     cmds = result['commands']
@@ -121,6 +124,8 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     assert cmds[0]['names'] == ['H1', 'H2', 'H3', 'V1', 'V2', 'V3']
     log = (tmp_path / 'uwv-estimator.log').read_text()
     assert log.count('odometry stopped: no depth reading for') == 1 and log.count('odometry resumed') == 1, log
+    assert re.search(r'/uwv/sensors/depth: a reading \+3\.000 m from the predicted depth \(\d+ sigma\) left out '
+                     r'\(1 so far\): a glitch of the sensor or its link\? \(estimator\.depth_gate 10\)', log), log
     # every node stopped by the signal, and the recorder closed a bag of the run
     assert set(codes.values()) <= {0, 130}, codes
     from rosbags.highlevel import AnyReader
@@ -128,6 +133,7 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     with AnyReader([bag]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         refs = [cdr.reference(raw) for c, _t, raw in reader.messages() if c.topic == '/uwv/reference']
+        odom_z = [cdr.odometry(raw)[1][2] for c, _t, raw in reader.messages() if c.topic == '/uwv/odom']
         bag_cmds = []
         for c, _t, raw in reader.messages([c for c in reader.connections if c.topic == '/uwv/thrusters/cmd']):
             st = reader.deserialize(raw, c.msgtype).header.stamp
@@ -150,6 +156,7 @@ def test_the_vehicle_side_runs_on_a_vehicles_drivers_and_records_the_run(ros_env
     late = sorted(set(bag_cmds) - set(stamps))
     assert set(stamps) <= set(bag_cmds) and all(s >= ticks[-1] - 2 * PERIOD for s in late), (late, ticks[-1])
     assert counts.get('/uwv/ground_truth/odom', 0) == 0  # no simulator: no ground truth
+    assert odom_z and max(abs(z - 0.10) for z in odom_z[20:]) < 0.005  # (the spike left out: 3 m otherwise)
 
 
 @ALONE

@@ -127,6 +127,7 @@ class EstimatorNode(UwvNode):
         # readings are in and every minute after: a warning, once (the loop runs on, and pays for it)
         self.gyro_bias = GyroBias() if self.estimator.gains.check_imu_rates else None
         self.bias_judged_at = BIAS_FIRST_S
+        self.said_left_out = self.said_restarts = 0  # the depth gate's counts said so far
         self.period_ns = int(round(period * 1e9))
         if self.mode == 'realtime':  # a live sensor's newest reading is up to 1/rate + delay + a period old
             for name, spec in (('depth', self.sensors.depth), ('imu', self.sensors.imu)):
@@ -243,6 +244,22 @@ class EstimatorNode(UwvNode):
             self.get_logger().warning(f'/uwv/sensors/imu: {why}; the yaw loop pays for it')
             self.gyro_bias = None
 
+    def _say_left_out(self) -> None:
+        """The depth gate's readings left out: a warning a second at most, with the count; a
+        restart of the filter, each."""
+        est = self.estimator
+        self.said_left_out = est.left_out
+        _ns, _z, dz, sigmas = est.last_left_out
+        self.get_logger().warning(
+            f'/uwv/sensors/depth: a reading {dz:+.3f} m from the predicted depth ({sigmas:.0f} sigma) left out '
+            f'({est.left_out} so far): a glitch of the sensor or its link? (estimator.depth_gate '
+            f'{est.gains.depth_gate:g})', throttle_duration_sec=1.0)
+        if est.restarts != self.said_restarts:
+            self.said_restarts = est.restarts
+            self.get_logger().warning(
+                f'/uwv/sensors/depth: {est.gains.depth_gate_reset} readings in a row left out: the depth filter '
+                f'starts again from the readings (restart {est.restarts}; estimator.depth_gate_reset)')
+
     def _alive(self, sensor: str, stamp_ns: int) -> None:
         if self.newest[sensor] is None or stamp_ns > self.newest[sensor]:
             self.newest[sensor] = stamp_ns
@@ -323,6 +340,8 @@ class EstimatorNode(UwvNode):
                 return
             if imu and self.gyro_bias is not None:
                 self._watch_gyro_bias()
+            if depth and self.estimator.left_out != self.said_left_out:
+                self._say_left_out()
             self.last_ns = ns
             if self.mode == 'realtime':
                 stale = self._stale(ns)
