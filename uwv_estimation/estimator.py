@@ -35,7 +35,7 @@ I2C bus gives the odd reading that no vehicle's motion explains; taken, one read
 moves the state by most of it (the gain on a reading is about 0.6 here) and the heave rate by
 hundreds of m/s, and the depth loop answers with full thrust. A reading whose innovation
 exceeds ``depth_gate`` standard deviations of S (10 by default, a normalised innovation test,
-Bar-Shalom et al. 2001 Sec. 5.4.2; the 12 paper cases reach 1.4) is left out and counted
+Bar-Shalom et al. 2001, ch. 5; the 12 paper cases reach 1.4) is left out and counted
 (``left_out``). After ``depth_gate_reset`` such readings in a row the depth did change (or the
 filter was wrong): it starts again from the reading (z = the reading, z_dot = 0, the prior's
 covariance; ``restarts``). The prior is a guess, so the first reading is never gated.
