@@ -19,7 +19,8 @@ the same params files (``params/sensors.yaml`` and ``--params``), and reports fo
   ``sensors.imu.mount_rpy`` the readings are turned into the body's axes first, as the
   estimator turns them;
 - depth: readings more than 1 m above the surface (hPa, gauge) rejected, the depth now and
-  its noise (lower the vehicle: the depth must grow), with ``sensors.depth.position`` the
+  its noise (lower the vehicle: the depth must grow; over three times the stated
+  ``sensors.depth.noise_std`` fails, measured from second differences), with ``sensors.depth.position`` the
   body origin's depth beside the port's, and the pressure now: at the surface, the
   ``sensors.depth.atmospheric_pressure`` to give.
 
@@ -146,7 +147,8 @@ def check(opts: argparse.Namespace) -> int:
         for path in [*(PARAMS / n for n in BASE_FILES), *opts.params]:
             doc = merge(doc, load_params_file(path))
         sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
-        tilt_limit = EstimatorGains.from_mapping(doc.get('estimator', {})).tilt_limit
+        gains = EstimatorGains.from_mapping(doc.get('estimator', {}))
+        tilt_limit, gate = gains.tilt_limit, gains.depth_gate
     except ConfigError as exc:
         raise UsageError(str(exc)) from None
     period = float(doc.get('scenario', {}).get('control_period', 0.01))
@@ -284,6 +286,7 @@ def check(opts: argparse.Namespace) -> int:
                 _say(f'  that is the pressure port\'s, at {", ".join(f"{v:+g}" for v in port.r)} m from the body '
                      f'origin (sensors.depth.position): the origin at '
                      f'{statistics.fmean(last) - port.below_origin(phi, theta):+.4f} m{level}')
+            _noise_check(r, [d for _ns, d in depths], sensors.depth, gate)
             # the weather moves the surface pressure by up to 4 kPa (0.4 m): the reading to put in
             # the params when the sensor is at the surface now (docs/vehicle.md)
             surface = sensors.depth.pressure(statistics.fmean(last))
@@ -298,6 +301,35 @@ def check(opts: argparse.Namespace) -> int:
         failed |= bool(r.problems)
     _say('FAILED: see the problems above' if failed else 'every check passed')
     return 1 if failed else 0
+
+
+NOISE_RATIO = 3.0  # the readings' noise over the stated one (with the quantisation) that fails
+NOISE_FLOOR = 5e-5  # [m] below this a noise is not judged (0.05 mm: a quantisation step's worth)
+
+
+def reading_noise(depths: list[float]) -> float | None:
+    """The white noise of depth readings [m], from their second differences z[i+1] - 2 z[i] +
+    z[i-1] (of variance 6 sigma^2 for white noise): the median absolute one / (0.6745 sqrt 6).
+    A motion at a steady speed (the vehicle lowered by hand) cancels out of them, and the median
+    leaves a glitch alone; None for fewer than 20 readings."""
+    if len(depths) < 20:
+        return None
+    second = [abs(c - 2.0 * b + a) for a, b, c in zip(depths, depths[1:], depths[2:])]
+    return statistics.median(second) / (0.6745 * math.sqrt(6.0))
+
+
+def _noise_check(r: SensorReport, depths: list[float], spec, gate: float) -> None:
+    """A PROBLEM when the readings' noise is over NOISE_RATIO times what ``sensors.depth`` states
+    (noise_std and the quantisation of its resolution): the estimator would trust each reading
+    too much, and its gate leave good ones out."""
+    measured = reading_noise(depths)
+    stated = math.hypot(spec.noise_std, spec.resolution / (spec.water_density * spec.gravity) / math.sqrt(12.0))
+    if measured is None or measured <= max(NOISE_RATIO * stated, NOISE_FLOOR):
+        return
+    r.problem(f'sensors.depth.noise_std: {spec.noise_std * 1e3:g} mm stated, the readings\' noise is '
+              f'{measured * 1e3:.2f} mm (from their second differences, {len(depths)} readings): state the '
+              f'sensor\'s own (a Bar30: 0.002 m), or the estimator trusts each reading {(measured / stated) ** 2:.0f} '
+              f'times too much and its depth gate ({gate:g} sigma) leaves good readings out', live=False)
 
 
 def _gyro_bias_report(r: SensorReport, gyro_bias, disagree: int) -> None:

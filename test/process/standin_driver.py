@@ -25,6 +25,7 @@ forward-left-up, the orientation to east-north-up (heading psi: ENU yaw 90 deg -
 of FLU's signs, the specific force at rest (+g up), all written out here, not with uwv code.
 ``--depth-topic TOPIC``: the pressure readings on TOPIC instead (a driver's own name).
 ``--depth-spike K:M``: the pressure reading of tick K reads M metres deeper (a glitch of the link).
+``--depth-noise MM``: white noise of MM millimetres on every pressure reading (seeded).
 ``--upside-down``: the IMU mounted rolled 180 deg (FRD readings): the orientation Rz(psi) Rx(pi),
 a rotation by pi about (cos psi/2, sin psi/2, 0), and the z rate of the other sign.
 ``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
@@ -42,6 +43,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import random
 import time
 from pathlib import Path
 
@@ -82,6 +84,7 @@ def main() -> None:
     ap.add_argument('--rep103', default='', metavar='TOPIC', help='REP 103 IMU readings (FLU, ENU) on TOPIC instead')
     ap.add_argument('--depth-topic', default='/uwv/sensors/depth', help="the pressure readings' topic")
     ap.add_argument('--depth-spike', default='', metavar='K:M', help='the pressure of tick K reads M m deeper')
+    ap.add_argument('--depth-noise', type=float, default=0.0, metavar='MM', help='white noise on the depth [mm]')
     ap.add_argument('--upside-down', action='store_true', help='the IMU mounted rolled 180 deg (not with --rep103)')
     ap.add_argument('--clock-offset', type=float, default=0.0,
                     help="--wall: the drivers' clock this many seconds ahead of the host's (unsynchronised)")
@@ -92,6 +95,7 @@ def main() -> None:
     a = ap.parse_args()
     gap = range(*(int(v) for v in a.gap.split('-')))
     spike = {int(a.depth_spike.split(':')[0]): float(a.depth_spike.split(':')[1])} if a.depth_spike else {}
+    noise_rng = random.Random(5)
     rclpy.init()
     node = rclpy.create_node('standin_driver')
     sensor_qos = qos_profile_sensor_data if a.qos == 'best_effort' else QoSProfile(
@@ -191,7 +195,8 @@ def main() -> None:
         if (k + before) % a.depth_every == 0:
             p = FluidPressure()
             p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
-            p.fluid_pressure = (P_ATM + RHO * G * (DEPTH + spike.get(k, 0.0))) * a.pressure_scale
+            noise = noise_rng.gauss(0.0, a.depth_noise * 1e-3) if a.depth_noise else 0.0
+            p.fluid_pressure = (P_ATM + RHO * G * (DEPTH + spike.get(k, 0.0) + noise)) * a.pressure_scale
             pub_depth.publish(p)
         if not a.wall:
             pub_clock.publish(Clock(clock=stamp(t)))

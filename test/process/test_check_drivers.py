@@ -106,15 +106,22 @@ def test_an_imu_mounted_upside_down_passes_once_the_params_say_so(ros_env, tmp_p
     assert 'PROBLEM' not in err
 
 
-def test_a_gyro_bias_is_measured_on_a_vehicle_at_rest_and_named(ros_env, tmp_path):
-    """A gyro that reads 0.5 deg/s with the vehicle still (no turn to judge the ratio on): the
-    bias is measured against the orientation and is the one PROBLEM line, exit 1."""
-    rc, err = _check(ros_env, tmp_path, '--gyro-bias', '0.5', duration='4')
+def test_a_gyro_bias_and_a_noisier_pressure_than_stated_are_measured_on_a_vehicle_at_rest(ros_env, tmp_path):
+    """A gyro that reads 0.5 deg/s with the vehicle still (no turn to judge the ratio on), and a
+    pressure sensor of a Bar30's 2 mm noise under the default Bar02's 0.16 mm: the bias is
+    measured against the orientation, the noise from the readings' second differences
+    (within 15 % of 2 mm over some 190 readings), and they are the two PROBLEM lines, exit 1."""
+    rc, err = _check(ros_env, tmp_path, '--gyro-bias', '0.5', '--depth-noise', '2', duration='4')
     assert rc == 1, err
     assert 'rates against the orientation: not judged' in err
     problems = [ln for ln in err.splitlines() if ln.startswith('check_drivers:   PROBLEM: ')]
-    assert len(problems) == 1 and problems[0].startswith(
+    assert len(problems) == 2 and problems[0].startswith(
         'check_drivers:   PROBLEM: a gyro bias of +0.50 deg/s about the heading: in '), err
+    noise = re.fullmatch(r"check_drivers:   PROBLEM: sensors\.depth\.noise_std: 0\.16 mm stated, the readings' noise "
+                         r'is ([\d.]+) mm \(from their second differences, \d+ readings\): state the sensor\'s own '
+                         r'\(a Bar30: 0\.002 m\), or the estimator trusts each reading \d+ times too much and its '
+                         r'depth gate \(10 sigma\) leaves good readings out', problems[1])
+    assert noise and float(noise.group(1)) == pytest.approx(2.0, rel=0.15), err
 
 
 def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):
