@@ -304,7 +304,7 @@ def check(opts: argparse.Namespace) -> int:
 
 
 NOISE_RATIO = 3.0  # the readings' noise over the stated one (with the quantisation) that fails
-NOISE_FLOOR = 5e-5  # [m] below this a noise is not judged (0.05 mm: a quantisation step's worth)
+NOISE_FLOOR = 5e-5  # [m] below this a noise is not judged (0.05 mm: half of a 1 Pa step)
 
 
 def reading_noise(depths: list[float]) -> float | None:
@@ -329,7 +329,7 @@ def _noise_check(r: SensorReport, depths: list[float], spec, gate: float) -> Non
     r.problem(f'sensors.depth.noise_std: {spec.noise_std * 1e3:g} mm stated, the readings\' noise is '
               f'{measured * 1e3:.2f} mm (from their second differences, {len(depths)} readings): state the '
               f'sensor\'s own (a Bar30: 0.002 m), or the estimator trusts each reading {(measured / stated) ** 2:.0f} '
-              f'times too much and its depth gate ({gate:g} sigma) leaves good readings out', live=False)
+              f'times too much and its depth gate ({gate:g} sigma) may leave good readings out', live=False)
 
 
 def _gyro_bias_report(r: SensorReport, gyro_bias, disagree: int) -> None:

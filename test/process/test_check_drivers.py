@@ -120,7 +120,7 @@ def test_a_gyro_bias_and_a_noisier_pressure_than_stated_are_measured_on_a_vehicl
     noise = re.fullmatch(r"check_drivers:   PROBLEM: sensors\.depth\.noise_std: 0\.16 mm stated, the readings' noise "
                          r'is ([\d.]+) mm \(from their second differences, \d+ readings\): state the sensor\'s own '
                          r'\(a Bar30: 0\.002 m\), or the estimator trusts each reading \d+ times too much and its '
-                         r'depth gate \(10 sigma\) leaves good readings out', problems[1])
+                         r'depth gate \(10 sigma\) may leave good readings out', problems[1])
     assert noise and float(noise.group(1)) == pytest.approx(2.0, rel=0.15), err
 
 
