@@ -33,6 +33,7 @@ import os
 import random
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -419,6 +420,16 @@ def lock_domain(dom: int, lock_dir: Path | None = None, kind: str = 'ros'):
         fh.close()
         return None
     return fh
+
+
+_STARTED_MS = int(time.time() * 1000)  # when this supervisor's process began (its run's age)
+
+
+def run_token() -> str:
+    """This run's mark on /uwv/ready: ``<host>:<supervisor PID>:<start, ms since the epoch>``
+    (uwv_ros.graph.RUN_ENV): of two loops on one domain, the younger gives way."""
+    host = re.sub(r'[^A-Za-z0-9._-]', '_', socket.gethostname()) or 'host'
+    return f'{host}:{os.getpid()}:{_STARTED_MS}'
 
 
 def lock_path(dom: int, lock_dir: Path | None = None, kind: str = 'ros') -> Path:
@@ -1417,6 +1428,7 @@ def main(argv: list[str] | None = None) -> int:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         env['PYTHONUNBUFFERED'] = '1'
         env['UWV_FAST_EXIT'] = '1'  # the nodes skip rclpy's shutdown at exit (uwv_ros.node.serve)
+        env['UWV_RUN'] = run_token()  # the run's mark on /uwv/ready (uwv_ros.graph.RUN_ENV)
         lock = DomainLock()
         given = env.get('ROS_DOMAIN_ID', '').strip()
         if given:

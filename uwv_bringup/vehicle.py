@@ -94,6 +94,7 @@ from .launch import (
     new_bag,
     preload,
     recorder_nice,
+    run_token,
 )
 from .launch import _say as say
 
@@ -636,8 +637,19 @@ class VehicleSupervisor(Processes):
         executor = EventsExecutor()
         executor.add_node(watcher)
         ready: set[str] = set()
-        watcher.create_subscription(String, graph.READY_TOPIC, lambda m: ready.add(m.data.split(' ')[0]),
-                                    graph.LATCHED_QOS)
+        others: list[str] = []  # the marks of other runs heard on /uwv/ready: another loop on the domain
+        own = self.env.get(graph.RUN_ENV, '')
+
+        def on_ready(m) -> None:
+            data, token = graph.split_run(m.data)
+            if token and token != own:
+                if token not in others:
+                    others.append(token)
+                return
+            ready.add(data.split(' ')[0])
+
+        watcher.create_subscription(String, graph.READY_TOPIC, on_ready, graph.LATCHED_QOS)
+        said_others = 0
         go: list[str] = []  # --start enter|topic: what started the trajectory
         if self.opts.start != 'connected':
             start_pub = watcher.create_publisher(String, graph.START_TOPIC, graph.START_QOS)
@@ -677,6 +689,16 @@ class VehicleSupervisor(Processes):
                 end = time.monotonic() + CHECK_PERIOD  # the watched topics' callbacks, then a look
                 while (now := time.monotonic()) < end:
                     executor.spin_once(timeout_sec=end - now)
+                for token in others[said_others:]:  # another loop's nodes announce on this domain
+                    said_others += 1
+                    line = another_loop(token, self.env['ROS_DOMAIN_ID'])
+                    if older(token, own):  # it was there first: this one gives way
+                        _say(f'{line}; this one started later: stopping every node')
+                        self.stop_in_order()
+                        self.write_codes()
+                        _say(f'FAILED: {line}')
+                        return 2
+                    _say(f'{line}; it started after this one, and stops itself (this loop runs on)')
                 if not connected and set(LOOP) <= ready:
                     connected = True
                     wait = {'connected': '', 'enter': '; press Enter to start the trajectory',
@@ -802,6 +824,26 @@ def drivers_domain(env) -> int:
     return int(given)
 
 
+def _mark_parts(token: str) -> tuple[str, str, int]:
+    """(host, PID, start ms) of a run's mark (launch.run_token); start 0 if it has none."""
+    parts = token.split(':')
+    if len(parts) >= 3 and parts[-1].isdigit():
+        return ':'.join(parts[:-2]), parts[-2], int(parts[-1])
+    return ':'.join(parts[:-1]) or token, parts[-1] if len(parts) > 1 else '?', 0
+
+
+def older(other: str, own: str) -> bool:
+    """Whether the run of mark ``other`` began before this one (ties: by the marks' text)."""
+    return (_mark_parts(other)[2], other) < (_mark_parts(own)[2], own)
+
+
+def another_loop(token: str, domain: str) -> str:
+    """The line of another run's nodes heard on /uwv/ready (by its mark)."""
+    host, pid, _ms = _mark_parts(token)
+    return (f'another loop on ROS_DOMAIN_ID={domain}: the nodes of run_vehicle.sh (PID {pid} on {host}) announce '
+            'on /uwv/ready; two loops would both command the thrusters')
+
+
 def hold_the_loop(domain: int):
     """This computer's one vehicle loop on ``domain`` (a lock file, ``launch.lock_domain``):
     the lock for this process, or UsageError naming the run_vehicle.sh that holds it. Two loops
@@ -832,6 +874,7 @@ def main(argv: list[str] | None = None) -> int:
         profile = dds.use_default_profile()  # for the nodes and the supervisor's own watcher
         env = dict(os.environ)
         _loop_lock = hold_the_loop(drivers_domain(env))  # held to the end of the process (and its nodes)
+        env['UWV_RUN'] = run_token()  # the run's mark on /uwv/ready: another loop is told apart by its own
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env['PYTHONUNBUFFERED'] = '1'
         recorder_nice(False)

@@ -45,6 +45,24 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
                         (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
 }
 READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
+# Under a supervisor every message on READY_TOPIC ends with the run's mark, ' @<host>:<pid>' (the
+# supervisor's computer and PID, given to its nodes in RUN_ENV); a node takes only its own run's
+# messages (and unmarked ones, from a node started by hand), so two loops on one domain never
+# take each other's nodes for their own, and a supervisor sees another run by its mark.
+RUN_ENV = 'UWV_RUN'
+
+
+def run_mark(token: str) -> str:
+    """The suffix of a run's messages on READY_TOPIC ('' for none)."""
+    return f' @{token}' if token else ''
+
+
+def split_run(data: str) -> tuple[str, str]:
+    """(a READY_TOPIC message without its run mark, the run's token or '')."""
+    body, sep, token = data.rpartition(' @')
+    if sep and token and ' ' not in token:
+        return body, token
+    return data, ''
 # std_msgs/String: an operator's go for a trajectory started with start:=trigger (not a graph
 # topic: no node waits for its publisher at start)
 START_TOPIC = '/uwv/start'

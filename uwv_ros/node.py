@@ -211,6 +211,10 @@ class UwvNode(Node):
         self._drained_sent = False
         self.leaving: set[str] = set()  # nodes that said they leave (every node had drained)
         self._leave_start: float | None = None
+        # the run's mark on READY_TOPIC (graph.RUN_ENV, from the supervisor), and the other runs
+        # heard on it (another loop on the domain: their messages are not this run's)
+        self.run_token = os.environ.get(graph.RUN_ENV, '')
+        self.other_runs: set[str] = set()
         self._ready_pub = self.create_publisher(String, graph.READY_TOPIC, graph.LATCHED_QOS)
         self.create_subscription(String, graph.READY_TOPIC, self._on_ready, graph.LATCHED_QOS)
         self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
@@ -329,7 +333,14 @@ class UwvNode(Node):
             self.on_done()
 
     def _on_ready(self, msg: String) -> None:
-        word, _, rest = msg.data.partition(' ')
+        data, token = graph.split_run(msg.data)
+        if token and self.run_token and token != self.run_token:
+            if token not in self.other_runs:
+                self.other_runs.add(token)
+                self.get_logger().warning(f'another run on this domain announces on {graph.READY_TOPIC} '
+                                          f'(@{token}): its nodes are not this run\'s')
+            return
+        word, _, rest = data.partition(' ')
         if word == 'drained':
             name, _, counts = rest.partition(' ')
             self.drained[name] = json.loads(counts) if counts else {}
@@ -375,13 +386,14 @@ class UwvNode(Node):
                 late = [t for t, p in self._graph_pubs.items() if not p.wait_for_all_acked(_NO_WAIT)]
                 self.get_logger().warning(f'not every sample acknowledged after {self._ack_timeout:g} s: {late}')
             self._drained_sent = True
-            self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'))
+            self._ready_pub.publish(String(data=f'drained {self.node_name} {json.dumps(self.published())}'
+                                                 f'{graph.run_mark(self.run_token)}'))
             self.get_logger().info(f'drained: every sample acknowledged after {waited:.2f} s')
         if self.drain_complete():
             if self._leave_start is None:  # say so, and wait until every node has said it
                 self._leave_start = now
                 self.leaving.add(self.node_name)
-                self._ready_pub.publish(String(data=f'leaving {self.node_name}'))
+                self._ready_pub.publish(String(data=f'leaving {self.node_name}{graph.run_mark(self.run_token)}'))
             late = sorted(self.peers() - self.leaving)
             if late and now - self._leave_start < LEAVE_TIMEOUT:
                 return
@@ -435,7 +447,7 @@ class UwvNode(Node):
         is matched, drain at the end of the run, notice a simulator that is gone."""
         if not self._announced and self.endpoints_matched():
             self._announced = True
-            self._ready_pub.publish(String(data=self.node_name))
+            self._ready_pub.publish(String(data=f'{self.node_name}{graph.run_mark(self.run_token)}'))
         if self._drain_start is not None and not self.finished:
             self._drain_tick()
         # The simulator gone without a 'done' we saw (it was stopped, or 'done' was lost):

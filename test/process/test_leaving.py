@@ -114,3 +114,30 @@ def test_a_peers_leaving_stands_for_its_drained_that_never_came(node_and_peers):
         say(f'leaving {p}')
     took = spin(1.5, until=lambda: node.finished)
     assert node.finished and took < 1.0 and lost not in node.drained, took
+
+
+def test_another_runs_words_are_not_this_runs(node_and_peers):
+    """Two loops on one domain (uwv_ros.graph.RUN_ENV): the words of nodes marked with another
+    run are left out (said once, as a warning), those of its own run are taken, and its own go
+    out with its mark."""
+    node, say, heard, spin = node_and_peers
+    node.run_token = 'topside:41'
+    node.begin_drain()
+    for p in OTHERS:
+        say(f'drained {p} {{}} @boat:7')
+    spin(0.5)
+    assert set(node.drained) <= {NAME} and node.other_runs == {'boat:7'} and node._leave_start is None
+    for p in OTHERS:
+        say(f'drained {p} {{}} @topside:41')
+    spin(1.0, until=lambda: node._leave_start is not None)
+    assert set(node.drained) == set(graph.NODES), node.drained
+    spin(0.3, until=lambda: f'leaving {NAME} @topside:41' in heard)
+    assert f'drained {NAME} {{}} @topside:41' in heard and f'leaving {NAME} @topside:41' in heard, heard
+
+
+def test_the_run_mark_is_split_off_and_only_a_mark():
+    assert graph.split_run('uwv_estimator @topside:41') == ('uwv_estimator', 'topside:41')
+    assert graph.split_run('drained uwv_x {"/uwv/odom": 3} @h:1') == ('drained uwv_x {"/uwv/odom": 3}', 'h:1')
+    assert graph.split_run('uwv_estimator') == ('uwv_estimator', '')
+    assert graph.split_run('leaving uwv_x') == ('leaving uwv_x', '')
+    assert graph.run_mark('') == '' and graph.run_mark('h:1') == ' @h:1'

@@ -511,6 +511,42 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
         _stop(proc, bag)
 
 
+def test_a_loop_on_another_computer_of_the_domain_is_told_by_its_mark(ros_env, tmp_path):
+    """Two run_vehicle.sh on one domain, each with a lock folder of its own (as on two
+    computers, where the lock file cannot see the other): the second hears the first's nodes
+    announce on /uwv/ready with an older run's mark and ends (exit 2, naming the first's PID,
+    its nodes stopped). The first runs on (if it heard the second's nodes before they were
+    stopped, it says so once, as the one that started first)."""
+    runs = []
+    try:
+        for name in ('first', 'second'):
+            folder = tmp_path / name
+            (folder / 'locks').mkdir(parents=True)
+            runs.append(_start_vehicle(dict(ros_env, UWV_LOCK_DIR=str(folder / 'locks')), folder,
+                                       '--ready-timeout', '1.5'))
+            if name == 'first':  # its nodes up and announced (those whose endpoints match without drivers)
+                _wait_for_text(runs[0][2], 'not connected after', runs[0][0], 60)
+        (a, _bag_a, err_a), (b, _bag_b, err_b) = runs
+        assert b.wait(timeout=60) == 2, err_b.read_text()
+        domain = ros_env['ROS_DOMAIN_ID']
+        said = f'another loop on ROS_DOMAIN_ID={domain}: the nodes of run_vehicle.sh (PID {{}} on '
+        last_b = err_b.read_text().strip().splitlines()[-1]
+        assert last_b.startswith('run_vehicle: FAILED: ' + said.format(a.pid)), err_b.read_text()
+        assert last_b.endswith('announce on /uwv/ready; two loops would both command the thrusters')
+        assert not any(alive(pid) for pid in _pids(runs[1][1]).values())
+        time.sleep(1.0)
+        assert a.poll() is None, err_a.read_text()
+        text_a = err_a.read_text()
+        if said.format(b.pid) in text_a:
+            assert 'it started after this one, and stops itself (this loop runs on)' in text_a, text_a
+        a.send_signal(signal.SIGINT)
+        assert a.wait(timeout=60) == 130, err_a.read_text()
+        assert 'interrupted (SIGINT) before the loop was connected' in err_a.read_text()
+    finally:
+        for p, bag, _e in runs:
+            _stop(p, bag)
+
+
 @pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer', 'bad_origin', 'bad_timeout',
                                   'bad_imu_topic'])
 def test_run_vehicle_bad_starts_end_at_once_naming_the_cause(ros_env, tmp_path, case):
