@@ -337,8 +337,9 @@ class UwvNode(Node):
         if token and self.run_token and token != self.run_token:
             if token not in self.other_runs:
                 self.other_runs.add(token)
-                self.get_logger().warning(f'another run on this domain announces on {graph.READY_TOPIC} '
-                                          f'(@{token}): its nodes are not this run\'s')
+                # (in its log: the supervisor, which gave the mark, says it on the console)
+                self.get_logger().info(f'another run on this domain announces on {graph.READY_TOPIC} '
+                                       f'(@{token}): its nodes are not this run\'s')
             return
         word, _, rest = data.partition(' ')
         if word == 'drained':

@@ -118,7 +118,7 @@ def test_a_peers_leaving_stands_for_its_drained_that_never_came(node_and_peers):
 
 def test_another_runs_words_are_not_this_runs(node_and_peers):
     """Two loops on one domain (uwv_ros.graph.RUN_ENV): the words of nodes marked with another
-    run are left out (said once, as a warning), those of its own run are taken, and its own go
+    run are left out (said once, in its log), those of its own run are taken, and its own go
     out with its mark."""
     node, say, heard, spin = node_and_peers
     node.run_token = 'topside:41'
