@@ -93,8 +93,12 @@ def _key_at(text: str, line: int) -> str | None:
 
 
 def problem(path: str | Path) -> str | None:
-    """Why ROS 2 cannot read a params file, in one line naming the parameter, or None."""
-    error = rcl_error(path)
+    """Why ROS 2 cannot read a params file, in one line naming the parameter, or None (also
+    when rcl's parser library cannot be loaded here: the nodes' own start then says it)."""
+    try:
+        error = rcl_error(path)
+    except (OSError, AttributeError):  # no such library, or one without these functions
+        return None
     if error is None:
         return None
     error = re.sub(r', at /\S+:\d+', '', error).strip()  # rcl's source locations

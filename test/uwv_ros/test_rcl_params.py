@@ -43,3 +43,21 @@ def test_what_rcl_reads_passes(tmp_path):
     f.write_text('/**:\n  ros__parameters:\n    thrusters:\n      regularization: 1e-9\n      names: []\n'
                  '    sensors:\n      imu:\n        mount_rpy: [3.141592653589793, 0.0, 0.0]\n')
     assert problem(f) is None
+
+
+def test_without_rcls_parser_library_the_check_stands_aside(tmp_path, monkeypatch):
+    """A ROS 2 whose libraries are laid out otherwise: no check here (the nodes' start says what
+    rcl refuses), never a traceback of the supervisor."""
+    from uwv_ros import rcl_params
+
+    def missing(name):
+        raise OSError(f'{name}: cannot open shared object file')
+
+    monkeypatch.setattr(rcl_params, '_library', missing)
+    rcl_params._parser.cache_clear()
+    try:
+        f = tmp_path / 'mixed.yaml'
+        f.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n        mount_rpy: [3.14, 0, 0]\n')
+        assert problem(f) is None
+    finally:
+        rcl_params._parser.cache_clear()
