@@ -308,14 +308,18 @@ NOISE_FLOOR = 5e-5  # [m] below this a noise is not judged (0.05 mm: half of a 1
 
 
 def reading_noise(depths: list[float]) -> float | None:
-    """The white noise of depth readings [m], from their second differences z[i+1] - 2 z[i] +
-    z[i-1] (of variance 6 sigma^2 for white noise): the median absolute one / (0.6745 sqrt 6).
-    A motion at a steady speed (the vehicle lowered by hand) cancels out of them, and the median
-    leaves a glitch alone; None for fewer than 20 readings."""
+    """The white noise of depth readings [m], from their second differences d = z[i+1] - 2 z[i]
+    + z[i-1] (of variance 6 sigma^2 for white noise): the root mean square of those within five
+    robust standard deviations (median |d| / 0.6745) of zero, over sqrt 6. A motion at a steady
+    speed (the vehicle lowered by hand) cancels out of them, and a glitch is left out; None for
+    fewer than 20 readings. Its spread over 190 readings of white noise is 7 % (one standard
+    deviation; the median |d| alone gave 10 %)."""
     if len(depths) < 20:
         return None
-    second = [abs(c - 2.0 * b + a) for a, b, c in zip(depths, depths[1:], depths[2:])]
-    return statistics.median(second) / (0.6745 * math.sqrt(6.0))
+    second = [c - 2.0 * b + a for a, b, c in zip(depths, depths[1:], depths[2:])]
+    scale = statistics.median(abs(d) for d in second) / 0.6745
+    kept = [d for d in second if abs(d) <= 5.0 * scale] if scale > 0.0 else second
+    return math.sqrt(sum(d * d for d in kept) / len(kept) / 6.0)
 
 
 def _noise_check(r: SensorReport, depths: list[float], spec, gate: float) -> None:

@@ -110,7 +110,8 @@ def test_a_gyro_bias_and_a_noisier_pressure_than_stated_are_measured_on_a_vehicl
     """A gyro that reads 0.5 deg/s with the vehicle still (no turn to judge the ratio on), and a
     pressure sensor of a Bar30's 2 mm noise under the default Bar02's 0.16 mm: the bias is
     measured against the orientation, the noise from the readings' second differences
-    (within 15 % of 2 mm over some 190 readings), and they are the two PROBLEM lines, exit 1."""
+    (within 25 % of 2 mm over some 190 readings: 3.5 times the measure's spread), and they are
+    the two PROBLEM lines, exit 1."""
     rc, err = _check(ros_env, tmp_path, '--gyro-bias', '0.5', '--depth-noise', '2', duration='4')
     assert rc == 1, err
     assert 'rates against the orientation: not judged' in err
@@ -121,7 +122,7 @@ def test_a_gyro_bias_and_a_noisier_pressure_than_stated_are_measured_on_a_vehicl
                          r'is ([\d.]+) mm \(from their second differences, \d+ readings\): state the sensor\'s own '
                          r'\(a Bar30: 0\.002 m\), or the estimator trusts each reading \d+ times too much and its '
                          r'depth gate \(10 sigma\) may leave good readings out', problems[1])
-    assert noise and float(noise.group(1)) == pytest.approx(2.0, rel=0.15), err
+    assert noise and float(noise.group(1)) == pytest.approx(2.0, rel=0.25), err
 
 
 def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):
