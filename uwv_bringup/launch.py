@@ -422,14 +422,10 @@ def lock_domain(dom: int, lock_dir: Path | None = None, kind: str = 'ros'):
     return fh
 
 
-_STARTED_MS = int(time.time() * 1000)  # when this supervisor's process began (its run's age)
-
-
 def run_token() -> str:
-    """This run's mark on /uwv/ready: ``<host>:<supervisor PID>:<start, ms since the epoch>``
-    (uwv_ros.graph.RUN_ENV): of two loops on one domain, the younger gives way."""
+    """This run's mark on /uwv/ready: ``<host>:<supervisor PID>`` (uwv_ros.graph.RUN_ENV)."""
     host = re.sub(r'[^A-Za-z0-9._-]', '_', socket.gethostname()) or 'host'
-    return f'{host}:{os.getpid()}:{_STARTED_MS}'
+    return f'{host}:{os.getpid()}'
 
 
 def lock_path(dom: int, lock_dir: Path | None = None, kind: str = 'ros') -> Path:

@@ -559,8 +559,11 @@ class VehicleSupervisor(Processes):
         self.logs.mkdir(parents=True, exist_ok=True)
         nice = {n: (self.recorder_nice if n == RECORDER else v) for n, _e, _m, v in NODES}
         forked = os.environ.get('UWV_START', 'fork') != 'exec'
+        probe = ReadyProbe.start(self.env)  # another loop on the domain? (beside the warm-up)
         if forked:
             preload(VEHICLE_NODES)
+        if (other := probe.result()) is not None:
+            raise AnotherLoop(another_loop(other, self.env['ROS_DOMAIN_ID']))
         for name in self.members:
             argv = self.argv(name)
             env = self.heartbeat_env(self.env, name)
@@ -692,13 +695,18 @@ class VehicleSupervisor(Processes):
                 for token in others[said_others:]:  # another loop's nodes announce on this domain
                     said_others += 1
                     line = another_loop(token, self.env['ROS_DOMAIN_ID'])
-                    if older(token, own):  # it was there first: this one gives way
-                        _say(f'{line}; this one started later: stopping every node')
+                    if not connected:  # nothing of ours has run: this one gives way
+                        _say(f'{line}; this loop is not connected yet: stopping every node')
+                        # in order, with SIGINT: a reader of the other loop's reliable topics
+                        # killed outright holds its writers back until its lease ends (measured:
+                        # the other loop's references stalled for over 0.5 s)
                         self.stop_in_order()
                         self.write_codes()
                         _say(f'FAILED: {line}')
                         return 2
-                    _say(f'{line}; it started after this one, and stops itself (this loop runs on)')
+                    # a running loop never stops for one that joins (which gives way itself):
+                    # the computers' clocks need not agree on which came first
+                    _say(f'{line}; this loop runs on (the other, not connected, stops itself)')
                 if not connected and set(LOOP) <= ready:
                     connected = True
                     wait = {'connected': '', 'enter': '; press Enter to start the trajectory',
@@ -824,22 +832,87 @@ def drivers_domain(env) -> int:
     return int(given)
 
 
-def _mark_parts(token: str) -> tuple[str, str, int]:
-    """(host, PID, start ms) of a run's mark (launch.run_token); start 0 if it has none."""
-    parts = token.split(':')
-    if len(parts) >= 3 and parts[-1].isdigit():
-        return ':'.join(parts[:-2]), parts[-2], int(parts[-1])
-    return ':'.join(parts[:-1]) or token, parts[-1] if len(parts) > 1 else '?', 0
+class AnotherLoop(Exception):
+    """Another loop's nodes announce on the domain: this run starts none of its own."""
 
 
-def older(other: str, own: str) -> bool:
-    """Whether the run of mark ``other`` began before this one (ties: by the marks' text)."""
-    return (_mark_parts(other)[2], other) < (_mark_parts(own)[2], own)
+class ReadyProbe:
+    """A forked child that listens on /uwv/ready for ``PROBE_S`` (less once it hears one): a
+    loop already on the domain (another computer's: this one's lock does not see it) has its
+    nodes' announcements there, latched. ``result()``: the first one's run mark (``host:pid``;
+    ``?:?`` for a node started by hand), or None. Started before the warm-up, beside it, so
+    that it costs little of the start; the nodes start only after it (their readers would take
+    the other loop's state and references at once, and its drivers their commands: measured,
+    25 thruster commands of a second loop in 0.3 s, before its supervisor had heard the first)."""
+
+    PROBE_S = 0.8  # [s] of listening: the first latched announcement came 0.01-0.49 s after the reader
+
+    def __init__(self, pid: int, fd: int) -> None:
+        self.pid, self.fd = pid, fd
+
+    @classmethod
+    def start(cls, env: dict[str, str]) -> ReadyProbe:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: rclpy here only, never in the supervisor before its forks
+            os.close(read)
+            try:
+                os.environ.clear()
+                os.environ.update(env)
+                cls._listen(write)
+            finally:
+                os._exit(0)
+        os.close(write)
+        return cls(pid, read)
+
+    @classmethod
+    def _listen(cls, fd: int) -> None:
+        """Listen, write what was heard to ``fd`` (as soon as it is known), then leave DDS
+        properly (its shared-memory segments removed)."""
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        from uwv_ros import graph
+
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('uwv_vehicle_probe')
+        heard: list[str] = []
+        node.create_subscription(String, graph.READY_TOPIC, lambda m: heard.append(m.data), graph.LATCHED_QOS)
+        end = time.monotonic() + cls.PROBE_S
+        while time.monotonic() < end and not heard:
+            rclpy.spin_once(node, timeout_sec=0.02)
+        os.write(fd, ((graph.split_run(heard[0])[1] or '?:?') if heard else '').encode())
+        os.close(fd)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    def result(self) -> str | None:
+        ready = select.select([self.fd], [], [], 10.0)[0]
+        text = os.read(self.fd, 4096).decode(errors='replace') if ready else ''
+        os.close(self.fd)
+        end = time.monotonic() + 2.0  # its DDS shutdown, then it is reaped (else killed)
+        while True:
+            try:
+                done, _status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if done or time.monotonic() > end:
+                if not done:
+                    os.kill(self.pid, signal.SIGKILL)
+                    os.waitpid(self.pid, 0)
+                break
+            time.sleep(0.01)
+        return text or None
 
 
 def another_loop(token: str, domain: str) -> str:
-    """The line of another run's nodes heard on /uwv/ready (by its mark)."""
-    host, pid, _ms = _mark_parts(token)
+    """The line of another run's nodes heard on /uwv/ready (by its mark, ``<host>:<pid>``;
+    ``?:?``: unmarked, nodes started by hand)."""
+    if token == '?:?':
+        return (f'another loop on ROS_DOMAIN_ID={domain}: uwv nodes started without run_vehicle.sh announce on '
+                '/uwv/ready; two loops would both command the thrusters')
+    host, _, pid = token.rpartition(':')
     return (f'another loop on ROS_DOMAIN_ID={domain}: the nodes of run_vehicle.sh (PID {pid} on {host}) announce '
             'on /uwv/ready; two loops would both command the thrusters')
 
@@ -900,6 +973,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sup.start()
         code = sup.supervise()
+    except AnotherLoop as exc:  # none of ours started
+        _say(f'FAILED: {exc}; nothing started')
+        return 2
     except BaseException:
         sup.stop_in_order()
         raise

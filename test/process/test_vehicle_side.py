@@ -13,6 +13,7 @@ import os
 import re
 import shlex
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -512,39 +513,48 @@ def test_run_vehicle_says_what_is_missing_and_stops_when_a_node_dies(ros_env, tm
 
 
 def test_a_loop_on_another_computer_of_the_domain_is_told_by_its_mark(ros_env, tmp_path):
-    """Two run_vehicle.sh on one domain, each with a lock folder of its own (as on two
-    computers, where the lock file cannot see the other): the second hears the first's nodes
-    announce on /uwv/ready with an older run's mark and ends (exit 2, naming the first's PID,
-    its nodes stopped). The first runs on (if it heard the second's nodes before they were
-    stopped, it says so once, as the one that started first)."""
-    runs = []
+    """A loop connected on the drivers, and a second run_vehicle.sh on the same domain with a
+    lock folder of its own (as on another computer, whose lock file this one cannot see): the
+    second's probe hears the first's nodes announce on /uwv/ready with another run's mark, and
+    it ends before starting any node of its own (exit 2, naming the first's PID; nothing
+    started). The first runs on, commanding, and ends on Ctrl-C with a bag of its own messages
+    only (exit 0). (Should the probe miss them, in 0.8 s, the marks are the second line: the
+    second stops its nodes on hearing the first's, and the first's bag check names what they
+    published in between: then exit 1.)"""
+    folders = [tmp_path / 'first', tmp_path / 'second']
+    for f in folders:
+        (f / 'locks').mkdir(parents=True)
+    out = tmp_path / 'driver.json'
+    a, bag_a, err_a = _start_vehicle(dict(ros_env, UWV_LOCK_DIR=str(folders[0] / 'locks')), folders[0])
+    b = driver = None
     try:
-        for name in ('first', 'second'):
-            folder = tmp_path / name
-            (folder / 'locks').mkdir(parents=True)
-            runs.append(_start_vehicle(dict(ros_env, UWV_LOCK_DIR=str(folder / 'locks')), folder,
-                                       '--ready-timeout', '1.5'))
-            if name == 'first':  # its nodes up and announced (those whose endpoints match without drivers)
-                _wait_for_text(runs[0][2], 'not connected after', runs[0][0], 60)
-        (a, _bag_a, err_a), (b, _bag_b, err_b) = runs
+        driver = _driver(ros_env, out, '--wall', '--steps', '700', '--wait-for', ','.join(LOOP))
+        _wait_for_text(err_a, 'connected after', a, 60)
+        b, bag_b, err_b = _start_vehicle(dict(ros_env, UWV_LOCK_DIR=str(folders[1] / 'locks')), folders[1])
         assert b.wait(timeout=60) == 2, err_b.read_text()
-        domain = ros_env['ROS_DOMAIN_ID']
-        said = f'another loop on ROS_DOMAIN_ID={domain}: the nodes of run_vehicle.sh (PID {{}} on '
+        said = (f'another loop on ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]}: the nodes of run_vehicle.sh '
+                f'(PID {a.pid} on {socket.gethostname()}) announce on /uwv/ready; two loops would both command '
+                'the thrusters')
         last_b = err_b.read_text().strip().splitlines()[-1]
-        assert last_b.startswith('run_vehicle: FAILED: ' + said.format(a.pid)), err_b.read_text()
-        assert last_b.endswith('announce on /uwv/ready; two loops would both command the thrusters')
-        assert not any(alive(pid) for pid in _pids(runs[1][1]).values())
-        time.sleep(1.0)
+        assert last_b.startswith('run_vehicle: FAILED: ' + said), err_b.read_text()
+        probed = last_b.endswith('; nothing started')
+        if probed:
+            assert not _pids(bag_b), _pids(bag_b)  # no node of the second was started
+        assert not any(alive(pid) for pid in _pids(bag_b).values())
+        assert driver.wait(timeout=60) == 0, driver.stderr.read()
         assert a.poll() is None, err_a.read_text()
-        text_a = err_a.read_text()
-        if said.format(b.pid) in text_a:
-            assert 'it started after this one, and stops itself (this loop runs on)' in text_a, text_a
+        commands = json.loads(out.read_text())['commands']
+        assert len(commands) > 500, len(commands)  # (700 ticks: the first loop commanded throughout)
         a.send_signal(signal.SIGINT)
-        assert a.wait(timeout=60) == 130, err_a.read_text()
-        assert 'interrupted (SIGINT) before the loop was connected' in err_a.read_text()
+        code = a.wait(timeout=60)
+        if probed:
+            assert code == 0, err_a.read_text()
+        else:
+            assert code in (0, 1) and ('from a foreign publisher' in err_a.read_text() or code == 0), err_a.read_text()
     finally:
-        for p, bag, _e in runs:
-            _stop(p, bag)
+        _stop(a, bag_a, driver)
+        if b is not None:
+            _stop(b, bag_b)
 
 
 @pytest.mark.parametrize('case', ['no_domain', 'bad_option', 'bad_value', 'bad_observer', 'bad_origin', 'bad_timeout',
