@@ -442,7 +442,21 @@ def test_ctrl_c_ends_a_sweep_held_by_a_case_that_never_ends(tmp_path):
         time.sleep(1.0)
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
-        err = proc.communicate(timeout=60)[1]
+        try:
+            err = proc.communicate(timeout=60)[1]
+        except subprocess.TimeoutExpired:  # (once, in a loaded side-by-side part: say where it was)
+            alive_then = {}
+            for p in [proc.pid, *family]:
+                try:
+                    stat = Path(f'/proc/{p}/stat').read_text().rsplit(')', 1)[1].split()[0]
+                    cmd = Path(f'/proc/{p}/cmdline').read_bytes().replace(b'\0', b' ').decode()[:120]
+                    alive_then[p] = f'{stat} {cmd}'
+                except OSError:
+                    pass
+            proc.kill()
+            err = proc.communicate(timeout=10)[1]
+            pytest.fail(f'the sweep did not end within 60 s of SIGINT; its processes then {alive_then}; '
+                        f'its stderr: {err[-3000:]}')
         assert time.monotonic() - t0 < 20.0
         assert proc.returncode == 130, err
         assert 'Traceback' not in err, err
