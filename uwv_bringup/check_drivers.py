@@ -327,7 +327,7 @@ def _noise_check(r: SensorReport, depths: list[float], spec, gate: float) -> Non
     (noise_std and the quantisation of its resolution): the estimator would trust each reading
     too much, and its gate leave good ones out."""
     measured = reading_noise(depths)
-    stated = math.hypot(spec.noise_std, spec.resolution / (spec.water_density * spec.gravity) / math.sqrt(12.0))
+    stated = math.sqrt(spec.reading_variance)
     if measured is None or measured <= max(NOISE_RATIO * stated, NOISE_FLOOR):
         return
     r.problem(f'sensors.depth.noise_std: {spec.noise_std * 1e3:g} mm stated, the readings\' noise is '

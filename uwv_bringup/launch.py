@@ -436,18 +436,9 @@ def lock_holder(path: Path) -> int | None:
     """The PID of the process that holds the flock on ``path`` (/proc/locks), or None."""
     try:
         inode = path.stat().st_ino
-        lines = Path('/proc/locks').read_text().splitlines()
     except OSError:
         return None
-    for line in lines:
-        f = line.split()
-        if len(f) > 5 and f[1] == 'FLOCK':
-            try:
-                if int(f[5].rsplit(':', 1)[1]) == inode:
-                    return int(f[4])
-            except ValueError:
-                continue
-    return None
+    return next((pid for ino, pid in flocks() if ino == inode), None)
 
 
 class DomainLock:
@@ -1268,21 +1259,26 @@ class Supervisor(Processes):
         return code
 
 
-def flocked_inodes() -> set[int]:
-    """The inodes of every file with a flock on it (/proc/locks)."""
+def flocks() -> list[tuple[int, int]]:
+    """(inode, PID of the holder) of every flock on the host (/proc/locks)."""
     try:
         lines = Path('/proc/locks').read_text().splitlines()
     except OSError:
-        return set()
-    out = set()
+        return []
+    out = []
     for line in lines:
         f = line.split()
         if len(f) > 5 and f[1] == 'FLOCK':
             try:
-                out.add(int(f[5].rsplit(':', 1)[1]))
+                out.append((int(f[5].rsplit(':', 1)[1]), int(f[4])))
             except ValueError:
                 pass
     return out
+
+
+def flocked_inodes() -> set[int]:
+    """The inodes of every file with a flock on it (/proc/locks)."""
+    return {inode for inode, _pid in flocks()}
 
 
 def stale_ports(domain: int) -> list[str]:

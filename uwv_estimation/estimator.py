@@ -120,10 +120,9 @@ class StateEstimator:
         s2 = gains.accel_std ** 2
         self.q = (s2 * T ** 4 / 4.0, s2 * T ** 3 / 2.0, s2 * T ** 2)  # Q00, Q01, Q11
         d = sensors.depth
-        self.R = d.noise_std ** 2 + d.resolution ** 2 / (12.0 * (d.water_density * d.gravity) ** 2)
+        self.R = d.reading_variance
         # the filter in scalars (a 2-state filter in numpy costs more in call overhead than in math)
-        self.z0, self.z1 = gains.initial_depth, 0.0
-        self.p00, self.p01, self.p11 = gains.initial_depth_std ** 2, 0.0, 0.1 ** 2
+        self._start_filter(gains.initial_depth)
         self.att = (0.0, 0.0, 0.0)  # phi, theta, psi (Python floats: numpy scalars are slow in scalar math)
         self.rates = (0.0, 0.0, 0.0)  # p, q, r
         self.imu_stamp_ns: int | None = None
@@ -149,6 +148,12 @@ class StateEstimator:
     @property
     def P(self) -> np.ndarray:
         return np.array([[self.p00, self.p01], [self.p01, self.p11]])
+
+    def _start_filter(self, z0: float) -> None:
+        """The depth filter at (z0, 0) with the prior's covariance: at the start, and after
+        ``depth_gate_reset`` readings in a row were left out."""
+        self.z0, self.z1 = z0, 0.0
+        self.p00, self.p01, self.p11 = self.gains.initial_depth_std ** 2, 0.0, 0.1 ** 2
 
     def _attitude_at(self, t_ns: int) -> tuple[float, float, float]:
         """The newest IMU attitude brought to t_ns with its rates."""
@@ -209,8 +214,7 @@ class StateEstimator:
                 # that many in a row: the depth did change; the filter starts again from this reading
                 self.restarts += 1
                 self.out_in_a_row = 0
-                self.z0, self.z1 = z, 0.0
-                self.p00, self.p01, self.p11 = self.gains.initial_depth_std ** 2, 0.0, 0.1 ** 2
+                self._start_filter(z)
                 continue
             self.depth_taken = True
             self.out_in_a_row = 0

@@ -39,7 +39,9 @@ __all__ = ['ImuMount', 'DepthPort', 'rotation_matrix']
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> tuple[tuple[float, float, float], ...]:
-    """R = R_z(psi) R_y(theta) R_x(phi) (Fossen Eq. 2.18), as rows of Python floats."""
+    """R = R_z(psi) R_y(theta) R_x(phi) (Fossen Eq. 2.18), as rows of Python floats.
+    (``uwv_dynamics.kinematics.rotation_zyx`` is the compiled one; calling it would load numba
+    into the estimator node and check_drivers, which have none.)"""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)

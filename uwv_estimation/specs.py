@@ -62,6 +62,12 @@ class DepthSensorSpec:
     #: some 900 m lower (10 kPa) is more (docs/vehicle.md)
     ABOVE_SURFACE_LIMIT = 1.0
 
+    @property
+    def reading_variance(self) -> float:
+        """[m^2] of a reading as depth: the white noise and the quantisation of the resolution
+        (a uniform error of one step, step^2 / 12)."""
+        return self.noise_std ** 2 + self.resolution ** 2 / (12.0 * (self.water_density * self.gravity) ** 2)
+
     def depth(self, pressure: float) -> float:
         """Depth [m] of an absolute pressure reading (hydrostatics)."""
         return (pressure - self.atmospheric_pressure) / (self.water_density * self.gravity)
