@@ -8,7 +8,7 @@ CORE_MODULES = [
     'uwv_dynamics.paramfile', 'uwv_dynamics.validation', 'uwv_dynamics.small',
     'uwv_observer', 'uwv_observer.agsta_eso',
     'uwv_control', 'uwv_control.laws', 'uwv_control.controllers',
-    'uwv_thrusters', 'uwv_thrusters.allocation', 'uwv_thrusters.thruster_model',
+    'uwv_thrusters', 'uwv_thrusters.allocation', 'uwv_thrusters.thruster_model', 'uwv_thrusters.pwm',
     'uwv_control.registry',
     'uwv_estimation', 'uwv_estimation.specs', 'uwv_estimation.estimator',
     'uwv_sim', 'uwv_sim.trajectory', 'uwv_sim.scenarios', 'uwv_sim.plant', 'uwv_sim.runner', 'uwv_sim.batch',

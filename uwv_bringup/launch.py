@@ -69,7 +69,7 @@ SIM = 'uwv_sim'
 RECORDER = 'uwv_recorder'
 COMPOSED = 'uwv_composed'  # --composed: the process running every node but the recorder
 # Top-level parameter groups of the params files (a typo here would be ignored by every node).
-GROUPS = ('vehicle', 'thrusters', 'sensors', 'estimator', 'realism', 'controller', 'observer', 'scenario',
+GROUPS = ('vehicle', 'thrusters', 'esc', 'sensors', 'estimator', 'realism', 'controller', 'observer', 'scenario',
           'trajectory', 'noise', 'plant', 'load', 'events')
 # The params files every node gets, before the scenario file (as uwv_sim.scenarios.BASE_FILES).
 BASE_FILES = ('vehicle.yaml', 'sensors.yaml', 'realism.yaml', 'gains.yaml')

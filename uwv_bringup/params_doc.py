@@ -14,7 +14,7 @@ import sys
 TYPES = {'DOUBLE': 'double', 'DOUBLE_ARRAY': 'double[]', 'STRING': 'string', 'STRING_ARRAY': 'string[]',
          'INTEGER': 'integer', 'BOOL': 'bool'}
 FILES = ('vehicle.yaml', 'sensors.yaml', 'realism.yaml', 'gains.yaml', 'nominal.yaml', 'parametric.yaml',
-         'load_drop.yaml')
+         'load_drop.yaml', 'esc.yaml')
 WIDTH = 60  # longer values are cut (the file has them whole)
 
 

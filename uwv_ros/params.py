@@ -138,6 +138,13 @@ def sensor_entries() -> dict[str, tuple[Parameter.Type, str]]:
     return out
 
 
+def esc_entries() -> dict[str, tuple[Parameter.Type, str]]:
+    """The ``esc`` group (uwv_thrusters.pwm), from its dataclass."""
+    from uwv_thrusters.pwm import EscSpec
+
+    return spec_entries('esc', EscSpec.table())
+
+
 def full_schema(controller: str | None = None, extra: dict | None = None) -> dict[str, tuple[Parameter.Type, str]]:
     """Every parameter the nodes know: SCHEMA, the sensor and estimator groups, the observer
     groups, the gains of the four laws and, for a plugin ``controller``, its gains; ``extra``:
@@ -146,6 +153,7 @@ def full_schema(controller: str | None = None, extra: dict | None = None) -> dic
 
     out = dict(SCHEMA)
     out.update(sensor_entries())
+    out.update(esc_entries())
     out.update(extra or {})
     out.update(observer_entries())
     for name in CONTROLLERS + ((controller,) if controller and controller not in CONTROLLERS else ()):
@@ -274,6 +282,8 @@ def declare_groups(node: Node, groups: tuple[str, ...], controller: str | None =
     schema.update(extra or {})
     if 'sensors' in groups or 'estimator' in groups:
         schema.update(sensor_entries())
+    if 'esc' in groups:
+        schema.update(esc_entries())
     if 'observer' in groups:
         schema.update(observer_entries(observer))
     if 'controller' in groups:

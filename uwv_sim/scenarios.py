@@ -396,12 +396,16 @@ def load_case(
     doc = merge(doc, load_params_file(scenario_path(scenario, params_dir)))
     if overrides:
         doc = merge(doc, overrides)
-    vehicle_keys = ('vehicle', 'thrusters', 'sensors', 'estimator', 'realism')
+    vehicle_keys = ('vehicle', 'thrusters', 'esc', 'sensors', 'estimator', 'realism')
     gain_keys = ('controller', 'observer')
     check_keys(doc, ('vehicle', 'thrusters') + gain_keys + ('scenario', 'trajectory'),
-               ('sensors', 'estimator', 'realism', 'noise', 'plant', 'load', 'events'), '')
+               ('esc', 'sensors', 'estimator', 'realism', 'noise', 'plant', 'load', 'events'), '')
     nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
     thrusters = ThrusterConfig.from_mapping(sub_mapping(doc, 'thrusters', ''))
+    if 'esc' in doc:  # a vehicle's file with its ESCs (uwv-thruster-pwm's; no simulated thruster uses it)
+        from uwv_thrusters.pwm import EscSpec, PwmMap
+
+        PwmMap(EscSpec.from_mapping(sub_mapping(doc, 'esc', '')), thrusters)
     obs = sub_mapping(doc, 'observer', '')
     scen = Scenario.from_mapping({k: doc[k] for k in doc if k not in vehicle_keys + gain_keys})
     if duration is not None or seed is not None:

@@ -57,6 +57,8 @@ def test_every_declared_key_is_read_by_the_core(tmp_path):
                      'thruster': {'name': ['V1'], 'start': [1.0], 'end': [2.0], 'efficiency': [0.5]}}[kind]
             for k, v in valid.items():
                 base = _set(base, f'events.{kind}.{k}', v)
+        if group == 'esc':  # the ESC group needs its one required list: the shipped file's first
+            base = merge(base, load_params_file(PARAMS_DIR / 'esc.yaml'))
         bad = _set(base, key, {'not': 'a value'})
         with pytest.raises(ConfigError) as err:
             load_case('parametric', controller, overrides=bad)
