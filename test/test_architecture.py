@@ -23,7 +23,8 @@ PACKAGES = sorted(p.name for p in ROOT.iterdir()
                   if p.is_dir() and p.name.startswith('uwv_') and (p / '__init__.py').exists())
 VEHICLE_SIDE = ['uwv_estimation.nodes.estimator_node', 'uwv_observer.nodes.observer_node',
                 'uwv_control.nodes.controller_node',
-                'uwv_thrusters.nodes.allocator_node', 'uwv_ros.node', 'uwv_ros.params', 'uwv_ros.graph',
+                'uwv_thrusters.nodes.allocator_node', 'uwv_thrusters.nodes.pwm_node',
+                'uwv_ros.node', 'uwv_ros.params', 'uwv_ros.graph',
                 'uwv_ros.conversions']
 SIM_SIDE = ('uwv_sim', 'uwv_analysis', 'uwv_bringup')
 

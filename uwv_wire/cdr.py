@@ -597,6 +597,16 @@ def joint_efforts_any(raw: bytes, topic: str) -> tuple[int, np.ndarray]:
     return ns, _finite(effort, topic, 'effort')
 
 
+def joint_names(raw: bytes, topic: str) -> tuple[str, ...]:
+    """The names of a JointState."""
+    try:
+        r = CdrReader(raw)
+        r.header()
+        return tuple(r.string() for _ in range(r.u32()))
+    except (struct.error, UnicodeDecodeError):
+        raise MessageError(f'{topic}: truncated message') from None
+
+
 def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
     """data of a std_msgs/Float64MultiArray."""
     try:
