@@ -99,6 +99,7 @@ from .launch import (
 from .launch import _say as say
 
 EARLY = 'published before every reader was matched'  # uwv_ros.node.EARLY (that module imports rclpy)
+PWM_TOPIC = '/uwv/thrusters/pwm'  # = uwv_ros.graph.PWM_TOPIC (as above)
 
 PROG = 'run_vehicle'
 # the order they stop in: the sources of the loop first, the recorder last
@@ -109,6 +110,10 @@ LOOP = (*SOURCES, *MIDDLE)  # = uwv_ros.graph.LOOP (the recorder also reads the 
 # --imu-rep103 TOPIC: the bridge of a REP 103 IMU driver (uwv-imu-rep103), a process of the run
 # upstream of the loop, stopped with its sources
 BRIDGE, BRIDGE_EXE, BRIDGE_MODULE = 'uwv_imu_rep103', 'uwv-imu-rep103', 'uwv_estimation.nodes.imu_rep103_node'
+# --pwm: the allocator's forces as the ESCs' pulse widths (uwv-thruster-pwm, with params/esc.yaml), a
+# process of the run downstream of the loop, stopped after it (its last word: every ESC at neutral)
+PWM, PWM_EXE, PWM_MODULE = 'uwv_thruster_pwm', 'uwv-thruster-pwm', 'uwv_thrusters.nodes.pwm_node'
+ESC_FILE = 'esc.yaml'
 _TOPIC_NAME = re.compile(r'/?[A-Za-z_~{][A-Za-z0-9_~{}]*(/[A-Za-z_{][A-Za-z0-9_{}]*)*')
 DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
 WRITER_DEPTH = 1000  # samples each publisher keeps for a reader that falls behind (10 s at 100 Hz)
@@ -146,11 +151,15 @@ WATCHED: tuple[tuple[str, str, tuple[str, ...]], ...] = (
 )
 
 
-def watched_topics(bridge_input: str | None = None) -> tuple[tuple[str, str, tuple[str, ...]], ...]:
-    """WATCHED; with the REP 103 bridge, the drivers' IMU topic and the bridge's output from it."""
-    if bridge_input is None:
-        return WATCHED
-    return ((bridge_input, 'the drivers', ()), ('/uwv/sensors/imu', BRIDGE, (bridge_input,)), *WATCHED[1:])
+def watched_topics(bridge_input: str | None = None, pwm: bool = False) -> tuple[tuple[str, str, tuple[str, ...]], ...]:
+    """WATCHED; with the REP 103 bridge, the drivers' IMU topic and the bridge's output from it;
+    with ``pwm``, the pulse widths of uwv-thruster-pwm from the commands."""
+    out = WATCHED
+    if bridge_input is not None:
+        out = ((bridge_input, 'the drivers', ()), ('/uwv/sensors/imu', BRIDGE, (bridge_input,)), *WATCHED[1:])
+    if pwm:
+        out = (*out, (PWM_TOPIC, PWM, ('/uwv/thrusters/cmd',)))
+    return out
 
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
@@ -189,6 +198,12 @@ options:
   --command-timeout S  the drivers' thruster failsafe: S without a command and they stop
                        every thruster (your ESCs' signal-loss timeout; default 0.25). The
                        observer then takes a zero wrench, not the last one
+  --pwm                the thrusters take pulse widths: the run starts uwv-thruster-pwm, which
+                       turns each /uwv/thrusters/cmd into /uwv/thrusters/pwm (us, through the
+                       thrust curve of params/esc.yaml and your --params), holds every ESC at
+                       neutral before the first command and after esc.command_timeout without
+                       one (the failsafe: the observer's command_timeout too), and last at the
+                       end; the bag records it
   --composed           run the five nodes of the loop in one process (ROS 2 composition:
                        less latency and CPU on a small vehicle computer); the recorder stays
                        a process of its own. The default is one process per node
@@ -220,6 +235,7 @@ class VehicleOptions:
     cpu_latency: int | None = None  # [us] held while the loop runs (uwv_bringup.cpu_latency)
     command_timeout: float | None = None  # [s] the drivers' failsafe, for the observer (its default: 0.25)
     imu_rep103: str | None = None  # the drivers' REP 103 IMU topic: through uwv-imu-rep103
+    pwm: bool = False  # the thrusters take pulse widths: through uwv-thruster-pwm
 
 
 def parse_args(argv: list[str]) -> VehicleOptions:
@@ -231,8 +247,8 @@ def parse_args(argv: list[str]) -> VehicleOptions:
         if arg in ('-h', '--help'):
             print(USAGE)
             raise SystemExit(0)
-        if arg == '--composed':
-            opts.composed = True
+        if arg in ('--composed', '--pwm'):
+            setattr(opts, arg[2:], True)
             i += 1
             continue
         if arg.startswith('-') and arg not in ('--clock', '--sensor-qos', '--scenario', '--params', '--bag',
@@ -489,6 +505,9 @@ class VehicleSupervisor(Processes):
         self.members = {COMPOSED: LOOP, RECORDER: (RECORDER,)} if opts.composed else {n: (n,) for n in VEHICLE_NODES}
         if opts.imu_rep103 is not None:  # upstream of the loop: first to start, stopped with the sources
             self.members = {BRIDGE: (BRIDGE,), **self.members}
+        if opts.pwm:  # downstream of the loop, before the recorder: stopped after the loop
+            recorder = self.members.pop(RECORDER)
+            self.members = {**self.members, PWM: (PWM,), RECORDER: recorder}
         self.watch: LoopWatch | None = None
         self.stdin_closed = False
         self.recorder_nice = recorder_nice(False)  # UWV_RECORDER_NICE, checked in main()
@@ -497,11 +516,12 @@ class VehicleSupervisor(Processes):
         self.stacks: dict[str, list[str]] = {}  # process -> its stacks, for the silence lines
         self.echo = LogEcho({proc: self.logs / f'{proc}.log' for proc in self.members})
 
-    def ros_args(self) -> list[str]:
-        """Every node's arguments: the params files, the clock, the controller, the writer depth."""
+    def ros_args(self, esc: bool = False) -> list[str]:
+        """Every node's arguments: the params files (``esc``: with params/esc.yaml before the
+        user's), the clock, the controller, the writer depth."""
         o = self.opts
         args = ['--ros-args']
-        for f in (*(PARAMS / n for n in BASE_FILES), o.scenario_file, *o.params):
+        for f in (*(PARAMS / n for n in BASE_FILES), *([PARAMS / ESC_FILE] if esc else []), o.scenario_file, *o.params):
             args += ['--params-file', str(f)]
         return args + ['-p', f'use_sim_time:={"true" if o.clock == "drivers" else "false"}', '-p',
                        f'controller:={o.controller}', '-p', f'observer:={o.observer}', '-p',
@@ -516,9 +536,27 @@ class VehicleSupervisor(Processes):
                                   f'start:={"connected" if o.start == "connected" else "trigger"}',
                                   '-p', f'origin_pose:={o.origin_pose}'],
                RECORDER: ['-p', f'output:={self.bag}', '-p', f'sensor_qos:={o.sensor_qos}']}
-        if o.command_timeout is not None:
-            own['uwv_observer'] = ['-p', f'command_timeout:={o.command_timeout!r}']
+        timeout = o.command_timeout
+        if o.pwm:  # the failsafe is uwv-thruster-pwm's: one timeout for it and the observer
+            if timeout is None:
+                timeout = self.esc_timeout()
+            own[PWM] = ['-p', f'esc.command_timeout:={timeout!r}']
+            own[RECORDER] += ['-p', 'record_pwm:=true']
+        if timeout is not None:
+            own['uwv_observer'] = ['-p', f'command_timeout:={timeout!r}']
         return own.get(name, [])
+
+    def esc_timeout(self) -> float:
+        """esc.command_timeout as params/esc.yaml and the user's files give it (the later
+        file winning; validated by uwv-thruster-pwm at its start)."""
+        from uwv_dynamics.paramfile import load_params_file
+
+        timeout = 0.25
+        for f in (PARAMS / ESC_FILE, *self.opts.params):
+            value = load_params_file(f).get('esc', {}).get('command_timeout')
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                timeout = float(value)
+        return timeout
 
     def argv(self, proc: str) -> list[str]:
         """The argv a process's main takes (:meth:`target`): a node's console script's, or the
@@ -527,6 +565,8 @@ class VehicleSupervisor(Processes):
         if proc == BRIDGE:
             return [str(Path(sys.executable).parent / BRIDGE_EXE), *self.ros_args(), '-p',
                     f'input:={self.opts.imu_rep103}']
+        if proc == PWM:
+            return [str(Path(sys.executable).parent / PWM_EXE), *self.ros_args(esc=True), *self.node_args(PWM)]
         if proc != COMPOSED:
             exe = {n: e for n, e, _m, _nice in NODES}[proc]
             return [str(Path(sys.executable).parent / exe), *self.ros_args(), *self.node_args(proc)]
@@ -541,6 +581,8 @@ class VehicleSupervisor(Processes):
             return 'uwv_bringup.composed:main'
         if proc == BRIDGE:
             return f'{BRIDGE_MODULE}:main'
+        if proc == PWM:
+            return f'{PWM_MODULE}:main'
         return next(f'{m}:main' for n, _e, m, _nice in NODES if n == proc)
 
     def node_logs(self) -> dict[str, list[str]]:
@@ -597,10 +639,13 @@ class VehicleSupervisor(Processes):
 
     def stop_in_order(self) -> None:
         """The sources of the loop (and the REP 103 bridge), then the rest of it (composed: the
-        loop's process, whose nodes stop together), then after DRAIN the recorder."""
+        loop's process, whose nodes stop together), then uwv-thruster-pwm (which leaves every ESC
+        at neutral), then after DRAIN the recorder."""
         bridge = (BRIDGE,) if BRIDGE in self.members else ()
         self.stop(tuple(dict.fromkeys(self.proc_of(n) for n in (*bridge, *SOURCES))))
         self.stop(tuple(dict.fromkeys(self.proc_of(n) for n in MIDDLE)))
+        if PWM in self.members:
+            self.stop((PWM,))
         time.sleep(DRAIN)
         self.stop((RECORDER,))
 
@@ -623,8 +668,9 @@ class VehicleSupervisor(Processes):
             parts.append(f'no publisher of {", ".join(silent)} (the drivers: running, on ROS_DOMAIN_ID='
                          f'{self.env["ROS_DOMAIN_ID"]}, ROS_AUTOMATIC_DISCOVERY_RANGE='
                          f'{self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}?)')
-        if watcher.count_subscribers('/uwv/thrusters/cmd') < 2:  # the recorder and the thrusters' driver
-            parts.append('nothing but the recorder takes /uwv/thrusters/cmd (the thrusters\' driver)')
+        out = PWM_TOPIC if self.opts.pwm else '/uwv/thrusters/cmd'  # what the thrusters' driver takes
+        if watcher.count_subscribers(out) < 2:  # the recorder and the thrusters' driver
+            parts.append(f'nothing but the recorder takes {out} (the thrusters\' driver)')
         return '; '.join(parts) or 'every endpoint is there; waiting for the announcements'
 
     def supervise(self) -> int:
@@ -761,12 +807,13 @@ class VehicleSupervisor(Processes):
         supervisor costs the loop nothing it could wait for."""
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        watched = watched_topics(self.opts.imu_rep103)
+        watched = watched_topics(self.opts.imu_rep103, self.opts.pwm)
         watch = LoopWatch(self.opts.stall_timeout, now, watched=watched, explain=self.loop_state)
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
         for topic, _who, _inputs in watched:
             # the bridge's input is of its output's type
-            kind = graph.TOPICS[topic if topic in graph.TOPICS else '/uwv/sensors/imu'][0]
+            kind = (graph.PWM_TYPE if topic == PWM_TOPIC else
+                    graph.TOPICS[topic if topic in graph.TOPICS else '/uwv/sensors/imu'][0])
             watcher.create_subscription(graph.msg_class(kind), topic,
                                         lambda _m, t=topic: watch.heard(t, time.monotonic()), qos, raw=True)
         return watch
@@ -938,7 +985,8 @@ def main(argv: list[str] | None = None) -> int:
         opts = parse_args(argv)
         if problem := dds.rmw_problem():  # before rclpy is first imported
             raise UsageError(problem)
-        scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), opts.scenario_file, *opts.params])
+        scenario = check_params_files([*(PARAMS / n for n in BASE_FILES), *([PARAMS / ESC_FILE] if opts.pwm else []),
+                                       opts.scenario_file, *opts.params])
         period = scenario.get('control_period', 0.01)
         if isinstance(period, (int, float)) and not isinstance(period, bool) and period > 0:
             # a vehicle run lasts until Ctrl-C: room for a minute of it, at least
@@ -962,6 +1010,7 @@ def main(argv: list[str] | None = None) -> int:
         'writer_depth': opts.writer_depth,
         'recorder_nice': sup.recorder_nice, 'start': opts.start, 'composed': opts.composed, 'observer': opts.observer,
         'cpu_latency_us': opts.cpu_latency, 'command_timeout_s': opts.command_timeout, 'imu_rep103': opts.imu_rep103,
+        'pwm': opts.pwm,
         'ros_domain_id': int(env['ROS_DOMAIN_ID']), 'dds_profile': profile, 'bag': str(opts.bag)}, indent=1) + '\n')
     keep_output(sup.logs / 'supervisor.log')
     for sig in STOP_SIGNALS:

@@ -44,6 +44,10 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     '/uwv/sim/status': ('std_msgs/msg/String', SIM,
                         (ESTIMATOR, TRAJECTORY, OBSERVER, CONTROLLER, ALLOCATOR, RECORDER)),
 }
+# On a vehicle, beside the graph (run_vehicle.sh --pwm): uwv-thruster-pwm's pulse widths [us] of
+# /uwv/thrusters/cmd for the ESCs, recorded with the recorder's record_pwm:=true. Not in TOPICS:
+# no simulated run has it, and no node of the loop waits for it.
+PWM_TOPIC, PWM_TYPE = '/uwv/thrusters/pwm', 'std_msgs/msg/UInt16MultiArray'
 READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
 # Under a supervisor every message on READY_TOPIC ends with the run's mark, ' @<host>:<pid>' (the
 # supervisor's computer and PID, given to its nodes in RUN_ENV); a node takes only its own run's

@@ -250,7 +250,7 @@ class UwvNode(Node):
             callback = self._feeding_clocks(callback)
         elif raw and type_name not in _UNSTAMPED:
             callback = self._stamp_clocked(callback)
-        wrapped = _pulsing(callback)
+        wrapped = pulsing(callback)
         sub = self.create_subscription(graph.msg_class(type_name), topic, wrapped, qos or graph.qos_for(topic), raw=raw)
         self._graph_subs[topic] = sub
         if raw:
@@ -598,7 +598,7 @@ class _Direct:
     """Composed: the deliveries between the nodes of this process, without the middleware. A
     publish puts (callback, message) for each reader of the process in one FIFO queue; the
     queue is worked through after the executor's callback that published returns (see
-    :func:`_pulsing` and :meth:`UwvNode.steady_timer`), in the order published, as the events
+    :func:`pulsing` and :meth:`UwvNode.steady_timer`), in the order published, as the events
     executor works through the deliveries of Fast DDS's intra-process path, and a callback run
     from the queue that publishes only adds to it (no callback runs inside another)."""
 
@@ -731,7 +731,7 @@ def _skip_unread(nodes) -> None:
                                    f'is matched: {" ".join(sorted(asked))}')
 
 
-def _pulsing(callback):
+def pulsing(callback):
     """``callback``, then a pulse of the process's heartbeat (a beat if one is due): a loop
     that works through a backlog of inputs is seen running, although its beat timer waits
     behind the backlog in the executor's queue (uwv_ros.heartbeat.Heartbeat)."""

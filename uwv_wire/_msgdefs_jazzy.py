@@ -148,6 +148,19 @@ MSGDEFS = {
     'std_msgs/msg/String': (
         'string data\n'
         , 'RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18'),
+    'std_msgs/msg/UInt16MultiArray': (
+        'std_msgs/MultiArrayLayout layout\n'
+        'uint16[] data\n'
+        '================================================================================\n'
+        'MSG: std_msgs/MultiArrayLayout\n'
+        'std_msgs/MultiArrayDimension[] dim\n'
+        'uint32 data_offset\n'
+        '================================================================================\n'
+        'MSG: std_msgs/MultiArrayDimension\n'
+        'string label\n'
+        'uint32 size\n'
+        'uint32 stride\n'
+        , 'RIHS01_94fe73428ec63baecc774f8fb82406123e9291cf728f1b7c91caf5335129492b'),
     'trajectory_msgs/msg/MultiDOFJointTrajectory': (
         'std_msgs/Header header\n'
         'string[] joint_names\n'

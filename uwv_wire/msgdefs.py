@@ -20,10 +20,11 @@ from ._msgdefs_jazzy import MSGDEFS
 
 __all__ = ['MSGDEFS', 'connection_args', 'generate']
 
-# the types of the recorded topics (uwv_ros.graph.TOPICS), kept in _msgdefs_jazzy.py
+# the types of the recorded topics (uwv_ros.graph.TOPICS and PWM_TYPE), kept in _msgdefs_jazzy.py
 TYPES = ('geometry_msgs/msg/WrenchStamped', 'nav_msgs/msg/Odometry', 'rosgraph_msgs/msg/Clock',
          'sensor_msgs/msg/FluidPressure', 'sensor_msgs/msg/Imu', 'sensor_msgs/msg/JointState',
-         'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String', 'trajectory_msgs/msg/MultiDOFJointTrajectory')
+         'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String', 'std_msgs/msg/UInt16MultiArray',
+         'trajectory_msgs/msg/MultiDOFJointTrajectory')
 TABLE = Path(__file__).with_name('_msgdefs_jazzy.py')
 
 

@@ -28,6 +28,9 @@ of FLU's signs, the specific force at rest (+g up), all written out here, not wi
 ``--depth-noise MM``: white noise of MM millimetres on every pressure reading (seeded).
 ``--upside-down``: the IMU mounted rolled 180 deg (FRD readings): the orientation Rz(psi) Rx(pi),
 a rotation by pi about (cos psi/2, sin psi/2, 0), and the z rate of the other sign.
+``--pwm``: it also takes ``/uwv/thrusters/pwm`` (uwv-thruster-pwm's pulse widths, as an ESC driver does),
+waits for its publisher before it ticks, listens 1 s after the last tick instead of 0.5, and writes
+each message's widths with the monotonic time it came; each command has that time too.
 ``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
@@ -52,7 +55,7 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState
-from std_msgs.msg import String
+from std_msgs.msg import String, UInt16MultiArray
 
 PERIOD_NS = 10_000_000
 P_ATM, RHO, G = 101325.0, 997.0, 9.81  # params/sensors.yaml
@@ -90,6 +93,7 @@ def main() -> None:
                     help="--wall: the drivers' clock this many seconds ahead of the host's (unsynchronised)")
     ap.add_argument('--pressure-scale', type=float, default=1.0,
                     help='the pressure readings times this (0.01: in hPa instead of Pa)')
+    ap.add_argument('--pwm', action='store_true', help='take /uwv/thrusters/pwm too')
     ap.add_argument('--after-commands', type=int, default=0,
                     help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
@@ -114,10 +118,14 @@ def main() -> None:
             steps = min(steps, k + a.after_commands)
         ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
         got.append({'stamp_ns': ns, 'effort': list(m.effort), 'names': list(m.name),
-                    'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None})
+                    'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None, 't': time.monotonic()})
 
     cmd_sub = node.create_subscription(JointState, '/uwv/thrusters/cmd', on_cmd, QoSProfile(
         depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    widths: list[dict] = []
+    pwm_sub = node.create_subscription(
+        UInt16MultiArray, '/uwv/thrusters/pwm', lambda m: widths.append({'t': time.monotonic(), 'data': list(m.data)}),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)) if a.pwm else None
     # the graph connected: the nodes the test names have announced on /uwv/ready (latched) that
     # every endpoint of theirs is matched, the barrier uwv-sim waits for, and our command reader
     # is matched
@@ -127,7 +135,8 @@ def main() -> None:
     node.create_subscription(String, '/uwv/ready', lambda m: ready.add(m.data.split(' ')[0]), latched)
     wait_for = {n for n in a.wait_for.split(',') if n}
     deadline = time.monotonic() + (0.0 if a.start_now else 60.0)
-    while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1):
+    while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1
+                                           or (pwm_sub is not None and pwm_sub.get_publisher_count() < 1)):
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()
     Path(a.out + '.ticking').write_text('')  # for a test that acts once the drivers run
@@ -204,12 +213,12 @@ def main() -> None:
     node.create_timer(PERIOD_NS * 1e-9, tick)
     while k < steps:
         rclpy.spin_once(node, timeout_sec=0.05)
-    stop = time.monotonic() + 0.5
+    stop = time.monotonic() + (1.0 if a.pwm else 0.5)
     while time.monotonic() < stop:
         rclpy.spin_once(node, timeout_sec=0.05)
     with open(a.out, 'w') as fh:
         json.dump({'ticks': sorted(sent), 'commands': got, 'waited_s': end_of_graph_wait - (deadline - 60.0),
-                   'ticks_before_ready': before}, fh)
+                   'ticks_before_ready': before, 'pwm': widths}, fh)
     node.destroy_node()
     rclpy.try_shutdown()
 

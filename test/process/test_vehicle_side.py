@@ -1526,3 +1526,68 @@ def test_the_wall_clock_trajectory_sends_the_steps_a_hiccup_missed_back_to_its_c
     assert missing_old == [], f'{len(missing_old)} references older than the catch-up sent after the 400 ms stop'
     recent = [s for s in range(b1 // PERIOD * PERIOD - catch + 2 * PERIOD, b1 // PERIOD * PERIOD, PERIOD)]
     assert all(s in have for s in recent), [s for s in recent if s not in have][:5]
+
+
+def _pwm_map():
+    from uwv_dynamics.paramfile import load_params_file
+    from uwv_thrusters.allocation import ThrusterConfig
+    from uwv_thrusters.pwm import EscSpec, PwmMap
+
+    return PwmMap(EscSpec.from_mapping(load_params_file(ROOT / 'params/esc.yaml')['esc']),
+                  ThrusterConfig.from_mapping(load_params_file(ROOT / 'params/vehicle.yaml')['thrusters']))
+
+
+def test_run_vehicle_pwm_gives_the_escs_each_commands_widths_and_neutral_without_commands(ros_env, tmp_path):
+    """``--pwm``: uwv-thruster-pwm turns every command into pulse widths for the ESCs (the
+    stand-in drivers take them as an ESC driver would). Before the first command and after
+    esc.command_timeout (0.25 s) without one (the drivers stopped, so the loop did), every ESC
+    at neutral, again every 50 ms; the widths of each command in between, in order, and its
+    last word at Ctrl-C neutral too. The bag records the widths; the observer has the bridge's
+    timeout as the drivers' failsafe."""
+    out = tmp_path / 'driver.json'
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--pwm')
+    try:
+        run_standin_driver(ros_env, out, '--wall', '--steps', str(STEPS), '--wait-for', ','.join(LOOP), '--pwm')
+        result = json.loads(out.read_text())
+        cmds, widths = result['commands'], result['pwm']
+        assert len(cmds) >= 0.9 * STEPS, f'{len(cmds)} commands'
+        m = _pwm_map()
+        neutral = [1500] * 6
+        assert [c['names'] for c in cmds[:1]] == [list(m.names)]
+        expected = [m.pulses(np.array(c['effort'])).tolist() for c in cmds]
+        assert sum(e != neutral for e in expected) >= 0.9 * len(cmds)  # (the vertical ones hold 11 N of buoyancy)
+        first, last = cmds[0]['t'], cmds[-1]['t']
+        before = [w['data'] for w in widths if w['t'] < first - 0.005]
+        assert all(w == neutral for w in before), before[:5]
+        # every command's widths, in order; between them only neutral (a gap of the loop over the
+        # timeout on a loaded machine: the failsafe, as it should)
+        j = 0
+        for w in widths:
+            if j < len(expected) and w['data'] == expected[j]:
+                j += 1
+            else:
+                assert w['data'] == neutral, (j, w)
+        assert j == len(expected), f'{j} of {len(expected)} commands found among the widths'
+        after = [w for w in widths if w['t'] > last + 0.02]
+        assert after and all(w['data'] == neutral for w in after), after[:3]
+        assert after[0]['t'] - last <= 0.25 + 0.25, after[0]['t'] - last  # the timeout, and a slow moment
+        keep = [w for w in after if last + 0.35 < w['t'] < last + 0.95]
+        assert len(keep) >= 6, len(keep)  # neutral every 50 ms while no command comes
+        assert proc.poll() is None, err.read_text()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, err.read_text()
+        from uwv_bringup.launch import bag_counts
+
+        counts = bag_counts(bag)
+        assert counts['/uwv/thrusters/pwm'] >= counts['/uwv/thrusters/cmd'] >= len(cmds)
+        with AnyReader([bag]) as reader:
+            recorded = [list(reader.deserialize(raw, c.msgtype).data) for c, _t, raw in reader.messages()
+                        if c.topic == '/uwv/thrusters/pwm']
+        assert recorded[-1] == neutral  # its last word, at the end of the run
+        log = (Path(f'{bag}.logs') / 'uwv_thruster_pwm.log').read_text()
+        assert 'failsafe: no /uwv/thrusters/cmd for' in log and 'every ESC left at neutral' in log, log
+        commands = dict(ln.split(' ', 1) for ln in (Path(f'{bag}.logs') / 'commands').read_text().splitlines())
+        assert 'command_timeout:=0.25' in shlex.split(commands['uwv_observer']), commands['uwv_observer']
+        assert json.loads((Path(f'{bag}.logs') / 'run.json').read_text())['pwm'] is True
+    finally:
+        _stop(proc, bag)

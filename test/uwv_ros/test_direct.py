@@ -42,7 +42,7 @@ def test_a_drain_called_from_inside_a_callback_returns_at_once():
 
     def a(msg):
         to_b(msg)
-        direct.drain()  # as _pulsing does after the callback of a delivered input
+        direct.drain()  # as pulsing does after the callback of a delivered input
         order.append(('a done', msg))
 
     direct.tap([a])('x')

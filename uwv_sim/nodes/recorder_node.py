@@ -24,13 +24,13 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from uwv_dynamics.errors import ConfigError
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros import graph
-from uwv_ros.node import UwvNode, run
+from uwv_ros.node import UwvNode, pulsing, run
 from uwv_ros.params import declare, declare_sensor_qos
 from uwv_wire import msgdefs
 
 from .bag_pipe import DiskFlush, PipeBagWriter
 
-UNSTAMPED = {'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String'}
+UNSTAMPED = {'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String', graph.PWM_TYPE}
 
 
 def cdr_stamp_ns(raw: bytes) -> int:
@@ -83,6 +83,14 @@ class RecorderNode(UwvNode):
             stamped = type_name not in UNSTAMPED
             qos = sensor_qos if topic.startswith('/uwv/sensors/') else None
             self.graph_subscription(topic, self._make_cb(topic, conn, stamped, topic == '/clock'), raw=True, qos=qos)
+        if declare(self, 'record_pwm', Parameter.Type.BOOL, f'also record {graph.PWM_TOPIC}, the ESCs\' pulse widths '
+                   '(run_vehicle.sh --pwm: uwv-thruster-pwm)', False):
+            topic, type_name = graph.PWM_TOPIC, graph.PWM_TYPE
+            conn = self.writer.add_connection(topic, type_name, serialization_format='cdr',
+                                              **msgdefs.connection_args(type_name))
+            self.connections[topic] = conn
+            self.create_subscription(graph.msg_class(type_name), topic,
+                                     pulsing(self._make_cb(topic, conn, False, False)), graph.bounded_qos(10), raw=True)
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
