@@ -1,6 +1,6 @@
 """``scripts/check_drivers.sh``: the drivers' sensor topics checked before any loop runs.
 
-    ROS_DOMAIN_ID=N scripts/check_drivers.sh [--duration S] [--params FILE ...] [--clock wall|drivers]
+    ROS_DOMAIN_ID=N scripts/check_drivers.sh [--duration S] [--params FILE ...] [--clock wall|drivers] [--pwm]
 
 The estimator stops a run at readings it would misread (docs/vehicle.md), but by then the loop
 has run and the thrusters have had commands. This command runs no node of the loop and sends
@@ -23,6 +23,11 @@ the same params files (``params/sensors.yaml`` and ``--params``), and reports fo
   ``sensors.depth.noise_std`` fails, measured from second differences), with ``sensors.depth.position`` the
   body origin's depth beside the port's, and the pressure now: at the surface, the
   ``sensors.depth.atmospheric_pressure`` to give.
+
+And the other end of the loop: what takes ``/uwv/thrusters/cmd`` (or with ``--pwm``
+``/uwv/thrusters/pwm``, the pulse widths of ``run_vehicle.sh --pwm``), the thrusters' driver:
+nothing, or a reader of another message type, is a problem (the loop would not connect), and
+a driver of the other one is named with the option it needs.
 
 A problem is said as it is found and again in the report. Exit 0 when every check passed,
 1 when one failed (or a sensor was not heard), 2 for a bad argument or params file.
@@ -58,6 +63,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                     help='a ROS 2 params file over params/sensors.yaml (the one run_vehicle.sh gets)')
     ap.add_argument('--clock', choices=('wall', 'drivers'), default='wall',
                     help="the time of the readings' stamps: this computer's (wall) or the drivers' /clock")
+    ap.add_argument('--pwm', action='store_true',
+                    help="the thrusters' driver takes pulse widths (/uwv/thrusters/pwm, run_vehicle.sh --pwm), "
+                         'not forces (/uwv/thrusters/cmd)')
     opts = ap.parse_args(argv)
     if not (math.isfinite(opts.duration) and opts.duration > 0):
         raise UsageError(f'--duration: expected seconds > 0, got {opts.duration:g}')
@@ -124,6 +132,32 @@ def _elsewhere_hint(name: str, kind: str, topics: list[str]) -> str:
         return (f'{on}: a REP 103 driver\'s readings (FLU body, ENU world) go through uwv-imu-rep103 --ros-args -p '
                 f'input:={topics[0]}; FRD/NED ones must come on {TOPICS[name]} (docs/vehicle.md)')
     return f'{on}: the estimator reads {TOPICS[name]} (remap the driver\'s topic to it; docs/vehicle.md)'
+
+
+# what the loop's output goes to: topic -> (its type, who publishes it, run_vehicle's option for it)
+OUTPUTS = {'/uwv/thrusters/cmd': ('sensor_msgs/msg/JointState', 'the allocator', 'without --pwm'),
+           '/uwv/thrusters/pwm': ('std_msgs/msg/UInt16MultiArray', 'uwv-thruster-pwm', 'with --pwm')}
+
+
+def thrusters_driver(readers: dict[str, list[tuple[str, str]]], pwm: bool, domain: str) -> tuple[str, list[str]]:
+    """The line of what takes the loop's output, and its problems. ``readers``: for each topic
+    of OUTPUTS, its readers as (node, type)."""
+    topic = '/uwv/thrusters/pwm' if pwm else '/uwv/thrusters/cmd'
+    kind, source, _ = OUTPUTS[topic]
+    ours = readers.get(topic, [])
+    n = len(ours)
+    line = (f'{topic}: {n} reader{"s" if n != 1 else ""}' + (': ' + ', '.join(f'{who} ({t})' for who, t in ours)
+                                                              if ours else '') + " (the thrusters' driver)")
+    problems = [f'{who} takes {topic} as {t}; {source} publishes {kind}, which it will not hear'
+                for who, t in ours if t != kind]
+    if not any(t == kind for _who, t in ours):
+        other = '/uwv/thrusters/cmd' if pwm else '/uwv/thrusters/pwm'
+        theirs = [who for who, t in readers.get(other, []) if t == OUTPUTS[other][0]]
+        hint = (f'; {", ".join(theirs)} takes {other}: run_vehicle.sh {OUTPUTS[other][2]} (and this check '
+                f'{OUTPUTS[other][2]})' if theirs else '')
+        problems.append(f'nothing takes {topic} ({kind}): the thrusters\' driver (running, on ROS_DOMAIN_ID='
+                        f'{domain}?); the loop does not connect without it{hint}')
+    return line, problems
 
 
 def check(opts: argparse.Namespace) -> int:
@@ -238,6 +272,8 @@ def check(opts: argparse.Namespace) -> int:
             if node.count_publishers(topic) or name not in qos:
                 qos[name] = _qos_line(node, topic)
         elsewhere = _same_type_elsewhere(node.get_topic_names_and_types(), types)
+        readers = {topic: [(f'{i.node_namespace.rstrip("/")}/{i.node_name}', i.topic_type)
+                           for i in node.get_subscriptions_info_by_topic(topic)] for topic in OUTPUTS}
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -299,6 +335,11 @@ def check(opts: argparse.Namespace) -> int:
         for text, times in r.problems.values():
             _say(f'  PROBLEM: {text}' + (f' ({times} times)' if times > 1 else ''))
         failed |= bool(r.problems)
+    line, problems = thrusters_driver(readers, opts.pwm, os.environ['ROS_DOMAIN_ID'])
+    _say(line)
+    for text in problems:
+        _say(f'  PROBLEM: {text}')
+    failed |= bool(problems)
     _say('FAILED: see the problems above' if failed else 'every check passed')
     return 1 if failed else 0
 

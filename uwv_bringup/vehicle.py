@@ -162,6 +162,18 @@ def watched_topics(bridge_input: str | None = None, pwm: bool = False) -> tuple[
     return out
 
 
+SUPERVISOR = 'uwv_vehicle_supervisor'  # its watcher node's name
+FORCES_LOOK = 1.0  # [s] after the loop connected (the graph seen whole: names come after endpoints)
+
+
+def force_readers(infos) -> list[str]:
+    """The readers of /uwv/thrusters/cmd (rclpy's endpoint infos) that are neither the
+    recorder, uwv-thruster-pwm or this supervisor's watch (nor of a node not discovered yet):
+    with --pwm, a driver that takes the forces too."""
+    return [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos
+            if i.node_name not in (RECORDER, PWM, SUPERVISOR, '_NODE_NAME_UNKNOWN_')]
+
+
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]
 
 The vehicle-side nodes against a vehicle's drivers (docs/vehicle.md), no simulator,
@@ -682,7 +694,7 @@ class VehicleSupervisor(Processes):
         from uwv_ros import graph
 
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        watcher = rclpy.create_node('uwv_vehicle_supervisor')
+        watcher = rclpy.create_node(SUPERVISOR)
         executor = EventsExecutor()
         executor.add_node(watcher)
         ready: set[str] = set()
@@ -706,6 +718,7 @@ class VehicleSupervisor(Processes):
         started = time.monotonic()
         next_report = started + self.opts.ready_timeout
         connected = False
+        look_for_forces = None  # --pwm: when to look for a driver of forces beside the bridge
         running = False  # the trajectory runs: the watch is on
         try:
             while True:
@@ -758,11 +771,18 @@ class VehicleSupervisor(Processes):
                     wait = {'connected': '', 'enter': '; press Enter to start the trajectory',
                             'topic': f'; the trajectory starts at a message on {graph.START_TOPIC}'}[self.opts.start]
                     _say(f'connected after {now - started:.1f} s: the loop runs{wait}; Ctrl-C ends the run')
+                    look_for_forces = now + FORCES_LOOK if self.opts.pwm else None
                     running = self.opts.start == 'connected'
                     while self.opts.start == 'enter' and self.enter_pressed():
                         pass  # what was typed before the loop was connected is not a go
                     if running:
                         self.watch = self.start_watch(watcher, graph, now)
+                elif look_for_forces is not None and now >= look_for_forces:
+                    look_for_forces = None
+                    if forces := force_readers(watcher.get_subscriptions_info_by_topic('/uwv/thrusters/cmd')):
+                        _say(f'{", ".join(forces)} takes /uwv/thrusters/cmd (forces [N]) beside uwv-thruster-pwm: '
+                             'if it drives thrusters, they are commanded twice over (check_drivers.sh --pwm names '
+                             'what takes what)')
                 elif not connected and now > next_report:
                     _say(f'not connected after {now - started:.0f} s: {self.missing(watcher, ready)}')
                     self.print_stacks(self.stacks)

@@ -31,6 +31,7 @@ a rotation by pi about (cos psi/2, sin psi/2, 0), and the z rate of the other si
 ``--pwm``: it also takes ``/uwv/thrusters/pwm`` (uwv-thruster-pwm's pulse widths, as an ESC driver does),
 waits for its publisher before it ticks, listens 1 s after the last tick instead of 0.5, and writes
 each message's widths with the monotonic time it came; each command has that time too.
+``--no-commands``: no reader of ``/uwv/thrusters/cmd`` (sensor drivers alone, the thrusters' driver not running).
 ``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
 It starts ticking once the nodes named by ``--wait-for`` have said on ``/uwv/ready`` that their
@@ -94,6 +95,7 @@ def main() -> None:
     ap.add_argument('--pressure-scale', type=float, default=1.0,
                     help='the pressure readings times this (0.01: in hPa instead of Pa)')
     ap.add_argument('--pwm', action='store_true', help='take /uwv/thrusters/pwm too')
+    ap.add_argument('--no-commands', action='store_true', help='no reader of /uwv/thrusters/cmd')
     ap.add_argument('--after-commands', type=int, default=0,
                     help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
@@ -120,8 +122,8 @@ def main() -> None:
         got.append({'stamp_ns': ns, 'effort': list(m.effort), 'names': list(m.name),
                     'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None, 't': time.monotonic()})
 
-    cmd_sub = node.create_subscription(JointState, '/uwv/thrusters/cmd', on_cmd, QoSProfile(
-        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    cmd_sub = None if a.no_commands else node.create_subscription(
+        JointState, '/uwv/thrusters/cmd', on_cmd, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     widths: list[dict] = []
     pwm_sub = node.create_subscription(
         UInt16MultiArray, '/uwv/thrusters/pwm', lambda m: widths.append({'t': time.monotonic(), 'data': list(m.data)}),
@@ -135,8 +137,8 @@ def main() -> None:
     node.create_subscription(String, '/uwv/ready', lambda m: ready.add(m.data.split(' ')[0]), latched)
     wait_for = {n for n in a.wait_for.split(',') if n}
     deadline = time.monotonic() + (0.0 if a.start_now else 60.0)
-    while time.monotonic() < deadline and (not wait_for <= ready or cmd_sub.get_publisher_count() < 1
-                                           or (pwm_sub is not None and pwm_sub.get_publisher_count() < 1)):
+    subs = [sub for sub in (cmd_sub, pwm_sub) if sub is not None]
+    while time.monotonic() < deadline and (not wait_for <= ready or any(sub.get_publisher_count() < 1 for sub in subs)):
         rclpy.spin_once(node, timeout_sec=0.05)
     end_of_graph_wait = time.monotonic()
     Path(a.out + '.ticking').write_text('')  # for a test that acts once the drivers run
@@ -162,7 +164,7 @@ def main() -> None:
         nonlocal k, before
         if k >= steps:
             return
-        if a.start_now and not (wait_for <= ready and cmd_sub.get_publisher_count() >= 1):
+        if a.start_now and not (wait_for <= ready and all(sub.get_publisher_count() >= 1 for sub in subs)):
             before += 1
         else:
             k += 1

@@ -16,9 +16,10 @@ pytestmark = [pytest.mark.process, pytest.mark.ros]
 SCRIPT = ROOT / 'scripts' / 'check_drivers.sh'
 
 
-def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3', params=None) -> tuple[int, str]:
-    """The check for ``duration`` s beside stand-in drivers (None: no drivers), with a params
-    file of ``params`` (its text) if given; (exit, stderr)."""
+def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3', params=None,
+           check_args: tuple[str, ...] = ()) -> tuple[int, str]:
+    """The check (with ``check_args``) for ``duration`` s beside stand-in drivers (None: no
+    drivers), with a params file of ``params`` (its text) if given; (exit, stderr)."""
     driver = None
     if driver_args != (None,):
         # --start-now: they tick at once and for as long as the check listens (no command comes)
@@ -29,7 +30,7 @@ def _check(ros_env, tmp_path, *driver_args: str, duration: str = '3', params=Non
         if params is not None:
             (tmp_path / 'mine.yaml').write_text(params)
             extra = ['--params', str(tmp_path / 'mine.yaml')]
-        done = subprocess.run(['bash', str(SCRIPT), '--duration', duration, *extra], env=ros_env,
+        done = subprocess.run(['bash', str(SCRIPT), '--duration', duration, *extra, *check_args], env=ros_env,
                               capture_output=True, text=True, timeout=120)
     finally:
         if driver is not None:
@@ -62,6 +63,8 @@ def test_drivers_that_match_the_params_pass_and_their_figures_are_reported(ros_e
             'to give (--params; now 101325 Pa)') in err, err
     assert err.count('/standin_driver (best effort); for a best-effort publisher, run_vehicle.sh --sensor-qos '
                      'best_effort') == 2, err
+    assert ("check_drivers: /uwv/thrusters/cmd: 1 reader: /standin_driver (sensor_msgs/msg/JointState) (the "
+            "thrusters' driver)") in err, err
     assert 'PROBLEM' not in err
 
 
@@ -134,6 +137,31 @@ def test_no_drivers_is_said_for_each_sensor(ros_env, tmp_path):
         assert lines[at + 1] == ('check_drivers:   PROBLEM: no reading heard and no publisher (the drivers running, '
                                  f'on ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]}?)'), err
     assert err.count('no reading heard') == 2, err
+    at = lines.index('check_drivers: /uwv/thrusters/cmd: 0 readers (the thrusters\' driver)')
+    assert lines[at + 1] == ('check_drivers:   PROBLEM: nothing takes /uwv/thrusters/cmd (sensor_msgs/msg/JointState): '
+                             'the thrusters\' driver (running, on ROS_DOMAIN_ID='
+                             f'{ros_env["ROS_DOMAIN_ID"]}?); the loop does not connect without it'), err
+
+
+@pytest.mark.parametrize('drivers', ['forces', 'widths'])
+def test_with_pwm_the_thrusters_driver_must_take_the_widths(ros_env, tmp_path, drivers):
+    """``check_drivers.sh --pwm``: drivers that take forces only (/uwv/thrusters/cmd) are a
+    problem that names their reader and the option they need; drivers that take the widths too
+    (the stand-in's --pwm) pass, with their reader of /uwv/thrusters/pwm in the report."""
+    extra = ('--pwm',) if drivers == 'widths' else ()
+    rc, err = _check(ros_env, tmp_path, *extra, duration='1.5', check_args=('--pwm',))
+    problems = [ln for ln in err.splitlines() if 'PROBLEM' in ln and 'thrusters' in ln]
+    if drivers == 'forces':
+        assert rc == 1, err
+        assert problems == [
+            'check_drivers:   PROBLEM: nothing takes /uwv/thrusters/pwm (std_msgs/msg/UInt16MultiArray): the '
+            f"thrusters' driver (running, on ROS_DOMAIN_ID={ros_env['ROS_DOMAIN_ID']}?); the loop does not connect "
+            'without it; /standin_driver takes /uwv/thrusters/cmd: run_vehicle.sh without --pwm (and this check '
+            'without --pwm)'], err
+    else:
+        assert ("check_drivers: /uwv/thrusters/pwm: 1 reader: /standin_driver (std_msgs/msg/UInt16MultiArray) (the "
+                "thrusters' driver)") in err, err
+        assert problems == [], err
 
 
 @pytest.mark.parametrize('args,env_drop,expected', [

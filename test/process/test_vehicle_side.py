@@ -1542,11 +1542,21 @@ def test_run_vehicle_pwm_gives_the_escs_each_commands_widths_and_neutral_without
     stand-in drivers take them as an ESC driver would). Before the first command and after
     esc.command_timeout (0.25 s) without one (the drivers stopped, so the loop did), every ESC
     at neutral, again every 50 ms; the widths of each command in between, in order, and its
-    last word at Ctrl-C neutral too. The bag records the widths; the observer has the bridge's
-    timeout as the drivers' failsafe."""
+    last word at Ctrl-C neutral too. With sensors but nothing that takes the widths, the loop
+    does not connect (the bridge takes no command) and the script says what is missing. The
+    bag records the widths; the observer has the bridge's timeout as the drivers' failsafe."""
     out = tmp_path / 'driver.json'
-    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--pwm')
+    proc, bag, err = _start_vehicle(ros_env, tmp_path, '--pwm', '--ready-timeout', '2')
+    early = None
     try:
+        # the sensors, but no thrusters' driver (the stand-in drivers with --no-commands): nothing
+        # takes the widths, so the bridge takes no command, the allocator is not matched, and the
+        # loop does not connect
+        early = _driver(ros_env, tmp_path / 'no_esc.json', '--wall', '--steps', '600', '--start-now', '--no-commands')
+        text = _wait_for_text(err, 'nothing but the recorder takes /uwv/thrusters/pwm', proc, 60)
+        assert 'the loop runs' not in text and 'uwv_allocator' in text.split('not announced: ')[1], text
+        assert early.wait(timeout=60) == 0, early.stderr.read()
+        assert 'the loop runs' not in err.read_text()
         run_standin_driver(ros_env, out, '--wall', '--steps', str(STEPS), '--wait-for', ','.join(LOOP), '--pwm')
         result = json.loads(out.read_text())
         cmds, widths = result['commands'], result['pwm']
@@ -1574,6 +1584,10 @@ def test_run_vehicle_pwm_gives_the_escs_each_commands_widths_and_neutral_without
         keep = [w for w in after if last + 0.35 < w['t'] < last + 0.95]
         assert len(keep) >= 6, len(keep)  # neutral every 50 ms while no command comes
         assert proc.poll() is None, err.read_text()
+        # (the stand-in takes the forces too, to compare: said, as a driver of forces would be)
+        assert ('run_vehicle: /standin_driver takes /uwv/thrusters/cmd (forces [N]) beside uwv-thruster-pwm: if it '
+                'drives thrusters, they are commanded twice over') in err.read_text(), err.read_text()
+        assert 'another loop' not in err.read_text(), err.read_text()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, err.read_text()
         from uwv_bringup.launch import bag_counts
@@ -1590,4 +1604,4 @@ def test_run_vehicle_pwm_gives_the_escs_each_commands_widths_and_neutral_without
         assert 'command_timeout:=0.25' in shlex.split(commands['uwv_observer']), commands['uwv_observer']
         assert json.loads((Path(f'{bag}.logs') / 'run.json').read_text())['pwm'] is True
     finally:
-        _stop(proc, bag)
+        _stop(proc, bag, early)

@@ -24,9 +24,6 @@ TOPIC`` runs it as a process of the run (its log, heartbeat and exit code with t
 
 from __future__ import annotations
 
-import signal
-import sys
-
 from uwv_dynamics.errors import ConfigError
 from uwv_estimation.rep103 import already_frd, reading_to_frd
 from uwv_wire import cdr  # itself, not uwv_wire.codec: its bytes are checked against rclpy's (test_conversions)
@@ -46,96 +43,71 @@ def convert(raw: bytes, frame_id: str, topic: str) -> tuple[str, bytes]:
 
 
 def main(args=None) -> None:
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-    from rclpy.node import Node
+    from uwv_ros import standalone
+
+    standalone.run(NODE_NAME, _body, args)
+
+
+def _body(frame) -> int:
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from rclpy.validate_topic_name import validate_topic_name
     from sensor_msgs.msg import Imu
 
     from uwv_estimation.specs import SensorSpecs
-    from uwv_ros import dds, graph
-    from uwv_ros.heartbeat import Heartbeat
+    from uwv_ros import graph
     from uwv_ros.params import declare, declare_groups
 
-    beat = Heartbeat.from_env()  # under run_vehicle.sh --imu-rep103: its loop seen running, its stack on request
-    dds.use_default_profile()  # the nodes' Fast DDS profile (docs/vehicle.md: a bridge beside the drivers)
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda s, _f: stop.append(s))
-    code = 0
-    node = executor = None
+    node = frame.node(NODE_NAME)
+    doc = declare_groups(node, ('sensors',))
+    frame_id = SensorSpecs.from_mapping(doc.get('sensors', {})).imu.frame_id
+    source = declare(node, 'input', Parameter.Type.STRING, 'the REP 103 IMU topic to convert', default=DEFAULT_INPUT)
     try:
-        node = Node(NODE_NAME)
-        doc = declare_groups(node, ('sensors',))
-        frame_id = SensorSpecs.from_mapping(doc.get('sensors', {})).imu.frame_id
-        source = declare(node, 'input', Parameter.Type.STRING, 'the REP 103 IMU topic to convert',
-                         default=DEFAULT_INPUT)
-        try:
-            validate_topic_name(source)
-        except Exception as exc:  # noqa: BLE001 - rclpy's InvalidTopicNameException, one line
-            why = str(exc).strip().splitlines()[0].rstrip(':')  # rclpy's message, without its caret drawing
-            raise ConfigError(f'input: {source!r} is not a topic name ({why})') from None
-        if node.resolve_topic_name(source) == OUTPUT:
-            raise ConfigError(f'input: {source!r} is the output topic itself')
-        pub = node.create_publisher(Imu, OUTPUT, graph.bounded_qos(OUTPUT_DEPTH))
-        count = [0]
-        bad = [0]
-        failed: list[str] = []
-        end = Future()  # done at the first reading it must refuse
+        validate_topic_name(source)
+    except Exception as exc:  # noqa: BLE001 - rclpy's InvalidTopicNameException, one line
+        why = str(exc).strip().splitlines()[0].rstrip(':')  # rclpy's message, without its caret drawing
+        raise ConfigError(f'input: {source!r} is not a topic name ({why})') from None
+    if node.resolve_topic_name(source) == OUTPUT:
+        raise ConfigError(f'input: {source!r} is the output topic itself')
+    pub = node.create_publisher(Imu, OUTPUT, graph.bounded_qos(OUTPUT_DEPTH))
+    count = [0]
+    bad = [0]
+    failed: list[str] = []
+    end = Future()  # done at the first reading it must refuse
 
-        def on_imu(raw: bytes) -> None:
-            if beat is not None:
-                beat.pulse()  # a backlog is work, not a stall (uwv_ros.heartbeat)
-            if failed:
-                return
-            try:
-                frame, out = convert(raw, frame_id, source)
-            except MessageError as exc:  # not passed on: the estimator would reject it too
-                bad[0] += 1
-                if bad[0] == 1 or bad[0] % 100 == 0:
-                    node.get_logger().warning(f'dropped: {exc} ({bad[0]} so far)')
-                return
-            if already_frd(frame, frame_id):
-                failed.append(f'{source}: a reading in frame {frame!r}, which names FRD/NED axes '
-                              f'already (sensors.imu.frame_id {frame_id!r}, or a _frd/_ned name): converting it would '
-                              'turn it wrong; give that driver to the estimator directly, without this bridge')
-                end.set_result(None)
-                return
-            pub.publish(out)
-            count[0] += 1
-            if count[0] == 1:
-                node.get_logger().info(f'converting {source} (frame {frame!r}, REP 103: FLU body, '
-                                       f'ENU world) to {OUTPUT} (frame {frame_id!r}: FRD body, NED world)')
-
-        # raw, on the events executor: the bytes converted as they are, no message objects. At
-        # 100 Hz here 4.7 % of a core, against 12.5 % with rclpy's messages and spin_once
-        node.create_subscription(Imu, source, on_imu, graph.SENSOR_QOS, raw=True)
-        executor = EventsExecutor()
-        executor.add_node(node)
-        node.get_logger().info(f'waiting for REP 103 readings on {source}')
-        while not stop and not failed:
-            executor.spin_until_future_complete(end, timeout_sec=0.1)  # (returns for a signal's handler)
-            if beat is not None:
-                beat.beat()
+    def on_imu(raw: bytes) -> None:
+        frame.pulse()
         if failed:
-            print(f'{NODE_NAME}: {failed[0]}', file=sys.stderr, flush=True)
-            code = 2
-        else:
-            node.get_logger().info(f'stopped by signal {stop[0]}: {count[0]} readings converted')
-    except ConfigError as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+            return
+        try:
+            frame_name, out = convert(raw, frame_id, source)
+        except MessageError as exc:  # not passed on: the estimator would reject it too
+            bad[0] += 1
+            if bad[0] == 1 or bad[0] % 100 == 0:
+                node.get_logger().warning(f'dropped: {exc} ({bad[0]} so far)')
+            return
+        if already_frd(frame_name, frame_id):
+            failed.append(f'{source}: a reading in frame {frame_name!r}, which names FRD/NED axes '
+                          f'already (sensors.imu.frame_id {frame_id!r}, or a _frd/_ned name): converting it would '
+                          'turn it wrong; give that driver to the estimator directly, without this bridge')
+            end.set_result(None)
+            return
+        pub.publish(out)
+        count[0] += 1
+        if count[0] == 1:
+            node.get_logger().info(f'converting {source} (frame {frame_name!r}, REP 103: FLU body, '
+                                   f'ENU world) to {OUTPUT} (frame {frame_id!r}: FRD body, NED world)')
+
+    # raw, on the events executor: the bytes converted as they are, no message objects. At
+    # 100 Hz here 4.7 % of a core, against 12.5 % with rclpy's messages and spin_once
+    node.create_subscription(Imu, source, on_imu, graph.SENSOR_QOS, raw=True)
+    node.get_logger().info(f'waiting for REP 103 readings on {source}')
+    while frame.running and not failed:
+        frame.spin(end, 0.1)  # (returns for a signal's handler)
+    if failed:
+        raise ConfigError(failed[0])
+    node.get_logger().info(f'stopped by signal {frame.stop[0]}: {count[0]} readings converted')
+    return 0
 
 
 if __name__ == '__main__':

@@ -12,6 +12,9 @@ the thrust curve of ``uwv_thrusters.pwm`` (T200 on a Basic ESC at 16 V by defaul
 
 * From its start until the first command, every thruster at ``esc.neutral`` (1500 µs), sent
   every ``PERIOD``: an ESC arms on a stop signal at power-up.
+* It takes the commands only once something other than the recorder takes its widths (the
+  thrusters' driver): until then the allocator's writer is not matched, so the loop does not
+  connect and no command goes out with nowhere to go.
 * Each command: its widths at once (the commands' names matched to ``thrusters.names``).
 * No command for ``esc.command_timeout`` (0.25 s; the loop stopped, hung or lost its link):
   neutral, and again every ``PERIOD``, until commands come again; a warning when it engages
@@ -28,8 +31,6 @@ code with the nodes'), stopped after the loop, before the recorder, which record
 
 from __future__ import annotations
 
-import signal
-import sys
 import time
 
 import numpy as np
@@ -101,121 +102,117 @@ class PwmBridge:
             self.failsafe_since = None
 
 
+UNKNOWN = '_NODE_NAME_UNKNOWN_'  # rclpy's name of an endpoint whose node is not discovered yet
+
+
+def thrusters_driver(readers, recorder: str) -> str | None:
+    """The name of a reader of the widths that is not the ``recorder`` node (the thrusters'
+    driver), from rclpy's endpoint infos, or None. A reader whose node is not known yet does
+    not count (measured: the recorder's reader came first as ``_NODE_NAME_UNKNOWN_``)."""
+    for info in readers:
+        if info.node_name not in (recorder, UNKNOWN):
+            return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+    return None
+
+
 def main(args=None) -> None:
-    import rclpy
+    from uwv_ros import standalone
+
+    standalone.run(NODE_NAME, _body, args)
+
+
+def _body(frame) -> int:
     from rclpy.duration import Duration
-    from rclpy.experimental import EventsExecutor
-    from rclpy.node import Node
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from sensor_msgs.msg import JointState
     from std_msgs.msg import MultiArrayDimension, UInt16MultiArray
 
-    from uwv_ros import dds, graph
-    from uwv_ros.heartbeat import Heartbeat
+    from uwv_ros import graph
     from uwv_ros.params import declare_groups
     from uwv_thrusters.allocation import ThrusterConfig
     from uwv_thrusters.pwm import EscSpec, PwmMap
 
-    beat = Heartbeat.from_env()  # under run_vehicle.sh --pwm: its loop seen running, its stack on request
-    dds.use_default_profile()
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda s, _f: stop.append(s))
-    code = 0
-    node = executor = pub = None
-    try:
-        node = Node(NODE_NAME)
-        doc = declare_groups(node, ('thrusters', 'esc'))
-        thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
-        esc = EscSpec.from_mapping(doc.get('esc', {}))
-        pwm = PwmMap(esc, thrusters)
-        log = node.get_logger()
-        if any(f == 'reverse' and thrusters.force_max[i] > -thrusters.force_min[i]
-               for i, f in enumerate(esc.positive_force)):
-            log.warning('esc.positive_force: a thruster whose positive force is its propeller\'s reverse thrust has '
-                        'thrusters.force_max above -force_min; a propeller is stronger forward (T200: 51.5 N forward, '
-                        '39.9 N reverse), so the limits are likely the other way round')
-        pub = node.create_publisher(UInt16MultiArray, OUTPUT, graph.bounded_qos(DEPTH))
-        layout = [MultiArrayDimension(label='thrusters', size=thrusters.count, stride=thrusters.count)]
-        bridge = PwmBridge(pwm, esc.command_timeout, time.monotonic())
-        failed: list[str] = []
-        end = Future()  # done at commands of other thrusters
+    node = frame.node(NODE_NAME)
+    doc = declare_groups(node, ('thrusters', 'esc'))
+    thrusters = ThrusterConfig.from_mapping(doc.get('thrusters', {}))
+    esc = EscSpec.from_mapping(doc.get('esc', {}))
+    pwm = PwmMap(esc, thrusters)
+    log = node.get_logger()
+    if any(f == 'reverse' and thrusters.force_max[i] > -thrusters.force_min[i]
+           for i, f in enumerate(esc.positive_force)):
+        log.warning('esc.positive_force: a thruster whose positive force is its propeller\'s reverse thrust has '
+                    'thrusters.force_max above -force_min; a propeller is stronger forward (T200: 51.5 N forward, '
+                    '39.9 N reverse), so the limits are likely the other way round')
+    pub = node.create_publisher(UInt16MultiArray, OUTPUT, graph.bounded_qos(DEPTH))
+    layout = [MultiArrayDimension(label='thrusters', size=thrusters.count, stride=thrusters.count)]
+    bridge = PwmBridge(pwm, esc.command_timeout, time.monotonic())
+    failed: list[str] = []
+    end = Future()  # done at commands of other thrusters
 
-        def send(widths: np.ndarray) -> None:
-            msg = UInt16MultiArray()
-            msg.layout.dim = layout
-            msg.data = [int(w) for w in widths]
-            pub.publish(msg)
+    def send(widths: np.ndarray) -> None:
+        msg = UInt16MultiArray()
+        msg.layout.dim = layout
+        msg.data = [int(w) for w in widths]
+        pub.publish(msg)
 
-        def on_cmd(raw: bytes) -> None:
-            if beat is not None:
-                beat.pulse()
-            if failed:
-                return
-            now = time.monotonic()
-            try:
-                _ns, efforts = cdr.joint_efforts_any(raw, INPUT)
-                names = cdr.joint_names(raw, INPUT)
-                if len(names) != efforts.size:
-                    raise MessageError(f'{INPUT}: {len(names)} names and {efforts.size} efforts')
-                widths, back = bridge.command(efforts, names, now)
-            except MessageError as exc:  # refused: neutral in its place
-                bridge.refused += 1
-                send(pwm.neutral)
-                if bridge.refused == 1 or bridge.refused % 100 == 0:
-                    log.warning(f'refused: {exc} ({bridge.refused} so far); every ESC at neutral for it')
-                return
-            except ConfigError as exc:
-                send(pwm.neutral)
-                failed.append(str(exc))
-                end.set_result(None)
-                return
-            send(widths)
-            if bridge.converted == 1:
-                log.info(f'first command after {now - bridge.started:.2f} s: converting {INPUT} (N) to {OUTPUT} (us)')
-            if back is not None:
-                log.warning(f'failsafe: thruster commands are back after {back:.2f} s; the ESCs follow them again')
-
-        node.create_subscription(JointState, INPUT, on_cmd, graph.bounded_qos(DEPTH), raw=True)
-        executor = EventsExecutor()
-        executor.add_node(node)
-        log.info(f'every ESC at neutral ({esc.neutral:g} us) until the first {INPUT}; failsafe after '
-                 f'{esc.command_timeout:g} s without one')
-        next_neutral = 0.0
-        while not stop and not failed:
-            now = time.monotonic()
-            neutral, engaged = bridge.check(now)
-            if engaged:
-                log.warning(f'failsafe: no {INPUT} for {now - bridge.last:.2f} s (esc.command_timeout '
-                            f'{esc.command_timeout:g} s): every ESC at neutral until commands come again')
-            if neutral and now >= next_neutral:
-                send(pwm.neutral)
-                next_neutral = now + PERIOD
-            executor.spin_until_future_complete(end, timeout_sec=PERIOD / 5)  # (returns for a signal's handler)
-            if beat is not None:
-                beat.beat()
-        bridge.end(time.monotonic())
-        send(pwm.neutral)  # the last word: stop
-        pub.wait_for_all_acked(Duration(seconds=1.0))
-        counts = (f'{bridge.converted} commands converted, {bridge.refused} refused; failsafe {bridge.episodes} '
-                  f'time(s), {bridge.failsafe_total:.2f} s in all; every ESC left at neutral')
+    def on_cmd(raw: bytes) -> None:
+        frame.pulse()
         if failed:
-            print(f'{NODE_NAME}: {failed[0]}; every ESC left at neutral', file=sys.stderr, flush=True)
-            code = 2
-        else:
-            log.info(f'stopped by signal {stop[0]}: {counts}')
-    except ConfigError as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+            return
+        now = time.monotonic()
+        try:
+            _ns, efforts = cdr.joint_efforts_any(raw, INPUT)
+            names = cdr.joint_names(raw, INPUT)
+            if len(names) != efforts.size:
+                raise MessageError(f'{INPUT}: {len(names)} names and {efforts.size} efforts')
+            widths, back = bridge.command(efforts, names, now)
+        except MessageError as exc:  # refused: neutral in its place
+            bridge.refused += 1
+            send(pwm.neutral)
+            if bridge.refused == 1 or bridge.refused % 100 == 0:
+                log.warning(f'refused: {exc} ({bridge.refused} so far); every ESC at neutral for it')
+            return
+        except ConfigError as exc:
+            send(pwm.neutral)
+            failed.append(str(exc))
+            end.set_result(None)
+            return
+        send(widths)
+        if bridge.converted == 1:
+            log.info(f'first command after {now - bridge.started:.2f} s: converting {INPUT} (N) to {OUTPUT} (us)')
+        if back is not None:
+            log.warning(f'failsafe: thruster commands are back after {back:.2f} s; the ESCs follow them again')
+
+    log.info(f'every ESC at neutral ({esc.neutral:g} us) until the first {INPUT}; failsafe after '
+             f'{esc.command_timeout:g} s without one; waiting for the thrusters\' driver to take {OUTPUT}')
+    next_neutral = next_look = 0.0
+    taking = False
+    while frame.running and not failed:
+        now = time.monotonic()
+        if not taking and now >= next_look:
+            next_look = now + PERIOD
+            if driver := thrusters_driver(node.get_subscriptions_info_by_topic(OUTPUT), graph.RECORDER):
+                # the commands once the widths have somewhere to go: the allocator (and so the loop)
+                # is matched only then
+                node.create_subscription(JointState, INPUT, on_cmd, graph.bounded_qos(DEPTH), raw=True)
+                taking = True
+                log.info(f'{driver} takes {OUTPUT}: taking {INPUT}')
+        neutral, engaged = bridge.check(now)
+        if engaged:
+            log.warning(f'failsafe: no {INPUT} for {now - bridge.last:.2f} s (esc.command_timeout '
+                        f'{esc.command_timeout:g} s): every ESC at neutral until commands come again')
+        if neutral and now >= next_neutral:
+            send(pwm.neutral)
+            next_neutral = now + PERIOD
+        frame.spin(end, PERIOD / 5)  # (returns for a signal's handler)
+    bridge.end(time.monotonic())
+    send(pwm.neutral)  # the last word: stop
+    pub.wait_for_all_acked(Duration(seconds=1.0))
+    if failed:
+        raise ConfigError(f'{failed[0]}; every ESC left at neutral')
+    log.info(f'stopped by signal {frame.stop[0]}: {bridge.converted} commands converted, {bridge.refused} refused; '
+             f'failsafe {bridge.episodes} time(s), {bridge.failsafe_total:.2f} s in all; every ESC left at neutral')
+    return 0
 
 
 if __name__ == '__main__':
