@@ -994,8 +994,14 @@ def hold_the_loop(domain: int):
         return held
     pid = lock_holder(lock_path(domain, kind='vehicle'))
     who = f'(PID {pid}) ' if pid else ''
-    raise UsageError(f'ROS_DOMAIN_ID={domain}: another run_vehicle.sh {who}runs the loop on this domain: two loops '
-                     'would both command the thrusters; stop it first (Ctrl-C in its terminal'
+    try:  # spin_thrusters.sh takes the same lock
+        spinning = pid is not None and b'uwv_bringup.spin_thrusters' in Path(f'/proc/{pid}/cmdline').read_bytes()
+    except OSError:
+        spinning = False
+    what = (f'spin_thrusters.sh {who}spins the thrusters on this domain: the two would both command them'
+            if spinning else
+            f'another run_vehicle.sh {who}runs the loop on this domain: two loops would both command the thrusters')
+    raise UsageError(f'ROS_DOMAIN_ID={domain}: {what}; stop it first (Ctrl-C in its terminal'
                      + (f', or kill -INT {pid})' if pid else ')'))
 
 
