@@ -16,6 +16,15 @@ if the params are right, from that thruster's column of the configuration matrix
 (+Z 5.0 N), pitches it nose down (-M 1.40 N m)``. A thruster that does something else has a
 wrong entry. At the end, and at Ctrl-C, every thruster at zero.
 
+It also judges each spin on the sensors, where they can see it (the vehicle free to move, on a
+slack tether): the gyro's roll, pitch and yaw rates over the spin against the 0.3 s before it,
+and the depth at its end against where the heave before it was going. A response against the
+sense the params give is a PROBLEM (``V1: pitch rate +9.0 deg/s (nose up), where nose down was
+expected``), exit 1. Only the rotation the spin accelerates most is judged (and those within
+half of it), and the depth only for a spin that accelerates the heave: a smaller one drowns in
+what the last spin left swinging. A vehicle held still shows nothing, and is said to be not
+judged. Surge and sway have no sensor.
+
 * It takes the vehicle's loop lock (``run_vehicle.sh``'s): never beside a loop on the domain.
   It stops at the start if something else publishes ``/uwv/thrusters/cmd``, and if nothing
   takes it within ``--ready-timeout`` (10 s; the thrusters' driver).
@@ -25,8 +34,8 @@ wrong entry. At the end, and at Ctrl-C, every thruster at zero.
 * It asks for Enter on a terminal before the first thruster spins; without a terminal,
   ``--yes`` is needed.
 
-Exit 0 when every thruster has had its turn, 1 when nothing took the commands or the bridge
-died, 130 at Ctrl-C (after the zeros), 2 for a bad argument.
+Exit 0 when every thruster has had its turn, 1 when a response was against the params, nothing
+took the commands or the bridge died, 130 at Ctrl-C (after the zeros), 2 for a bad argument.
 """
 
 from __future__ import annotations
@@ -78,6 +87,69 @@ def motion(column: np.ndarray, force: float, floor: float = 0.05) -> str:
     return ', '.join(parts) if parts else 'nothing (its column of the configuration matrix is zero)'
 
 
+# What the sensors can judge of a thruster's push: the heave by the depth, roll, pitch and yaw by
+# the gyro (surge and sway: no sensor). (DOF index, its words, the least |tau| judged, the least
+# response that counts as a motion, the response's unit and its scale from SI.)
+_DEG = 180.0 / math.pi
+# (DOF index, its words, the least response that counts as a motion, the unit shown and its
+# scale from SI, the words of its two senses)
+JUDGED = ((2, 'depth', 0.005, 'cm', 100.0, ('deeper', 'shallower')),
+          (3, 'roll rate', math.radians(1.0), 'deg/s', _DEG, ('starboard side down', 'port side down')),
+          (4, 'pitch rate', math.radians(1.0), 'deg/s', _DEG, ('nose up', 'nose down')),
+          (5, 'yaw rate', math.radians(1.0), 'deg/s', _DEG, ('to starboard', 'to port')))
+BASELINE = 0.3  # [s] before a spin: the rates and the depth it is judged against
+HEAVE_JUDGED = 0.02  # [m/s^2] a spin that accelerates the heave less is not judged by the depth
+# a rotation is judged only where the spin's angular acceleration is at least this share of its
+# largest: the others are small beside what the last spin left swinging (measured on the
+# stand-in drivers' vehicle: a secondary pitch of V2 read against its sign after V1's pitch)
+DOMINANT = 0.5
+
+
+def response(imu: list[tuple[float, np.ndarray]], depth: list[tuple[float, float]], t_on: float,
+             t_off: float) -> dict[int, float]:
+    """What the sensors saw of one spin, per judged DOF: the body rates p q r [rad/s] averaged
+    over the spin less their average over BASELINE before it, and the body origin's depth at
+    the end of the spin (its last 0.1 s) less where the heave of BASELINE before it (a straight
+    line fitted there) would have taken it [m]. ``imu``: (monotonic time, [p, q, r]); ``depth``:
+    (monotonic time, depth). A DOF with too few readings is left out."""
+    out: dict[int, float] = {}
+
+    def window(samples, t0, t1):
+        return [(t, x) for t, x in samples if t0 <= t < t1]
+
+    before, during = window(imu, t_on - BASELINE, t_on), window(imu, t_on, t_off)
+    if len(before) >= 3 and len(during) >= 3:
+        change = np.mean([x for _, x in during], axis=0) - np.mean([x for _, x in before], axis=0)
+        for i, dof in enumerate((3, 4, 5)):
+            out[dof] = float(change[i])
+    base, end = window(depth, t_on - BASELINE, t_on), window(depth, t_off - 0.1, t_off)
+    if len(base) >= 3 and len(end) >= 2:
+        t = np.array([ti for ti, _ in base]) - t_on
+        slope, at_on = np.polyfit(t, np.array([z for _, z in base]), 1)
+        t_end = float(np.mean([ti for ti, _ in end])) - t_on
+        out[2] = float(np.mean([z for _, z in end]) - (at_on + slope * t_end))
+    return out
+
+
+def judge(accel: np.ndarray, seen: dict[int, float]) -> tuple[list[str], list[str]]:
+    """(what the sensors saw as the spin makes it, what they saw against it). ``accel``: the
+    accelerations the spin gives the six DOFs (its wrench over the vehicle's inertia with added
+    mass). The depth is judged when the heave's is over HEAVE_JUDGED, a rotation when its is at
+    least DOMINANT times the largest; a response under its least is neither (the vehicle held)."""
+    rot = float(np.max(np.abs(accel[3:6])))
+    agree, against = [], []
+    for dof, words, least, unit, scale, senses in JUDGED:
+        pushed = abs(accel[dof]) >= HEAVE_JUDGED if dof == 2 else (rot > 0.0 and abs(accel[dof]) >= DOMINANT * rot)
+        if not pushed or dof not in seen or abs(seen[dof]) < least:
+            continue
+        text = f'{words} {seen[dof] * scale:+.1f} {unit} ({senses[0 if seen[dof] > 0 else 1]})'
+        if (seen[dof] > 0) == (accel[dof] > 0):
+            agree.append(text)
+        else:
+            against.append(f'{text}, where {senses[0 if accel[dof] > 0 else 1]} was expected')
+    return agree, against
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog='spin_thrusters.sh', description=__doc__.split('\n\n')[1])
     ap.add_argument('--thrust', type=float, default=5.0, help='the force of each thruster in turn [N] (default 5)')
@@ -122,14 +194,32 @@ def _config(opts: argparse.Namespace):
     if opts.thrust < thrusters.dead_band:
         raise UsageError(f'--thrust: below thrusters.dead_band ({thrusters.dead_band:g} N): no thruster would turn')
     period = float(doc.get('scenario', {}).get('control_period', 0.01))
-    return thrusters, names, period
+    from uwv_dynamics.model import VehicleParams
+    from uwv_estimation.specs import SensorSpecs
+
+    try:
+        sensors = SensorSpecs.from_mapping(doc.get('sensors', {}))
+        vehicle = VehicleParams.from_mapping(doc['vehicle'])
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    # the inertia of each DOF with its added mass (the diagonal of M = M_RB + M_A), for what a spin
+    # should accelerate
+    inertia = np.diag(vehicle.mass_matrix()).copy()
+    return thrusters, names, period, sensors, inertia
 
 
-def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, env: dict) -> int:
+def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, sensors, inertia: np.ndarray,
+         env: dict) -> int:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
-    from sensor_msgs.msg import JointState
+    from sensor_msgs.msg import FluidPressure, Imu, JointState
+
+    from uwv_estimation.attitude import quaternion_to_euler
+    from uwv_estimation.mounting import DepthPort, ImuMount
+    from uwv_ros import graph
+    from uwv_wire import cdr
+    from uwv_wire.cdr import MessageError
 
     stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -155,6 +245,33 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, e
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('uwv_spin_thrusters')
     code = 0
+    # the judge: what the IMU and the pressure sensor see of each spin (in the body's axes, the
+    # body origin's depth, as the estimator takes them)
+    mount, port = ImuMount(sensors.imu.mount_rpy), DepthPort(sensors.depth.position)
+    imu: list[tuple[float, np.ndarray]] = []
+    attitude = [0.0, 0.0]  # the newest roll and pitch, for the port's depth
+    depth: list[tuple[float, float]] = []
+
+    def on_imu(raw: bytes) -> None:
+        try:
+            _ns, q, w = cdr.imu(raw, '/uwv/sensors/imu')
+        except MessageError:
+            return
+        if not mount.identity:
+            q, w = mount.to_body(q, w)
+        attitude[:] = quaternion_to_euler(q)[:2]
+        imu.append((time.monotonic(), np.asarray(w, dtype=float)))
+
+    def on_depth(raw: bytes) -> None:
+        try:
+            _ns, pressure = cdr.fluid_pressure(raw, '/uwv/sensors/depth')
+        except MessageError:
+            return
+        depth.append((time.monotonic(), sensors.depth.depth(pressure) - port.below_origin(*attitude)))
+
+    node.create_subscription(Imu, '/uwv/sensors/imu', on_imu, graph.SENSOR_QOS, raw=True)
+    node.create_subscription(FluidPressure, '/uwv/sensors/depth', on_depth, graph.SENSOR_QOS, raw=True)
+    against_all: list[str] = []
     try:
         pub = node.create_publisher(JointState, TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         def taken() -> bool:
@@ -218,15 +335,31 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, e
                 k += 1
                 rclpy.spin_once(node, timeout_sec=max(0.0, t0 + k * period - time.monotonic()))
 
+        hold(zero, BASELINE)  # the first spin's baseline
         for j, name in enumerate(names):
             i = index[name]
+            tau = thrusters.matrix[:, i] * opts.thrust
             _say(f'{name} {opts.thrust:+.1f} N for {opts.seconds:g} s: {motion(thrusters.matrix[:, i], opts.thrust)}')
             efforts = zero.copy()
             efforts[i] = opts.thrust
+            t_on = time.monotonic()
             hold(efforts, opts.seconds)
+            t_off = time.monotonic()
             if stop:
                 break
             hold(zero, opts.pause if j < len(names) - 1 else ZERO_AT_END)
+            if not imu and not depth:
+                _say('  not judged: no reading on /uwv/sensors/imu or /uwv/sensors/depth')
+            else:
+                agree, against = judge(tau / inertia, response(imu, depth, t_on, t_off))
+                if agree:
+                    _say(f'  seen: {", ".join(agree)}: as its line says')
+                for text in against:
+                    against_all.append(f'{name}: {text}')
+                    _say(f'  PROBLEM: {name}: {text}: its thrusters.directions (or its name in thrusters.names'
+                         + (', or esc.positive_force' if opts.pwm else '') + ') is the other way')
+                if not agree and not against:
+                    _say('  not judged: the vehicle did not turn or change depth enough (held?)')
             if bridge_ended():
                 return 1
         if stop:
@@ -234,6 +367,9 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, e
             hold(zero, ZERO_AT_END)  # (the signal's handler is still ours)
             _say('interrupted: every thruster at zero')
             code = 130
+        elif against_all:
+            _say(f'FAILED: {len(against_all)} response(s) against the params: {"; ".join(against_all)}')
+            code = 1
         else:
             _say(f'done: {len(names)} thruster(s), every one at zero again; one that did not do what its line said '
                  'has a wrong entry in thrusters.names, positions or directions' + (' (or esc.positive_force)'
@@ -258,7 +394,7 @@ def main(argv: list[str] | None = None) -> int:
         opts = parse_args(argv)
         check_params_files([*(PARAMS / n for n in BASE_FILES), *([PARAMS / 'esc.yaml'] if opts.pwm else []),
                             *opts.params])
-        thrusters, names, period = _config(opts)
+        thrusters, names, period, sensors, inertia = _config(opts)
         if not opts.yes and not sys.stdin.isatty():
             raise UsageError('no terminal to press Enter on: give --yes to spin the thrusters without it')
         from .vehicle import drivers_domain, hold_the_loop
@@ -274,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
         _say(str(exc))
         return 2
     env = dict(os.environ)
-    return spin(opts, thrusters, names, period, env)
+    return spin(opts, thrusters, names, period, sensors, inertia, env)
 
 
 if __name__ == '__main__':

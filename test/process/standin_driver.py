@@ -31,6 +31,12 @@ a rotation by pi about (cos psi/2, sin psi/2, 0), and the z rate of the other si
 ``--pwm``: it also takes ``/uwv/thrusters/pwm`` (uwv-thruster-pwm's pulse widths, as an ESC driver does),
 waits for its publisher before it ticks, listens 1 s after the last tick instead of 0.5, and writes
 each message's widths with the monotonic time it came; each command has that time too.
+``--respond FILE``: the vehicle moves with the commands (for spin_thrusters.sh's judge): FILE (JSON) has
+``columns`` (each thruster's wrench per newton, X Y Z K M N, in the commands' name order: the
+vehicle's true layout, which a test may make differ from the params), ``mass`` (heave, roll,
+pitch, yaw: m + added mass, I + added inertia), ``damping`` (linear, the same four) and
+``restoring`` (roll, pitch [N m/rad]); heave, roll, pitch and yaw integrated each tick from the
+latest command (small angles), the IMU's rates and orientation and the depth from them.
 ``--no-commands``: no reader of ``/uwv/thrusters/cmd`` (sensor drivers alone, the thrusters' driver not running).
 ``--imu-every N``, ``--depth-every N``: a reading every N ticks (1 and 2: 100 and 50 Hz).
 ``--gap A-B``: the sensors fall silent for ticks A to B - 1 (a driver that hangs), /clock goes on.
@@ -96,6 +102,7 @@ def main() -> None:
                     help='the pressure readings times this (0.01: in hPa instead of Pa)')
     ap.add_argument('--pwm', action='store_true', help='take /uwv/thrusters/pwm too')
     ap.add_argument('--no-commands', action='store_true', help='no reader of /uwv/thrusters/cmd')
+    ap.add_argument('--respond', default='', metavar='FILE', help='the vehicle moves with the commands (JSON)')
     ap.add_argument('--after-commands', type=int, default=0,
                     help='end this many ticks after the first command (at most --steps ticks in all)')
     a = ap.parse_args()
@@ -113,12 +120,17 @@ def main() -> None:
     got: list[dict] = []
     k = 0  # the ticks sent
     steps = a.steps  # the ticks to send (--after-commands: fewer, once the first command has come)
+    body = json.loads(Path(a.respond).read_text()) if a.respond else None
+    latest: list[float] = []  # --respond: the newest command's efforts
+    # --respond: heave z [m] and w, the angles phi theta psi [rad] and the rates p q r
+    state = {'z': 0.0, 'w': 0.0, 'angles': [0.0, 0.0, math.radians(a.yaw)], 'rates': [0.0, 0.0, 0.0]}
 
     def on_cmd(m: JointState) -> None:
         nonlocal steps
         if not got and a.after_commands:
             steps = min(steps, k + a.after_commands)
         ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        latest[:] = list(m.effort)
         got.append({'stamp_ns': ns, 'effort': list(m.effort), 'names': list(m.name),
                     'delay_ms': (time.monotonic() - sent[ns]) * 1e3 if ns in sent else None, 't': time.monotonic()})
 
@@ -175,6 +187,20 @@ def main() -> None:
             t = a.t0 * 1_000_000_000 + (k + before) * PERIOD_NS
             sample = t - PERIOD_NS
         sent.setdefault(t, time.monotonic())
+        if body is not None:  # a tick of the vehicle's motion, from the newest command
+            f = latest if len(latest) == len(body['columns']) else [0.0] * len(body['columns'])
+            tau = [sum(col[i] * fi for col, fi in zip(body['columns'], f)) for i in range(6)]
+            h = PERIOD_NS * 1e-9
+            mz, mp, mq, mr = body['mass']
+            dz, dp, dq, dr = body['damping']
+            kp, kq = body['restoring']
+            phi, theta, _ = state['angles']
+            p_, q_, r_ = state['rates']
+            acc = [(tau[3] - dp * p_ - kp * phi) / mp, (tau[4] - dq * q_ - kq * theta) / mq, (tau[5] - dr * r_) / mr]
+            state['w'] += h * (tau[2] - dz * state['w']) / mz
+            state['z'] += h * state['w']
+            state['rates'] = [r + h * da for r, da in zip(state['rates'], acc)]
+            state['angles'] = [ang + h * r for ang, r in zip(state['angles'], state['rates'])]
         if k in gap:
             if not a.wall:
                 pub_clock.publish(Clock(clock=stamp(t)))
@@ -197,6 +223,16 @@ def main() -> None:
                 imu.orientation.w = 0.0
                 imu.angular_velocity.z = -rate
                 imu.linear_acceleration_covariance[0] = -1.0
+            elif body is not None:  # the zyx Euler angles' quaternion (written out), the rates
+                cr, sr = math.cos(state['angles'][0] / 2), math.sin(state['angles'][0] / 2)
+                cp, sp = math.cos(state['angles'][1] / 2), math.sin(state['angles'][1] / 2)
+                cy, sy = math.cos(state['angles'][2] / 2), math.sin(state['angles'][2] / 2)
+                imu.orientation.w = cr * cp * cy + sr * sp * sy
+                imu.orientation.x = sr * cp * cy - cr * sp * sy
+                imu.orientation.y = cr * sp * cy + sr * cp * sy
+                imu.orientation.z = cr * cp * sy - sr * sp * cy
+                imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = state['rates']
+                imu.linear_acceleration_covariance[0] = -1.0
             else:
                 imu.orientation.w = math.cos(yaw / 2)  # a rotation about z (down): the heading
                 imu.orientation.z = math.sin(yaw / 2)
@@ -207,7 +243,8 @@ def main() -> None:
             p = FluidPressure()
             p.header.stamp, p.header.frame_id = stamp(sample - PERIOD_NS), 'depth_sensor'
             noise = noise_rng.gauss(0.0, a.depth_noise * 1e-3) if a.depth_noise else 0.0
-            p.fluid_pressure = (P_ATM + RHO * G * (DEPTH + spike.get(k, 0.0) + noise)) * a.pressure_scale
+            z = DEPTH + (state['z'] if body is not None else 0.0)
+            p.fluid_pressure = (P_ATM + RHO * G * (z + spike.get(k, 0.0) + noise)) * a.pressure_scale
             pub_depth.publish(p)
         if not a.wall:
             pub_clock.publish(Clock(clock=stamp(t)))

@@ -29,7 +29,7 @@ def _runs(seq: list) -> list[tuple]:
 @pytest.mark.parametrize('pwm', [False, True])
 def test_each_thruster_spins_in_turn_with_the_motion_its_params_give(ros_env, tmp_path, pwm):
     """Every thruster of thrusters.names at +5 N for 0.3 s, the others at zero, then all at zero
-    for 0.2 s (0.3 s after the last), in order; each announced with its motion from the
+    for 0.2 s (0.3 s before the first and after the last), in order; each announced with its motion from the
     configuration matrix; exit 0. With --pwm the widths of each are the curve's for 5 N, the
     rest neutral, and the last neutral."""
     from uwv_bringup.spin_thrusters import motion
@@ -64,7 +64,8 @@ def test_each_thruster_spins_in_turn_with_the_motion_its_params_give(ros_env, tm
     spun = [(k, n) for k, n in runs if any(k)]
     assert [k for k, _ in spun] == [tuple(5.0 * (j == i) for j in range(6)) for i in range(6)], runs
     assert all(n == 30 for _, n in spun), runs
-    assert [n for k, n in runs if not any(k)] == [20] * 5 + [30], runs  # the pauses, and the zeros at the end
+    # the first spin's baseline, the pauses, and the zeros at the end
+    assert [n for k, n in runs if not any(k)] == [30] + [20] * 5 + [30], runs
     if pwm:
         from uwv_thrusters.pwm import EscSpec, PwmMap
 
@@ -109,3 +110,53 @@ def test_a_second_commander_no_reader_no_terminal_and_too_much_thrust_are_one_li
                               stdin=subprocess.DEVNULL)
         assert done.returncode == 2 and done.stderr.strip().splitlines()[-1] == line, done.stderr
     assert not alive(first.pid)
+
+
+@pytest.mark.parametrize('vehicle', ['as_params', 'v1_reversed'])
+def test_the_judge_reads_each_spin_on_the_gyro_and_the_depth(ros_env, tmp_path, vehicle):
+    """The stand-in drivers' vehicle moves with the commands (heave, roll, pitch and yaw from a
+    thruster layout, Leonard's inertia with added mass, a linear damping and BG's restoring):
+    with the params' own layout every judged response is as its line says, exit 0; with V1
+    mounted the other way round on the vehicle (its column of the other sign), V1's depth and
+    pitch are PROBLEM lines against it, H1's yaw and V2's roll still as expected, exit 1."""
+    from uwv_dynamics.model import VehicleParams
+    from uwv_dynamics.paramfile import load_params_file
+    from uwv_thrusters.allocation import ThrusterConfig
+
+    doc = load_params_file(ROOT / 'params/vehicle.yaml')
+    thrusters = ThrusterConfig.from_mapping(doc['thrusters'])
+    vp = VehicleParams.from_mapping(doc['vehicle'])
+    m = np.diag(vp.mass_matrix())
+    columns = [thrusters.matrix[:, i].tolist() for i in range(thrusters.count)]
+    if vehicle == 'v1_reversed':
+        columns[3] = [-v for v in columns[3]]
+    lin, quad = np.array(doc['vehicle']['damping_linear']), np.array(doc['vehicle']['damping_quadratic'])
+    damping = lin + 0.1 * quad  # (linear about 0.1 m/s and rad/s)
+    bg = 0.03 * doc['vehicle']['buoyancy']  # [N m/rad] BG 3 cm
+    body = {'columns': columns, 'mass': [m[2], m[3], m[4], m[5]],
+            'damping': [damping[2], damping[3], damping[4], damping[5]], 'restoring': [bg, bg]}
+    (tmp_path / 'body.json').write_text(json.dumps(body))
+    driver = standin_driver(ros_env, tmp_path / 'driver.json', '--wall', '--steps', '700', '--respond',
+                            str(tmp_path / 'body.json'))
+    try:
+        done = subprocess.run(['bash', str(SCRIPT), '--yes', '--seconds', '0.8', '--pause', '0.6', '--only',
+                               'H1,V1,V2'], env=ros_env, capture_output=True, text=True, timeout=120,
+                              stdin=subprocess.DEVNULL)
+    finally:
+        driver.kill()
+        driver.wait(timeout=10)
+    err = done.stderr
+    seen = [ln for ln in err.splitlines() if ln.startswith('spin_thrusters:   seen: ')]
+    problems = [ln for ln in err.splitlines() if 'PROBLEM' in ln]
+    assert seen[0].startswith('spin_thrusters:   seen: yaw rate -') and '(to port): as its line says' in seen[0], err
+    assert 'roll rate +' in seen[-1] and '(starboard side down)' in seen[-1], err  # V2
+    if vehicle == 'as_params':
+        assert done.returncode == 0, err
+        assert len(seen) == 3 and not problems, err
+        assert 'depth +' in seen[1] and 'pitch rate -' in seen[1] and '(nose down)' in seen[1], err  # V1
+    else:
+        assert done.returncode == 1, err
+        assert len(seen) == 2 and len(problems) == 2, err
+        assert 'V1: depth -' in problems[0] and '(shallower), where deeper was expected' in problems[0], err
+        assert 'V1: pitch rate +' in problems[1] and '(nose up), where nose down was expected' in problems[1], err
+        assert err.strip().splitlines()[-1].startswith('spin_thrusters: FAILED: 2 response(s) against the params'), err
