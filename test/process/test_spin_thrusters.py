@@ -139,8 +139,8 @@ def test_the_judge_reads_each_spin_on_the_gyro_and_the_depth(ros_env, tmp_path, 
     driver = standin_driver(ros_env, tmp_path / 'driver.json', '--wall', '--steps', '700', '--respond',
                             str(tmp_path / 'body.json'))
     try:
-        done = subprocess.run(['bash', str(SCRIPT), '--yes', '--seconds', '0.8', '--pause', '0.6', '--only',
-                               'H1,V1,V2'], env=ros_env, capture_output=True, text=True, timeout=120,
+        done = subprocess.run(['bash', str(SCRIPT), '--yes', '--thrust', '10', '--seconds', '0.8', '--pause', '0.6',
+                               '--only', 'H1,V1,V2'], env=ros_env, capture_output=True, text=True, timeout=120,
                               stdin=subprocess.DEVNULL)
     finally:
         driver.kill()
