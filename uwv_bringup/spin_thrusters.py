@@ -274,6 +274,7 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, s
     against_all: list[str] = []
     try:
         pub = node.create_publisher(JointState, TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+
         def taken() -> bool:
             """A reader of the commands: with --pwm the bridge itself (which takes them once the
             thrusters' driver takes its widths), whatever else reads them."""
@@ -333,7 +334,9 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, s
                 msg.effort = [float(v) for v in efforts]
                 pub.publish(msg)
                 k += 1
-                rclpy.spin_once(node, timeout_sec=max(0.0, t0 + k * period - time.monotonic()))
+                # the readings' callbacks until the next period (spin_once returns after each)
+                while not stop and (left := t0 + k * period - time.monotonic()) > 0.0:
+                    rclpy.spin_once(node, timeout_sec=left)
 
         hold(zero, BASELINE)  # the first spin's baseline
         for j, name in enumerate(names):

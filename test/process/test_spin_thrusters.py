@@ -64,6 +64,14 @@ def test_each_thruster_spins_in_turn_with_the_motion_its_params_give(ros_env, tm
     spun = [(k, n) for k, n in runs if any(k)]
     assert [k for k, _ in spun] == [tuple(5.0 * (j == i) for j in range(6)) for i in range(6)], runs
     assert all(n == 30 for _, n in spun), runs
+    # at the control rate, not in bursts: the 30 stamps of a spin span its 29 periods (0.29 s; a
+    # loaded moment may stretch them)
+    stamps = [c['stamp_ns'] * 1e-9 for c in result['commands']]
+    at = 0
+    for k, n in runs:
+        if any(k):
+            assert 0.27 <= stamps[at + n - 1] - stamps[at] <= 0.6, (k, stamps[at:at + n])
+        at += n
     # the first spin's baseline, the pauses, and the zeros at the end
     assert [n for k, n in runs if not any(k)] == [30] + [20] * 5 + [30], runs
     if pwm:
