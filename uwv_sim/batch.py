@@ -39,7 +39,7 @@ from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .parallel import CaseFailed, default_workers, map_ordered
 from .runner import run_case
-from .scenarios import PARAMS_DIR, SCENARIOS, load_case
+from .scenarios import PARAMS_DIR, SCENARIOS, check_ros_reads, load_case
 
 __all__ = ['main', 'output_problem', 'paper_rows', 'paper_markdown', 'hold_offsets']
 
@@ -147,6 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f'--case-timeout: expected a number of seconds > 0, got {args.case_timeout:g}')
         overrides: dict = {}
         for extra in args.params:
+            check_ros_reads(extra)  # (what the nodes would refuse, refused here too)
             overrides = merge(overrides, load_params_file(extra))
         if args.paper:
             t0 = time.perf_counter()

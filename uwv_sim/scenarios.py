@@ -51,6 +51,7 @@ __all__ = [
     'Scenario',
     'Case',
     'scenario_path',
+    'check_ros_reads',
     'load_case',
 ]
 
@@ -339,6 +340,18 @@ def scenario_path(scenario: str | Path, params_dir: Path = PARAMS_DIR) -> Path:
     return params_dir / f'{scenario}.yaml'
 
 
+def check_ros_reads(path: Path) -> None:
+    """ConfigError when ROS 2's own params-file parser refuses ``path``, which PyYAML reads (an
+    integer among the doubles of a list): the nodes would end at their start with that file, and
+    the scripts refuse it (uwv_ros.rcl_params, through ctypes: no rclpy). So the in-process
+    commands refuse it the same way, and a file that runs here runs in ROS. Nothing where rcl's
+    parser library is not installed (the core runs without ROS)."""
+    from uwv_ros.rcl_params import problem
+
+    if (why := problem(path)) is not None:
+        raise ConfigError(f'{path}: {why}')
+
+
 @dataclass(frozen=True)
 class Case:
     """Everything one closed-loop run needs."""
@@ -393,7 +406,10 @@ def load_case(
     doc: dict[str, Any] = {}
     for name in BASE_FILES:
         doc = merge(doc, load_params_file(params_dir / name))
-    doc = merge(doc, load_params_file(scenario_path(scenario, params_dir)))
+    path = scenario_path(scenario, params_dir)
+    if path.parent.resolve() != PARAMS_DIR.resolve():  # a user's file (the shipped ones: a test)
+        check_ros_reads(path)
+    doc = merge(doc, load_params_file(path))
     if overrides:
         doc = merge(doc, overrides)
     vehicle_keys = ('vehicle', 'thrusters', 'esc', 'sensors', 'estimator', 'realism')

@@ -270,3 +270,26 @@ def test_the_case_timeout_gives_the_same_bits():
     plain, limited = run(*args), run(*args, '--case-timeout', '60')
     assert plain.returncode == 0 and limited.returncode == 0, plain.stderr + limited.stderr
     assert limited.stdout == plain.stdout and len(json.loads(plain.stdout)) == 12
+
+
+@pytest.mark.parametrize('how', ['params', 'scenario'])
+def test_a_params_file_ros_would_refuse_is_refused_in_process_too(tmp_path, how):
+    """An integer among the doubles of a list: PyYAML reads it, rcl's parser refuses it (every
+    node would end at its start, and run_scenario.sh says so). uwv-batch says the same, one
+    line naming the file and the parameter, exit 2, as --params and as a scenario file."""
+    import shutil
+
+    bad = tmp_path / 'mount.yaml'
+    if how == 'params':
+        bad.write_text('/**:\n  ros__parameters:\n    sensors:\n      imu:\n'
+                       '        mount_rpy: [3.141592653589793, 0, 0]\n')
+        out = run('nominal', 'abs', '--duration', '1', '--params', str(bad))
+    else:
+        shutil.copy(Path(__file__).resolve().parents[2] / 'params' / 'nominal.yaml', bad)
+        bad.write_text(bad.read_text() + '    vehicle:\n      r_g: [0, 0.0, 0.0]\n')
+        out = run(str(bad), 'abs', '--duration', '1')
+    assert out.returncode == 2, out.stderr
+    assert 'Traceback' not in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    key = 'sensors.imu.mount_rpy' if how == 'params' else 'vehicle.r_g'
+    assert out.stderr.startswith(f'uwv-batch: {bad}: {key}: ROS 2 cannot read this params file (Sequence should be '
+                                 'of same type.'), out.stderr
