@@ -145,6 +145,17 @@ def test_a_bad_spec_names_the_key_before_anything_runs(tmp_path, bad, match):
     assert not (tmp_path / 's' / 'results.jsonl').exists()
 
 
+def test_a_scenario_file_ros_would_refuse_is_refused_before_anything_runs(tmp_path):
+    """A user's scenario file with an integer among the doubles of a list: refused at the
+    spec's check, naming the file and the parameter, as the nodes and the scripts would."""
+    bad = tmp_path / 'mine.yaml'
+    bad.write_text((Path(__file__).resolve().parents[2] / 'params' / 'nominal.yaml').read_text()
+                   + '    vehicle:\n      r_g: [0, 0.0, 0.0]\n')
+    with pytest.raises(ConfigError, match=rf'^{bad}: vehicle\.r_g: ROS 2 cannot read this params file'):
+        run_sweep(dict(SPEC, scenarios=[str(bad)]), tmp_path / 's', workers=1, progress=False)
+    assert not (tmp_path / 's' / 'results.jsonl').exists()
+
+
 def test_another_spec_into_the_same_dir_is_an_error(tmp_path):
     run_sweep(dict(SPEC, controllers=['bs'], scenarios=['nominal'], draws=1), tmp_path / 's', workers=1,
               progress=False)
