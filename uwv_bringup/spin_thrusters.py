@@ -53,13 +53,15 @@ from pathlib import Path
 
 import numpy as np
 
+from uwv_thrusters.nodes.pwm_node import NODE_NAME as BRIDGE
+from uwv_thrusters.nodes.pwm_node import UNKNOWN
+
 from .launch import BASE_FILES, PARAMS, UsageError, check_params_files
 
 PROG = 'spin_thrusters'
 TOPIC = '/uwv/thrusters/cmd'
 ZERO_AT_END = 0.3  # [s] of zero commands at the end (a driver of forces stops on them)
-BRIDGE = 'uwv_thruster_pwm'  # uwv-thruster-pwm's node
-UNKNOWN = '_NODE_NAME_UNKNOWN_'  # rclpy's name of an endpoint whose node is not discovered yet
+NODE_NAME = 'uwv_spin_thrusters'
 LIMIT_FRACTION = 0.5  # --thrust at most this fraction of every thruster's weaker limit
 
 # the words of each DOF's positive and negative sense (body FRD: x forward, y starboard, z down;
@@ -243,7 +245,7 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, s
         bridge = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=bridge_log,
                                   stderr=subprocess.STDOUT, text=True, process_group=0)
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('uwv_spin_thrusters')
+    node = rclpy.create_node(NODE_NAME)
     code = 0
     # the judge: what the IMU and the pressure sensor see of each spin (in the body's axes, the
     # body origin's depth, as the estimator takes them)
@@ -288,7 +290,7 @@ def spin(opts: argparse.Namespace, thrusters, names: list[str], period: float, s
             if bridge_ended():
                 return 1
         others = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in node.get_publishers_info_by_topic(TOPIC)
-                  if i.node_name != 'uwv_spin_thrusters']
+                  if i.node_name != NODE_NAME]
         if others:
             _say(f'FAILED: {", ".join(others)} publishes {TOPIC} too: something else commands the thrusters; '
                  'nothing sent')

@@ -60,6 +60,7 @@ from uwv_control.registry import label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros import dds, heartbeat  # neither imports rclpy
 from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
+from uwv_thrusters.nodes import pwm_node  # its names (the module imports neither rclpy nor numpy)
 
 from . import diskspace
 from .launch import (
@@ -99,7 +100,6 @@ from .launch import (
 from .launch import _say as say
 
 EARLY = 'published before every reader was matched'  # uwv_ros.node.EARLY (that module imports rclpy)
-PWM_TOPIC = '/uwv/thrusters/pwm'  # = uwv_ros.graph.PWM_TOPIC (as above)
 
 PROG = 'run_vehicle'
 # the order they stop in: the sources of the loop first, the recorder last
@@ -112,7 +112,7 @@ LOOP = (*SOURCES, *MIDDLE)  # = uwv_ros.graph.LOOP (the recorder also reads the 
 BRIDGE, BRIDGE_EXE, BRIDGE_MODULE = 'uwv_imu_rep103', 'uwv-imu-rep103', 'uwv_estimation.nodes.imu_rep103_node'
 # --pwm: the allocator's forces as the ESCs' pulse widths (uwv-thruster-pwm, with params/esc.yaml), a
 # process of the run downstream of the loop, stopped after it (its last word: every ESC at neutral)
-PWM, PWM_EXE, PWM_MODULE = 'uwv_thruster_pwm', 'uwv-thruster-pwm', 'uwv_thrusters.nodes.pwm_node'
+PWM, PWM_TOPIC, PWM_EXE, PWM_MODULE = pwm_node.NODE_NAME, pwm_node.OUTPUT, 'uwv-thruster-pwm', pwm_node.__name__
 ESC_FILE = 'esc.yaml'
 _TOPIC_NAME = re.compile(r'/?[A-Za-z_~{][A-Za-z0-9_~{}]*(/[A-Za-z_{][A-Za-z0-9_{}]*)*')
 DRAIN = 0.3  # [s] between the last node of the loop and the recorder stopping
@@ -171,7 +171,7 @@ def force_readers(infos) -> list[str]:
     recorder, uwv-thruster-pwm or this supervisor's watch (nor of a node not discovered yet):
     with --pwm, a driver that takes the forces too."""
     return [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos
-            if i.node_name not in (RECORDER, PWM, SUPERVISOR, '_NODE_NAME_UNKNOWN_')]
+            if i.node_name not in (RECORDER, PWM, SUPERVISOR, pwm_node.UNKNOWN)]
 
 
 USAGE = """usage: scripts/run_vehicle.sh [CONTROLLER] [options]

@@ -344,8 +344,11 @@ def check_ros_reads(path: Path) -> None:
     """ConfigError when ROS 2's own params-file parser refuses ``path``, which PyYAML reads (an
     integer among the doubles of a list): the nodes would end at their start with that file, and
     the scripts refuse it (uwv_ros.rcl_params, through ctypes: no rclpy). So the in-process
-    commands refuse it the same way, and a file that runs here runs in ROS. Nothing where rcl's
-    parser library is not installed (the core runs without ROS)."""
+    commands refuse it the same way, and a file that runs here runs in ROS. Nothing for the
+    shipped files (a test reads each with rcl), nor where rcl's parser library is not installed
+    (the core runs without ROS)."""
+    if Path(path).resolve().parent == PARAMS_DIR.resolve():
+        return
     from uwv_ros.rcl_params import problem
 
     if (why := problem(path)) is not None:
@@ -407,8 +410,7 @@ def load_case(
     for name in BASE_FILES:
         doc = merge(doc, load_params_file(params_dir / name))
     path = scenario_path(scenario, params_dir)
-    if path.parent.resolve() != PARAMS_DIR.resolve():  # a user's file (the shipped ones: a test)
-        check_ros_reads(path)
+    check_ros_reads(path)
     doc = merge(doc, load_params_file(path))
     if overrides:
         doc = merge(doc, overrides)

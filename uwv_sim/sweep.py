@@ -112,7 +112,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
     ``check_cases`` also loads a case per scenario with the varied keys set (the workers, given a
     spec the client has checked, skip it)."""
     from uwv_control.registry import info
-    from uwv_sim.scenarios import PARAMS_DIR, check_ros_reads, scenario_path
+    from uwv_sim.scenarios import check_ros_reads, scenario_path
 
     if not isinstance(doc, Mapping):
         raise ConfigError(f'spec: expected a mapping, got {type(doc).__name__}')
@@ -122,9 +122,7 @@ def load_spec(doc: Mapping[str, Any], check_cases: bool = True) -> SweepSpec:
             raise ConfigError(f'{k}: unknown key; expected {", ".join(sorted(known))}')
     scenarios = _names(doc, 'scenarios')
     for s in scenarios:
-        path = scenario_path(s)
-        if path.parent.resolve() != PARAMS_DIR.resolve():  # a user's file: refused as the nodes would
-            check_ros_reads(path)
+        check_ros_reads(scenario_path(s))  # a user's file: refused as the nodes would
     controllers = _names(doc, 'controllers')
     for c in controllers:
         info(c)

@@ -32,17 +32,18 @@ code with the nodes'), stopped after the loop, before the recorder, which record
 from __future__ import annotations
 
 import time
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from uwv_dynamics.errors import ConfigError
-from uwv_wire import cdr
-from uwv_wire.cdr import MessageError
+
+if TYPE_CHECKING:
+    import numpy as np
+# (numpy and the wire format are imported where they are used: run_vehicle.sh's supervisor takes
+# this module's names without them)
 
 NODE_NAME = 'uwv_thruster_pwm'
 INPUT = '/uwv/thrusters/cmd'
-OUTPUT = '/uwv/thrusters/pwm'
-OUTPUT_TYPE = 'std_msgs/msg/UInt16MultiArray'
+OUTPUT = '/uwv/thrusters/pwm'  # = uwv_ros.graph.PWM_TOPIC (that module imports rclpy)
 PERIOD = 0.05  # [s] neutral is sent this often while no command comes (and the failsafe looked at)
 DEPTH = 10  # the history of the output's reliable writer and of the input's reader
 
@@ -53,7 +54,7 @@ class PwmBridge:
     def __init__(self, pwm, timeout: float, now: float) -> None:
         self.pwm = pwm
         self.timeout = timeout
-        self.order: dict[tuple[str, ...], np.ndarray] = {}  # a command's names -> their places
+        self.order: dict[tuple[str, ...], list[int]] = {}  # a command's names -> their places
         self.last = None  # monotonic time of the last command read, None before the first
         self.started = now
         self.failsafe_since: float | None = None
@@ -62,14 +63,14 @@ class PwmBridge:
         self.converted = 0
         self.refused = 0
 
-    def permutation(self, names: tuple[str, ...]) -> np.ndarray:
+    def permutation(self, names: tuple[str, ...]) -> list[int]:
         """Where each of ``thrusters.names`` is among a command's names; ConfigError if they differ."""
         if names not in self.order:
             if sorted(names) != sorted(self.pwm.names):
                 raise ConfigError(f'{INPUT}: the commands name the thrusters {list(names)}, and thrusters.names is '
                                   f'{list(self.pwm.names)}: the allocator runs with other params files than '
                                   'this node')
-            self.order[names] = np.array([names.index(n) for n in self.pwm.names])
+            self.order[names] = [names.index(n) for n in self.pwm.names]
         return self.order[names]
 
     def command(self, efforts: np.ndarray, names: tuple[str, ...], now: float) -> tuple[np.ndarray, float | None]:
@@ -131,6 +132,8 @@ def _body(frame) -> int:
     from uwv_ros.params import declare_groups
     from uwv_thrusters.allocation import ThrusterConfig
     from uwv_thrusters.pwm import EscSpec, PwmMap
+    from uwv_wire import cdr
+    from uwv_wire.cdr import MessageError
 
     node = frame.node(NODE_NAME)
     doc = declare_groups(node, ('thrusters', 'esc'))
