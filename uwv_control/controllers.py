@@ -72,7 +72,10 @@ class Controller:
     * ``USES_DISTURBANCE``: whether ``step`` reads the observer's estimate ``d_hat``;
     * ``OBSERVER_SET``: the observer gain group (``observer.<set>``) its runs use;
     * ``__init__(gains, model, mask)`` and ``step(eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt)``
-      returning :class:`ControlOutput`; ``reset()`` restores the initial state.
+      returning :class:`ControlOutput`; ``reset()`` restores the initial state;
+    * ``set_gains(gains)`` (optional): new gains while it runs, the state kept (the base class
+      sets ``self.gains``: a law that reads ``self.gains`` in ``step`` needs nothing more), and
+      ``START_ONLY``, the gain keys that cannot change while it runs (initial values).
 
     ``model`` is the packed nominal model (``VehicleParams.packed``; ``unpack_model`` or
     ``earth_fixed_form`` read it) and ``mask`` is 1.0 for each controlled DOF.
@@ -82,6 +85,9 @@ class Controller:
     Gains: type = object
     USES_DISTURBANCE = False
     OBSERVER_SET = 'abs'
+    #: keys of the gains that are read at the start only (initial values of the law's state),
+    #: with the reason a change while the law runs is refused (``uwv_ros.live``)
+    START_ONLY: dict[str, str] = {}
 
     def __init__(self, gains, model: np.ndarray, mask: np.ndarray) -> None:
         self.gains = gains
@@ -100,6 +106,12 @@ class Controller:
     def reset(self) -> None:  # noqa: B027 - a law with no state needs no reset
         pass
 
+    def set_gains(self, gains) -> None:
+        """New gains (validated, of ``Gains``) while the law runs: a live parameter change of
+        the controller node. The law's state is kept. A law that derives anything from its gains
+        in ``__init__`` redoes that here."""
+        self.gains = gains
+
     def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:  # pragma: no cover
         raise NotImplementedError
 
@@ -109,6 +121,8 @@ class _Compiled(Controller):
     (Eq. 50 / Eq. 67, explicit Euler after each step)."""
 
     _law = None  # the compiled kernel
+    START_ONLY = {'K_hat0': 'the initial K_hat, read at the start only (K_hat itself is the state the '
+                            'law adapts: Eq. 50 / Eq. 67)'}
 
     def __init__(self, gains, model: np.ndarray, mask: np.ndarray) -> None:
         self._out = np.zeros((2, 6))
@@ -123,6 +137,11 @@ class _Compiled(Controller):
 
     def reset(self) -> None:
         self.K_hat = self.K0
+
+    def set_gains(self, gains) -> None:
+        super().set_gains(gains)
+        self._G = self._pack(gains)
+        self.lam = getattr(gains, 'lam', 0.0)
 
     def step(self, eta, nu, eta_d, deta_d, ddeta_d, d_hat, dt) -> ControlOutput:
         adaptive = self.USES_DISTURBANCE

@@ -17,7 +17,7 @@ import yaml
 
 from .errors import ConfigError
 
-__all__ = ['load_params_file', 'merge', 'nest', 'safe_load']
+__all__ = ['load_params_file', 'merge', 'nest', 'safe_load', 'show_value']
 
 # libyaml's parser when PyYAML has it (the wheels do): the same documents as yaml.safe_load,
 # about 9x faster (the ten params files: 90 ms -> 10 ms; test_params checks they agree). Every
@@ -39,6 +39,16 @@ _LOADER = _Loader
 def safe_load(text: str) -> Any:
     """``yaml.safe_load``, with libyaml's parser when there is one."""
     return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+
+
+def show_value(value: Any) -> str:
+    """A parameter value as a params file or ``param.sh set`` takes it: ``[1, 2.5, 16.34]``
+    (floats in their shortest form, %g)."""
+    if isinstance(value, float):
+        return f'{value:g}'
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        return '[' + ', '.join(show_value(v) for v in value) + ']'
+    return str(value)
 
 
 def merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:

@@ -316,6 +316,8 @@ class AgstaEso(Observer):
 
     NAME = 'agsta_eso'  # its gains: observer.abs (Table 2) or observer.anlpd (Table 4)
     Gains = ObserverGains
+    START_ONLY = {'k1_init': 'the initial k1, read at the start only (k1 itself is the state the observer '
+                             'adapts: Eq. 47)'}
 
     def __init__(self, gains: ObserverGains, model: np.ndarray) -> None:
         """``model`` is the packed nominal model, ``VehicleParams.packed``."""
@@ -330,6 +332,12 @@ class AgstaEso(Observer):
         self._S[_K1] = self.gains.gains.k1_init
         self._S[_K2] = self.gains.k2(self._S[_K1])
         self._JMi_prev = np.zeros((6, 6))
+
+    def set_gains(self, gains: ObserverGains) -> None:
+        """New constants from the next update on; sigma_hat, chi_hat, k1 and k2 kept (k2
+        follows k1 by Eq. 48 with the new epsilon and beta from the next sub-step)."""
+        self.gains = gains
+        self._G = gains.packed
 
     @property
     def k1(self) -> np.ndarray:

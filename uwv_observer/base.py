@@ -13,7 +13,11 @@ An observer is a class, the AGSTA-ESO (``uwv_observer.agsta_eso.AgstaEso``) or a
 * ``update(eta, nu, tau_applied, dt) -> ObserverOutput``: the measurement at t_k (the estimated
   state, as on ``/uwv/odom``) and the body wrench applied over [t_k-1, t_k) (the allocator's
   output at t_k-1; zeros at the first step), returning the estimate for t_k;
-* ``reset()``: back to the initial state.
+* ``reset()``: back to the initial state;
+* ``set_gains(gains)`` (optional): new gains while it runs, its state kept (the base class sets
+  ``self.gains``: an observer that reads ``self.gains`` in ``update`` needs nothing more), and
+  ``START_ONLY``, the gain keys that cannot change while it runs (initial values), each with
+  the reason (``uwv_ros.live``: the observer node's live parameters).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ class Observer:
 
     NAME = ''
     Gains: type = object
+    START_ONLY: dict[str, str] = {}
 
     def __init__(self, gains, model: np.ndarray) -> None:
         self.gains = gains
@@ -45,6 +50,10 @@ class Observer:
 
     def reset(self) -> None:  # noqa: B027 - an observer with no state needs no reset
         pass
+
+    def set_gains(self, gains) -> None:
+        """New gains (validated, of ``Gains``) while it runs; the state is kept."""
+        self.gains = gains
 
     def update(self, eta: np.ndarray, nu: np.ndarray, tau_applied: np.ndarray,
                dt: float) -> ObserverOutput:  # pragma: no cover

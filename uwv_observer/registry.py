@@ -38,20 +38,34 @@ def observer_class(spec: str):
     return cls
 
 
+def gains_group(spec: str, controller: str) -> str:
+    """The key under ``observer:`` of the run's gains: the controller's Table (``abs`` or
+    ``anlpd``) for the AGSTA-ESO, however it is named; a plugin's ``NAME``."""
+    cls = observer_class(spec)
+    if cls.NAME == DEFAULT:
+        from uwv_control.registry import observer_set_for
+
+        return observer_set_for(controller)
+    return cls.NAME
+
+
+def read_gains(cls, values: Mapping[str, Any], where: str):
+    """The validated gains of observer class ``cls`` from their group's values."""
+    if cls.NAME == DEFAULT:
+        return cls.Gains.from_mapping(values, where)
+    from uwv_dynamics.schema import build
+
+    return build(cls.Gains, values, where)
+
+
 def make_observer(spec: str, group: Mapping[str, Any], controller: str, model):
     """Build the observer ``spec`` from the ``observer`` group of the params files (the
     AGSTA-ESO's two tables and any plugin's group; only the one the run uses is read): the
     AGSTA-ESO, however it is named, takes the controller's Table (``abs`` or ``anlpd``), a
     plugin its ``observer.<NAME>``."""
-    from uwv_dynamics.schema import build
     from uwv_dynamics.validation import check_keys, sub_mapping
 
     cls = observer_class(spec)
-    if cls.NAME == DEFAULT:
-        from uwv_control.registry import observer_set_for
-
-        name = observer_set_for(controller)
-        check_keys(group, PAPER_SETS, (), 'observer')
-        return cls(cls.Gains.from_mapping(sub_mapping(group, name, 'observer'), f'observer.{name}'), model)
-    check_keys(group, PAPER_SETS, (cls.NAME,), 'observer')
-    return cls(build(cls.Gains, sub_mapping(group, cls.NAME, 'observer'), f'observer.{cls.NAME}'), model)
+    name = gains_group(spec, controller)
+    check_keys(group, PAPER_SETS, () if cls.NAME == DEFAULT else (cls.NAME,), 'observer')
+    return cls(read_gains(cls, sub_mapping(group, name, 'observer'), f'observer.{name}'), model)

@@ -52,6 +52,7 @@ from uwv_wire.cdr import MessageError, clock_ns
 from . import dds, graph
 from .heartbeat import PERIOD as BEAT_PERIOD
 from .heartbeat import Heartbeat, enable_dumps
+from .live import guard as guard_parameters
 from .params import declare, declare_writer_depth
 
 EARLY = 'published before every reader was matched'  # the line of GraphPublisher.early counts at exit
@@ -218,6 +219,11 @@ class UwvNode(Node):
         self._ready_pub = self.create_publisher(String, graph.READY_TOPIC, graph.LATCHED_QOS)
         self.create_subscription(String, graph.READY_TOPIC, self._on_ready, graph.LATCHED_QOS)
         self._status_sub = self.create_subscription(String, '/uwv/sim/status', self._on_status, graph.LATCHED_QOS)
+
+    def live_groups(self) -> tuple:
+        """The parameters this node takes while it runs (``uwv_ros.live.LiveGroup``); every
+        other one is read at its start only, and a change of it is refused."""
+        return ()
 
     # -- graph endpoints -----------------------------------------------------------------
     def graph_publisher(self, topic: str, skip: tuple[str, ...] = ()):
@@ -836,6 +842,7 @@ def serve(node_factories, args=None, node_args: dict[str, list[str]] | None = No
         for factory in node_factories:
             name = getattr(factory, 'NODE_NAME', 'uwv')
             node = factory()
+            guard_parameters(node, node.live_groups())  # a set_parameters call: refused, or taken live
             nodes.append(node)
             executor.add_node(node)
             node.steady_timer(TICK_PERIOD, node.tick)

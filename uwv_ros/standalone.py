@@ -66,6 +66,9 @@ class Frame:
         if self._executor is None:
             from rclpy.experimental import EventsExecutor
 
+            from .live import guard
+
+            guard(self._node)  # its parameters are declared by now: a change of one is refused
             self._executor = EventsExecutor()
             self._executor.add_node(self._node)
         self._executor.spin_until_future_complete(until, timeout_sec=timeout)

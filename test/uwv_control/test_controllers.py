@@ -116,3 +116,44 @@ def test_angle_error_is_wrapped():
     out2 = c.step(np.zeros(6), np.zeros(6), np.array([0, 0, 0, 0, 0, math.radians(-2.0)]),
                   np.zeros(6), np.zeros(6), np.zeros(6), 0.01)
     np.testing.assert_allclose(out.tau_eta[5], out2.tau_eta[5], rtol=1e-9)
+
+
+@pytest.mark.parametrize('name', CONTROLLERS)
+def test_gains_set_while_running_act_as_a_law_built_with_them_and_keep_the_state(name):
+    """``set_gains`` (a live parameter change of the controller node): from the next step the
+    law gives what a law built with the new gains gives from the same state, to the bit, and
+    an adaptive law keeps its K_hat (the state it learnt), not K_hat0."""
+    from uwv_dynamics.schema import build
+
+    case = load_case('nominal', name)
+    group = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.gains['controller'].items()}
+    rng = np.random.default_rng(7)
+    model = case.nominal.packed
+    running = make_controller(name, group, model)
+    if running.uses_disturbance:
+        running.lam = 0.5  # learn something before the change
+    args = [rng.normal(size=6) * s for s in (0.3, 0.2, 0.3, 0.1, 0.05, 5.0)]  # eta nu eta_d deta_d ddeta_d d_hat
+    for _ in range(20):
+        running.step(*args, 0.01)
+    learnt = running.K_hat if running.uses_disturbance else None
+    changed = dict(group[name])
+    for key, v in list(changed.items()):
+        if isinstance(v, list):
+            changed[key] = [x * 0.5 for x in v] if not key.startswith('mu_') else [min(x * 1.5, 1.0) for x in v]
+    if 'lambda' in changed:
+        changed['lambda'] = 0.25
+    gains = build(type(running).Gains, changed, f'controller.{name}')
+    running.set_gains(gains)
+    fresh = make_controller(name, dict(group, **{name: changed}), model)
+    if learnt is not None:
+        assert running.K_hat == learnt and learnt != 0.0  # kept through the change
+        fresh.K_hat = learnt
+    a, b = running.step(*args, 0.01), fresh.step(*args, 0.01)
+    assert np.array_equal(a.tau, b.tau) and np.array_equal(a.tau_eta, b.tau_eta)
+    before = make_controller(name, group, model)
+    if learnt is not None:
+        before.K_hat = learnt
+    assert not np.array_equal(before.step(*args, 0.01).tau, a.tau)  # the change did change the output
+    if learnt is not None:
+        assert running.K_hat == fresh.K_hat  # the adaptation goes on at the new rate
+    assert 'K_hat0' in type(running).START_ONLY or not running.uses_disturbance

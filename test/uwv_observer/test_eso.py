@@ -144,3 +144,29 @@ def test_force_to_disturbance_round_trip(vehicle, rng):
         d = rng.normal(0, 0.2, 6)
         force = earth_fixed_form(eta, nu, vehicle.arrays)[0] @ d
         np.testing.assert_allclose(disturbance_from_force(eta, nu, force, vehicle.packed), d, rtol=0, atol=1e-12)
+
+
+def test_gains_set_while_running_take_effect_at_the_next_update_with_the_state_kept(vehicle):
+    """``set_gains`` (a live parameter change of the observer node): the estimate and the
+    adapted k1, k2 are kept, and from the next update the observer goes on as one with the new
+    constants from that same state would (to the bit); the new constants change the update."""
+    six = {k: (v * 6 if isinstance(v, list) else v) for k, v in GAINS.items()}
+    gains = ObserverGains.from_mapping(six, 'test')
+    rng = np.random.default_rng(11)
+    steps = [(rng.normal(size=6) * 0.1, rng.normal(size=6) * 0.05, rng.normal(size=6) * 5.0) for _ in range(40)]
+    running = AgstaEso(gains, vehicle.packed)
+    for eta, nu, tau in steps[:30]:
+        running.update(eta, nu, tau, DT)
+    state = running._S.copy(), running._JMi_prev.copy()
+    new = ObserverGains.from_mapping(dict(six, Lambda=[3.0] * 6, epsilon=[0.2] * 6, substep=0.0005), 'test')
+    running.set_gains(new)
+    assert np.array_equal(running._S, state[0])  # nothing of the state changed at the change
+    twin = AgstaEso(new, vehicle.packed)
+    twin._S[:], twin._JMi_prev[:], twin._started = state[0], state[1], True
+    old = AgstaEso(gains, vehicle.packed)
+    old._S[:], old._JMi_prev[:], old._started = state[0], state[1], True
+    for eta, nu, tau in steps[30:]:
+        a, b, c = running.update(eta, nu, tau, DT), twin.update(eta, nu, tau, DT), old.update(eta, nu, tau, DT)
+        assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not np.array_equal(a.d_hat, c.d_hat)
+    assert 'k1_init' in AgstaEso.START_ONLY

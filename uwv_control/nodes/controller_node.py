@@ -101,6 +101,17 @@ class ControllerNode(UwvNode):
         self.prev_ns: int | None = None
         self.skipped = 0  # steps dropped while there was no reference yet
 
+    def live_groups(self):
+        """The running law's gains (``controller.<law>.*``) are taken while it runs: checked
+        as at the start, applied between two steps, the law's state (K_hat) kept."""
+        from uwv_dynamics.schema import build
+        from uwv_ros.live import gains
+
+        cls = type(self.law)
+        where = f'controller.{cls.NAME}'
+        return (gains(self, where, lambda values: build(cls.Gains, values, where), self.law.set_gains,
+                      cls.START_ONLY),)
+
     def on_odom(self, msg) -> None:
         parsed = self.parse(cdr.odometry, msg)
         if parsed is None:

@@ -26,7 +26,7 @@ import numpy as np
 from uwv_control.registry import info
 from uwv_dynamics.model import VehicleParams
 from uwv_dynamics.validation import sub_mapping
-from uwv_observer.registry import make_observer
+from uwv_observer.registry import gains_group, make_observer, read_gains
 from uwv_ros import conversions as cv
 from uwv_ros import graph
 from uwv_ros.node import UwvNode, run
@@ -48,6 +48,7 @@ class ObserverNode(UwvNode):
                                                  'wrench', 0.25)
         nominal = VehicleParams.from_mapping(sub_mapping(doc, 'vehicle', ''))
         self.observer = make_observer(spec, sub_mapping(doc, 'observer', ''), ctrl, nominal.packed)
+        self.gains_group = f'observer.{gains_group(spec, ctrl)}'  # the run's gains (live: live_groups)
         z = np.zeros(6)  # load the compiled kernels now, not in the first cycle
         self.observer.update(z, z, z, 0.01)
         self.observer.update(z, z, z, 0.01)
@@ -65,6 +66,16 @@ class ObserverNode(UwvNode):
         self.latest_wrench = np.zeros(6)
         self.latest_wrench_ns: int | None = None  # the stamp of the newest wrench
         self.stopped = False  # the steps take a zero wrench: the thrusters' failsafe
+
+    def live_groups(self):
+        """The run's observer gains (``observer.abs`` or ``observer.anlpd`` for the AGSTA-ESO, a
+        plugin's ``observer.<NAME>``) are taken while it runs: checked as at the start, used
+        from the next update, the estimate and the adapted gains (k1, k2) kept."""
+        from uwv_ros.live import gains
+
+        cls, where = type(self.observer), self.gains_group
+        return (gains(self, where, lambda values: read_gains(cls, values, where), self.observer.set_gains,
+                      cls.START_ONLY),)
 
     def on_odom(self, msg) -> None:
         parsed = self.parse(cdr.odometry, msg)
