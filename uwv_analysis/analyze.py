@@ -28,13 +28,14 @@ from pathlib import Path
 import numpy as np
 
 from uwv_dynamics.errors import UWVError
+from uwv_dynamics.paramfile import show_value
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .bagio import BagRun, read_bag
 from .metrics import T1, T2, wrap_error
 from .paper_data import PAPER
 
-__all__ = ['analyze_run', 'segments', 'main']
+__all__ = ['analyze_run', 'segments', 'parameter_segments', 'main']
 
 DOFS = (('z', 2, 1.0, 'm'), ('psi', 5, 180.0 / math.pi, 'deg'))
 
@@ -75,6 +76,32 @@ def command_gaps(run: BagRun, min_periods: float = 1.5) -> dict:
     d = np.diff(t)
     gaps = [{'after_s': float(t[i]), 'length_s': float(d[i])} for i in np.flatnonzero(d > min_periods * run.period)]
     return {'command_gaps': gaps, 'longest_command_gap_s': max((g['length_s'] for g in gaps), default=0.0)}
+
+
+def parameter_segments(run: BagRun) -> dict:
+    """The parameters changed while the run went (``parameter_changes``: t_s, node, name,
+    value; a controller's gains set live, uwv_ros.live), and, when there are any, RMSE_z and
+    RMSE_psi of the estimated state between them (``between_changes``: from_s, to_s, steps,
+    rmse_z_m, rmse_psi_deg), so that a gain change in the pool is judged on what followed it."""
+    changes = run.parameter_changes
+    out: dict = {'parameter_changes': changes}
+    if not changes or not run.has('y_meas', 'ref') or run.t.size == 0:
+        return out
+    eta = run.series['y_meas'][:, :6]
+    ok = ~np.isnan(run.eta_d[:, 0]) & ~np.isnan(eta[:, 0])
+    cuts = sorted({c['t_s'] for c in changes if run.t[0] < c['t_s'] <= run.t[-1]})
+    edges = [float(run.t[0]), *cuts, float(run.t[-1]) + 1e-9]
+    rows = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = ok & (run.t >= a) & (run.t < b)
+        n = int(sel.sum())
+        e_z = eta[sel, 2] - run.eta_d[sel, 2]
+        e_psi = wrap_error(eta[sel, 5] - run.eta_d[sel, 5])
+        rows.append({'from_s': a, 'to_s': min(b, float(run.t[-1])), 'steps': n,
+                     'rmse_z_m': float(np.sqrt(np.mean(e_z ** 2))) if n else math.nan,
+                     'rmse_psi_deg': math.degrees(float(np.sqrt(np.mean(e_psi ** 2)))) if n else math.nan})
+    out['between_changes'] = rows
+    return out
 
 
 def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.002,
@@ -128,6 +155,7 @@ def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.0
             out[f'moves_{name}'] = sum(kind == 'move' for kind, _, _ in segs)
         out.update(hold_offsets(run, eta))
     out.update(command_gaps(run))
+    out.update(parameter_segments(run))
     if run.has('gains'):
         g = run.series['gains']
         last = g[~np.isnan(g[:, 0])]
@@ -166,6 +194,11 @@ def _print_table(rows: list[dict]) -> None:
             longest = max(gaps, key=lambda g: g['length_s'])
             print(f'    commands: {len(gaps)} gap(s) without a thruster command, longest {longest["length_s"]:.2f} s '
                   f'(after t = {longest["after_s"]:.2f} s)')
+        for c in r.get('parameter_changes') or []:
+            print(f'    parameter set at t = {c["t_s"]:.2f} s: {c["node"]} {c["name"]} = {show_value(c["value"])}')
+        for seg in r.get('between_changes') or []:
+            print(f'    between changes, t in [{seg["from_s"]:.2f}, {seg["to_s"]:.2f}] s: RMSE_z '
+                  f'{_fmt(seg["rmse_z_m"], 5)} m, RMSE_psi {_fmt(seg["rmse_psi_deg"])} deg ({seg["steps"]} steps)')
         for p in r.get('problems', []):
             print(f'    note: {p}')
 

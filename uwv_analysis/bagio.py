@@ -55,6 +55,7 @@ SIM_STEP_TOPICS = ('/clock', '/uwv/odom', '/uwv/ground_truth/odom', '/uwv/thrust
 SIM_ONLY_TOPICS = ('/uwv/ground_truth/odom', '/uwv/ground_truth/disturbance', '/uwv/thrusters/state')
 VEHICLE_RUN = 'a run without uwv-sim'
 IMU = '/uwv/sensors/imu'
+PARAMETER_EVENTS = '/parameter_events'  # the parameters changed while the run went (uwv_ros.live)
 
 
 class BagError(UWVError, RuntimeError):
@@ -176,6 +177,8 @@ class BagRun:
     origin_ns: int = 0  # the stamp of t = 0: the simulator's clock zero, or a vehicle run's first reference
     gyro_bias: tuple[float, float, float] | None = None  # (bias, its standard error) [rad/s], readings [s]
     gyro_problem: str | None = None  # why that bias is too large (GyroBias.problem)
+    # the parameters changed while the run went, in stamp order: t_s, node, name, value
+    parameter_changes: list[dict] = field(default_factory=list)
 
     @property
     def has_truth(self) -> bool:
@@ -341,6 +344,7 @@ def read_bag(path: str | Path) -> BagRun:
         raise BagError(f'{path}: not a readable MCAP file ({exc})') from None
     datas: dict[str, tuple[list[bytes], list[int]]] = {}
     imu: list[bytes] = []
+    events: list[bytes] = []
     summary = None
     for topic, log_time, data in messages:
         counts[topic] = counts.get(topic, 0) + 1
@@ -352,6 +356,8 @@ def read_bag(path: str | Path) -> BagRun:
             lt.append(log_time)
         elif topic == IMU:
             imu.append(data)
+        elif topic == PARAMETER_EVENTS:
+            events.append(data)
     for topic, (msgs, log_times) in datas.items():
         stamps, rows, rest = _bulk(topic, msgs, log_times)
         extra_st, extra_rows = [], []
@@ -446,9 +452,49 @@ def read_bag(path: str | Path) -> BagRun:
         out[idx[ok]] = arr[ok]
         series[TOPICS[topic][0]] = out
     gyro = _gyro_bias(imu)
+    changes = parameter_changes(events, origin, problems)
     return BagRun(path=path, t=(grid - origin) * 1e-9, series=series, counts=counts, info=_info_from(path, folder),
                   problems=problems, rejected=rejected, summary=summary, incomplete=incomplete,
-                  origin_ns=origin, gyro_bias=gyro.estimate(), gyro_problem=gyro.problem())
+                  origin_ns=origin, gyro_bias=gyro.estimate(), gyro_problem=gyro.problem(),
+                  parameter_changes=changes)
+
+
+# rcl_interfaces/ParameterValue.type -> the field that holds the value
+_VALUE_FIELD = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+                5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+                8: 'double_array_value', 9: 'string_array_value'}
+
+
+def parameter_changes(msgs: list[bytes], origin_ns: int, problems: list[str]) -> list[dict]:
+    """Every parameter changed in ``/parameter_events`` messages (as the recorder keeps them:
+    sets while the run went), in stamp order: ``t_s`` (from ``origin_ns``), ``node``, ``name``,
+    ``value`` (a list for an array). Decoded by rosbags' deserialiser, whose Jazzy typestore is
+    built only for a bag that has such a message (0.25 s)."""
+    if not msgs:
+        return []
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out = []
+    bad = 0
+    for raw in msgs:
+        try:
+            ev = store.deserialize_cdr(raw, 'rcl_interfaces/msg/ParameterEvent')
+        except Exception:  # noqa: BLE001 - rosbags raises several kinds for a malformed message
+            bad += 1
+            continue
+        ns = ev.stamp.sec * 1_000_000_000 + ev.stamp.nanosec
+        for p in (*ev.changed_parameters, *ev.deleted_parameters):
+            field_name = _VALUE_FIELD.get(int(p.value.type))
+            value = None if field_name is None else getattr(p.value, field_name)
+            if hasattr(value, 'tolist'):
+                value = value.tolist()
+            out.append({'t_s': (ns - origin_ns) * 1e-9, 'node': ev.node, 'name': p.name,
+                        'value': list(value) if isinstance(value, (list, tuple)) else value})
+    if bad:
+        problems.append(f'{PARAMETER_EVENTS}: {bad} message(s) not readable')
+    out.sort(key=lambda c: c['t_s'])
+    return out
 
 
 def _gyro_bias(msgs: list[bytes]):

@@ -48,6 +48,9 @@ TOPICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
 # /uwv/thrusters/cmd for the ESCs, recorded with the recorder's record_pwm:=true. Not in TOPICS:
 # no simulated run has it, and no node of the loop waits for it.
 PWM_TOPIC, PWM_TYPE = '/uwv/thrusters/pwm', 'std_msgs/msg/UInt16MultiArray'
+# rclpy's own topic of parameter changes: the recorder keeps the changes made while a run goes
+# (uwv_ros.live: the controller's gains), not the declarations every node's start publishes.
+PARAMETER_EVENTS_TOPIC, PARAMETER_EVENTS_TYPE = '/parameter_events', 'rcl_interfaces/msg/ParameterEvent'
 READY_TOPIC = '/uwv/ready'  # std_msgs/String, each node's name once its endpoints are matched
 # Under a supervisor every message on READY_TOPIC ends with the run's mark, ' @<host>:<pid>' (the
 # supervisor's computer and PID, given to its nodes in RUN_ENV); a node takes only its own run's

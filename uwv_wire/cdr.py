@@ -607,6 +607,19 @@ def joint_names(raw: bytes, topic: str) -> tuple[str, ...]:
         raise MessageError(f'{topic}: truncated message') from None
 
 
+def parameter_event_changes(raw: bytes) -> bool:
+    """Whether an rcl_interfaces/ParameterEvent changes or deletes parameters (a set at run
+    time), not only declares new ones (every node's start: one event per declaration)."""
+    try:
+        r = CdrReader(raw)
+        r.header()  # stamp, node
+        if r.u32():  # new_parameters: a declaration (a set never declares)
+            return False
+        return r.u32() > 0 or r.u32() > 0  # changed_parameters, deleted_parameters
+    except (struct.error, UnicodeDecodeError):
+        raise MessageError('/parameter_events: truncated message') from None
+
+
 def float64_multiarray(raw: bytes, topic: str) -> np.ndarray:
     """data of a std_msgs/Float64MultiArray."""
     try:

@@ -20,8 +20,9 @@ from ._msgdefs_jazzy import MSGDEFS
 
 __all__ = ['MSGDEFS', 'connection_args', 'generate']
 
-# the types of the recorded topics (uwv_ros.graph.TOPICS and PWM_TYPE), kept in _msgdefs_jazzy.py
-TYPES = ('geometry_msgs/msg/WrenchStamped', 'nav_msgs/msg/Odometry', 'rosgraph_msgs/msg/Clock',
+# the types of the recorded topics (uwv_ros.graph.TOPICS, PWM_TYPE, PARAMETER_EVENTS_TYPE), kept in _msgdefs_jazzy.py
+TYPES = ('geometry_msgs/msg/WrenchStamped', 'nav_msgs/msg/Odometry', 'rcl_interfaces/msg/ParameterEvent',
+         'rosgraph_msgs/msg/Clock',
          'sensor_msgs/msg/FluidPressure', 'sensor_msgs/msg/Imu', 'sensor_msgs/msg/JointState',
          'std_msgs/msg/Float64MultiArray', 'std_msgs/msg/String', 'std_msgs/msg/UInt16MultiArray',
          'trajectory_msgs/msg/MultiDOFJointTrajectory')

@@ -15,7 +15,8 @@ def test_the_table_is_what_the_installed_rosbags_generates():
 
 
 def test_every_recorded_type_is_in_the_table():
-    recorded = {t for t, _pub, subs in graph.TOPICS.values() if graph.RECORDER in subs} | {graph.PWM_TYPE}
+    recorded = {t for t, _pub, subs in graph.TOPICS.values() if graph.RECORDER in subs} | {graph.PWM_TYPE,
+                                                                                      graph.PARAMETER_EVENTS_TYPE}
     assert recorded == set(msgdefs.TYPES) == set(msgdefs.MSGDEFS)
 
 

@@ -4,7 +4,9 @@ The bag is ``output`` (a folder that must not exist yet): ``metadata.yaml`` plus
 ``.mcap`` file, CDR-serialised, each channel with its message definition (ros2msg) so that
 other tools can decode it. Messages are stored as received (raw bytes, no decode), with the
 log time taken from the message's header stamp (sim time), or for unstamped types
-(``Float64MultiArray``, ``String``) the latest ``/clock``. After the simulator's ``done`` it
+(``Float64MultiArray``, ``String``) the latest ``/clock``. It also keeps the parameter changes
+made while the run goes (``/parameter_events``, the controller's live gains: ``uwv_ros.live``),
+not the declarations of every node's start. After the simulator's ``done`` it
 goes on recording until every node has drained (announced what it published, once all its
 samples were acknowledged) and the bag holds all of it, then closes the bag and exits 0
 (after ``uwv_ros.node.DRAIN_TIMEOUT`` at most; the run's supervisor names any shortfall).
@@ -19,6 +21,7 @@ import struct
 from pathlib import Path
 
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_parameter_events
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from uwv_dynamics.errors import ConfigError
@@ -27,6 +30,7 @@ from uwv_ros import graph
 from uwv_ros.node import UwvNode, pulsing, run
 from uwv_ros.params import declare, declare_sensor_qos
 from uwv_wire import msgdefs
+from uwv_wire.cdr import MessageError, parameter_event_changes
 
 from .bag_pipe import DiskFlush, PipeBagWriter
 
@@ -91,6 +95,25 @@ class RecorderNode(UwvNode):
             self.connections[topic] = conn
             self.create_subscription(graph.msg_class(type_name), topic,
                                      pulsing(self._make_cb(topic, conn, False, False)), graph.bounded_qos(10), raw=True)
+
+        # the parameters changed while the run goes (uwv_ros.live: the controller's gains), as
+        # rclpy publishes them; not the declarations of every node's start
+        topic, type_name = graph.PARAMETER_EVENTS_TOPIC, graph.PARAMETER_EVENTS_TYPE
+        conn = self.writer.add_connection(topic, type_name, serialization_format='cdr',
+                                          **msgdefs.connection_args(type_name))
+        self.connections[topic] = conn
+        keep = self._make_cb(topic, conn, True, False)
+
+        def on_event(raw: bytes) -> None:
+            try:
+                change = parameter_event_changes(raw)
+            except MessageError as exc:
+                self.get_logger().warning(str(exc), throttle_duration_sec=1.0)
+                return
+            if change:
+                keep(raw)
+        self.create_subscription(graph.msg_class(type_name), topic, pulsing(on_event),
+                                 qos_profile_parameter_events, raw=True)
 
     def _make_cb(self, topic, conn, stamped, is_clock):
         def cb(raw: bytes) -> None:
