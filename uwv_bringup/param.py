@@ -1,0 +1,263 @@
+"""``scripts/param.sh``: a running node's parameters, read and set (``ros2 param`` without the ROS CLI).
+
+    scripts/param.sh [--run BAG | ROS_DOMAIN_ID=N] list NODE [PREFIX]
+    scripts/param.sh ... get NODE NAME
+    scripts/param.sh ... set NODE NAME VALUE [NAME VALUE ...]
+    scripts/param.sh ... load NODE FILE
+
+NODE is a node of the loop: ``controller`` stands for ``/uwv/uwv_controller`` (and so for
+``observer``, ``estimator``, ...); a name with a ``/`` is taken as it is. ``--run BAG``
+reaches the run that records BAG (``run_scenario.sh``'s runs are on a domain and in a DDS
+partition of their own; ``<BAG>.logs/run.json`` says which); without it, the nodes on
+``ROS_DOMAIN_ID`` (``run_vehicle.sh``'s: the drivers' domain).
+
+The uwv nodes take few parameters while they run: the controller the running law's gains
+(``controller.<law>.*``, less ``K_hat0``). A node refuses a change of any other one, and a
+value its start would refuse, with the reason; rclpy alone would answer "successful" and
+change nothing. ``set`` with several pairs is one atomic call: all of them, or none. VALUE is
+YAML, as in a params file (``[1.0, 2, 3]``); an integer where the node has a double is taken
+as that double. ``load`` sends the entries of a params file (its ``/**`` and NODE sections)
+whose values differ from the node's, in one atomic call. Every accepted change is on
+``/parameter_events``, and in the run's bag (``uwv-analyze`` lists them).
+
+Exit 0: done; 1: the node refused (its reason on stderr); 2: a bad argument, or no such node
+answering within ``--timeout`` seconds (5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from .launch import UsageError
+
+PROG = 'param'
+NAMESPACE = '/uwv'
+
+
+def _say(msg: str) -> None:
+    print(f'{PROG}: {msg}', file=sys.stderr, flush=True)
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog='param.sh', description=__doc__.split('\n\n')[1])
+    ap.add_argument('--run', type=Path, metavar='BAG', help='the run that records BAG (its <BAG>.logs/run.json)')
+    ap.add_argument('--timeout', type=float, default=5.0, help='seconds to wait for the node (5)')
+    sub = ap.add_subparsers(dest='command', required=True)
+    p = sub.add_parser('list', help="the node's parameters and values")
+    p.add_argument('node')
+    p.add_argument('prefix', nargs='?', default='')
+    p = sub.add_parser('get', help='one value')
+    p.add_argument('node')
+    p.add_argument('name')
+    p = sub.add_parser('set', help='NAME VALUE pairs, in one atomic call')
+    p.add_argument('node')
+    p.add_argument('pairs', nargs='+', metavar='NAME VALUE')
+    p = sub.add_parser('load', help="a params file's entries for the node that differ from its values")
+    p.add_argument('node')
+    p.add_argument('file', type=Path)
+    opts = ap.parse_args(argv)
+    if not opts.timeout > 0:
+        raise UsageError(f'--timeout: expected seconds > 0, got {opts.timeout:g}')
+    if opts.command == 'set' and len(opts.pairs) % 2:
+        raise UsageError(f'set: expected NAME VALUE pairs, got an odd number of words ({len(opts.pairs)})')
+    if opts.command == 'load' and not opts.file.is_file():
+        raise UsageError(f'load: {opts.file}: no such file')
+    opts.node = node_name(opts.node)
+    return opts
+
+
+def node_name(given: str) -> str:
+    """The full name of a node: ``controller``, ``uwv_controller`` and ``/uwv/uwv_controller``
+    are one node; a name with a ``/`` is taken as it is."""
+    if '/' in given:
+        return given if given.startswith('/') else f'/{given}'
+    return f'{NAMESPACE}/{given if given.startswith("uwv_") else "uwv_" + given}'
+
+
+def run_environment(bag: Path | None, env) -> None:
+    """The domain and the DDS profile of the run that records ``bag`` (``run.json`` and the
+    profile beside the bag), or ``ROS_DOMAIN_ID`` as it is set."""
+    if bag is None:
+        from .vehicle import drivers_domain
+
+        drivers_domain(env)
+        return
+    logs = Path(f'{bag}.logs')
+    try:
+        info = json.loads((logs / 'run.json').read_text())
+        domain = int(info['ros_domain_id'])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f'--run: {logs / "run.json"}: cannot read the run\'s domain ({exc})') from None
+    env['ROS_DOMAIN_ID'] = str(domain)
+    profile = logs / 'fastdds_profile.xml'  # run_scenario.sh's partition of the run
+    if not profile.is_file() and info.get('dds_profile'):  # run_vehicle.sh: the profile it used
+        profile = Path(info['dds_profile'])
+    if profile.is_file():
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(profile)
+
+
+def _wait(future, node, timeout: float, what: str):
+    import rclpy
+
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if not future.done():
+        raise UsageError(f'{what}: no answer within {timeout:g} s')
+    return future.result()
+
+
+def _value(ptype: int, text: str, name: str):
+    """A parameter of the node's type ``ptype`` from YAML ``text`` (an integer for a double)."""
+    import yaml
+    from rclpy.parameter import Parameter
+
+    from uwv_dynamics.paramfile import safe_load
+
+    try:
+        value = safe_load(text)  # YAML as rcl reads a params file (1e-3 a number)
+    except yaml.YAMLError as exc:
+        raise UsageError(f'{name}: {text!r} is not a YAML value ({exc})') from None
+    return _typed(ptype, value, name, Parameter)
+
+
+def _typed(ptype: int, value: Any, name: str, parameter_cls):
+    from rcl_interfaces.msg import ParameterType as T
+
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    if ptype == T.PARAMETER_DOUBLE and number(value):
+        value = float(value)
+    elif ptype == T.PARAMETER_DOUBLE_ARRAY and isinstance(value, list) and all(number(v) for v in value):
+        value = [float(v) for v in value]
+    want = parameter_cls.Type(ptype).name.lower().replace('_', ' ')
+    try:
+        param = parameter_cls(name, value=value)
+    except TypeError:
+        param = None
+    if param is None or param.type_.value != ptype:
+        raise UsageError(f'{name}: the node has a {want}, got {value!r}')
+    return param
+
+
+def _file_entries(path: Path, node: str) -> dict[str, Any]:
+    """The ``/**`` and ``node`` sections of a params file, flat (``a.b.c``: value)."""
+    import yaml
+
+    from uwv_dynamics.paramfile import safe_load
+
+    try:
+        doc = safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(f'load: {path}: {exc}') from None
+    out: dict[str, Any] = {}
+
+    def flat(prefix: str, d) -> None:
+        for k, v in d.items():
+            if isinstance(v, dict):
+                flat(f'{prefix}{k}.', v)
+            else:
+                out[f'{prefix}{k}'] = v
+
+    bare = node.rsplit('/', 1)[1]
+    for key in ('/**', bare, node, node.lstrip('/')):
+        section = doc.get(key) if isinstance(doc, dict) else None
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            flat('', section['ros__parameters'])
+    if not out:
+        raise UsageError(f'load: {path}: no ros__parameters for /** or {node}')
+    return out
+
+
+def _same(a, b) -> bool:
+    """Whether two parameter values are equal (arrays by their entries)."""
+    seq = (list, tuple)
+    if isinstance(a, seq) or hasattr(a, 'tolist') or isinstance(b, seq) or hasattr(b, 'tolist'):
+        try:
+            return list(a) == list(b)
+        except TypeError:
+            return False
+    return a == b
+
+
+def talk(opts) -> int:
+    import rclpy
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from uwv_dynamics.paramfile import show_value
+
+    rclpy.init(args=['--ros-args', '--disable-rosout-logs'])
+    node = rclpy.create_node(f'uwv_param_{os.getpid()}')
+    try:
+        client = AsyncParameterClient(node, opts.node)
+        if not client.wait_for_services(timeout_sec=opts.timeout):
+            raise UsageError(f'{opts.node}: no such node answers on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} '
+                             f'within {opts.timeout:g} s' + ('' if opts.run else
+                                                              ' (a run_scenario.sh run: give --run BAG)'))
+        names = _wait(client.list_parameters(), node, opts.timeout, 'list').result.names
+        if opts.command == 'list':
+            chosen = sorted(n for n in names if n.startswith(opts.prefix))
+            values = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values if chosen else []
+            for n, v in zip(chosen, values):
+                print(f'{n}: {show_value(parameter_value_to_python(v))}')
+            return 0
+        if opts.command == 'get':
+            if opts.name not in names:
+                raise UsageError(f'{opts.name}: {opts.node} has no such parameter')
+            [v] = _wait(client.get_parameters([opts.name]), node, opts.timeout, 'get').values
+            print(show_value(parameter_value_to_python(v)))
+            return 0
+        if opts.command == 'set':
+            wanted = dict(zip(opts.pairs[::2], opts.pairs[1::2]))
+        else:
+            wanted = _file_entries(opts.file, opts.node)
+        unknown = sorted(n for n in wanted if n not in names)
+        if unknown:
+            raise UsageError(f'{unknown[0]}: {opts.node} has no such parameter')
+        order = sorted(wanted)
+        types = _wait(client.get_parameter_types(order), node, opts.timeout, 'types').types
+        params = []
+        for n, ptype in zip(order, types):
+            params.append(_value(ptype, wanted[n], n) if opts.command == 'set'
+                          else _typed(ptype, wanted[n], n, Parameter))
+        if opts.command == 'load':  # only what differs from the node's values
+            now = _wait(client.get_parameters(order), node, opts.timeout, 'get').values
+            params = [p for p, v in zip(params, now) if not _same(parameter_value_to_python(v), p.value)]
+            if not params:
+                print(f'{opts.node}: every value of {opts.file} is the node\'s already: nothing sent')
+                return 0
+        result = _wait(client.set_parameters_atomically(params), node, opts.timeout, 'set').result
+        if not result.successful:
+            _say(f'{opts.node} refused: {result.reason}')
+            return 1
+        for p in params:
+            print(f'{opts.node}: {p.name} = {show_value(p.value)}')
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        opts = parse_args(argv)
+        run_environment(opts.run, os.environ)
+        from uwv_ros import dds
+
+        if problem := dds.rmw_problem():  # before rclpy is first imported
+            raise UsageError(problem)
+        dds.use_default_profile()
+        return talk(opts)
+    except UsageError as exc:
+        _say(str(exc))
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())
