@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 
 from .launch import BASE_FILES, PARAMS, UsageError, check_params_files
-from .vehicle import drivers_domain, kind_of
+from .vehicle import drivers_domain, kind_of, ready_for_rclpy
 
 PROG = 'check_drivers'
 TOPICS = {'imu': '/uwv/sensors/imu', 'depth': '/uwv/sensors/depth'}
@@ -399,11 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         opts = parse_args(argv)
         check_params_files([*(PARAMS / n for n in BASE_FILES), *opts.params])
         drivers_domain(os.environ)
-        from uwv_ros import dds
-
-        if problem := dds.rmw_problem():  # before rclpy is first imported
-            raise UsageError(problem)
-        dds.use_default_profile()
+        ready_for_rclpy()
         return check(opts)
     except UsageError as exc:
         _say(str(exc))

@@ -248,11 +248,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         run_environment(opts.run, os.environ)
-        from uwv_ros import dds
+        from .vehicle import ready_for_rclpy
 
-        if problem := dds.rmw_problem():  # before rclpy is first imported
-            raise UsageError(problem)
-        dds.use_default_profile()
+        ready_for_rclpy()
         return talk(opts)
     except UsageError as exc:
         _say(str(exc))

@@ -402,15 +402,11 @@ def main(argv: list[str] | None = None) -> int:
         thrusters, names, period, sensors, inertia = _config(opts)
         if not opts.yes and not sys.stdin.isatty():
             raise UsageError('no terminal to press Enter on: give --yes to spin the thrusters without it')
-        from .vehicle import drivers_domain, hold_the_loop
+        from .vehicle import drivers_domain, hold_the_loop, ready_for_rclpy
 
         domain = drivers_domain(os.environ)
         _lock = hold_the_loop(domain)  # held to the end of the process: no loop beside
-        from uwv_ros import dds
-
-        if problem := dds.rmw_problem():  # before rclpy is first imported
-            raise UsageError(problem)
-        dds.use_default_profile()
+        ready_for_rclpy()
     except UsageError as exc:
         _say(str(exc))
         return 2

@@ -888,6 +888,15 @@ class VehicleSupervisor(Processes):
         return 0
 
 
+def ready_for_rclpy() -> None:
+    """What a tool on the drivers' domain does before its first import of rclpy: an
+    ``RMW_IMPLEMENTATION`` the venv lacks is a UsageError (rcl would end the process with a
+    line of its own), and Fast DDS gets the nodes' profile unless one is named."""
+    if problem := dds.rmw_problem():
+        raise UsageError(problem)
+    dds.use_default_profile()
+
+
 def drivers_domain(env) -> int:
     """``ROS_DOMAIN_ID`` of ``env``, which must be given (the drivers' domain: nothing to reserve);
     UsageError if it is not set or not a domain."""

@@ -115,6 +115,19 @@ class Run:
 
 
 @pytest.fixture
+def context(ros_domain, monkeypatch):
+    """rclpy in the test's process, on a domain of its own, localhost only."""
+    import rclpy
+
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
 def start_run(ros_env, tmp_path):
     runs: list[Run] = []
 

@@ -25,17 +25,6 @@ rclpy = pytest.importorskip('rclpy')
 PARAM = ROOT / 'scripts' / 'param.sh'
 
 
-@pytest.fixture
-def context(ros_domain, monkeypatch):
-    """rclpy in this process, on a domain of its own, localhost only."""
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=ros_domain)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_the_guard_takes_the_live_group_checked_and_refuses_the_rest_with_the_reason(context):
     """Only the live group is taken, each call checked whole before anything is applied; a
     start-only key, any other parameter, a bad value and a failing apply are refusals that

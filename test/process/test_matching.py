@@ -11,17 +11,6 @@ pytestmark = [pytest.mark.process, pytest.mark.ros]
 rclpy = pytest.importorskip('rclpy')
 
 
-@pytest.fixture
-def context(ros_domain, monkeypatch):
-    """rclpy in this process, on a domain of its own, localhost only."""
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=ros_domain)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def _spin_until(nodes, cond, ctx, timeout=10.0):
     from rclpy.executors import SingleThreadedExecutor
 
