@@ -4,21 +4,26 @@
     scripts/param.sh ... get NODE NAME
     scripts/param.sh ... set NODE NAME VALUE [NAME VALUE ...]
     scripts/param.sh ... load NODE FILE
+    scripts/param.sh ... dump NODE PREFIX > FILE
 
-NODE is a node of the loop: ``controller`` stands for ``/uwv/uwv_controller`` (and so for
-``observer``, ``estimator``, ...); a name with a ``/`` is taken as it is. ``--run BAG``
+NODE is a node's name: ``controller`` stands for ``/uwv/uwv_controller`` (and so for
+``observer``, ``estimator``, ...; ``imu_rep103`` for the bridge ``/uwv_imu_rep103``), the one
+node of that name on the graph; a name with a ``/`` is taken as it is. ``--run BAG``
 reaches the run that records BAG (``run_scenario.sh``'s runs are on a domain and in a DDS
 partition of their own; ``<BAG>.logs/run.json`` says which); without it, the nodes on
 ``ROS_DOMAIN_ID`` (``run_vehicle.sh``'s: the drivers' domain).
 
 The uwv nodes take few parameters while they run: the controller the running law's gains
-(``controller.<law>.*``, less ``K_hat0``). A node refuses a change of any other one, and a
-value its start would refuse, with the reason; rclpy alone would answer "successful" and
-change nothing. ``set`` with several pairs is one atomic call: all of them, or none. VALUE is
+(``controller.<law>.*``, less ``K_hat0``), the observer the run's gain table
+(``observer.abs.*`` or ``observer.anlpd.*``, less ``k1_init``). A node refuses a change of
+any other one, and a value its start would refuse, with the reason; rclpy alone would answer
+"successful" and change nothing. ``set`` with several pairs is one atomic call: all of them, or none. VALUE is
 YAML, as in a params file (``[1.0, 2, 3]``); an integer where the node has a double is taken
 as that double. ``load`` sends the entries of a params file (its ``/**`` and NODE sections)
-whose values differ from the node's, in one atomic call. Every accepted change is on
-``/parameter_events``, and in the run's bag (``uwv-analyze`` lists them).
+whose values differ from the node's, in one atomic call. ``dump`` writes the values under
+PREFIX as a params file (the gains tuned in the pool, for the next run's ``--params``).
+Every accepted change is on ``/parameter_events``, and in the run's bag (``uwv-analyze``
+lists them).
 
 Exit 0: done; 1: the node refused (its reason on stderr); 2: a bad argument, or no such node
 answering within ``--timeout`` seconds (5).
@@ -36,7 +41,6 @@ from typing import Any
 from .launch import UsageError
 
 PROG = 'param'
-NAMESPACE = '/uwv'
 
 
 def _say(msg: str) -> None:
@@ -60,6 +64,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p = sub.add_parser('load', help="a params file's entries for the node that differ from its values")
     p.add_argument('node')
     p.add_argument('file', type=Path)
+    p = sub.add_parser('dump', help='the values under PREFIX as a params file (the tuned gains, for --params)')
+    p.add_argument('node')
+    p.add_argument('prefix')
     opts = ap.parse_args(argv)
     if not opts.timeout > 0:
         raise UsageError(f'--timeout: expected seconds > 0, got {opts.timeout:g}')
@@ -67,16 +74,30 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         raise UsageError(f'set: expected NAME VALUE pairs, got an odd number of words ({len(opts.pairs)})')
     if opts.command == 'load' and not opts.file.is_file():
         raise UsageError(f'load: {opts.file}: no such file')
-    opts.node = node_name(opts.node)
     return opts
 
 
-def node_name(given: str) -> str:
-    """The full name of a node: ``controller``, ``uwv_controller`` and ``/uwv/uwv_controller``
-    are one node; a name with a ``/`` is taken as it is."""
+def find_node(node, given: str, timeout: float) -> str:
+    """The full name of the node ``given`` names: a name with a ``/`` as it is; else the one
+    node on the graph called ``given`` or ``uwv_<given>``, in any namespace (``controller`` is
+    ``/uwv/uwv_controller``, ``imu_rep103`` the bridge ``/uwv_imu_rep103``), waited for up to
+    ``timeout`` s."""
+    import time
+
     if '/' in given:
         return given if given.startswith('/') else f'/{given}'
-    return f'{NAMESPACE}/{given if given.startswith("uwv_") else "uwv_" + given}'
+    wanted = {given, f'uwv_{given}'}
+    end = time.monotonic() + timeout
+    while True:
+        found = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in node.get_node_names_and_namespaces() if n in wanted})
+        if len(found) == 1:
+            return found[0]
+        if len(found) > 1:
+            raise UsageError(f'{given}: {len(found)} nodes have that name ({", ".join(found)}): give one in full')
+        if time.monotonic() > end:
+            raise UsageError(f'{given}: no such node on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} within '
+                             f'{timeout:g} s (looked for {" or ".join(sorted(wanted))})')
+        time.sleep(0.05)
 
 
 def run_environment(bag: Path | None, env) -> None:
@@ -139,7 +160,7 @@ def _typed(ptype: int, value: Any, name: str, parameter_cls):
         param = parameter_cls(name, value=value)
     except TypeError:
         param = None
-    if param is None or param.type_.value != ptype:
+    if param is None or (ptype != T.PARAMETER_NOT_SET and param.type_.value != ptype):  # NOT_SET: dynamic typing
         raise UsageError(f'{name}: the node has a {want}, got {value!r}')
     return param
 
@@ -173,6 +194,21 @@ def _file_entries(path: Path, node: str) -> dict[str, Any]:
     return out
 
 
+def params_file(node: str, values: dict[str, Any]) -> str:
+    """A ROS 2 params file (section ``/**``, as ``params/*.yaml``) of flat ``a.b.c: value``
+    entries, with the types rcl reads back as they are (a double keeps its point: 1.0)."""
+    import time
+
+    import yaml
+
+    from uwv_dynamics.paramfile import nest
+
+    plain = {k: list(v) if hasattr(v, 'tolist') or isinstance(v, tuple) else v for k, v in values.items()}
+    stamp = time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())
+    head = f'# {node}, {stamp} (scripts/param.sh dump): give it to run_vehicle.sh --params\n'
+    return head + yaml.safe_dump({'/**': {'ros__parameters': nest(plain)}}, default_flow_style=None, sort_keys=True)
+
+
 def _same(a, b) -> bool:
     """Whether two parameter values are equal (arrays by their entries)."""
     seq = (list, tuple)
@@ -194,17 +230,26 @@ def talk(opts) -> int:
     rclpy.init(args=['--ros-args', '--disable-rosout-logs'])
     node = rclpy.create_node(f'uwv_param_{os.getpid()}')
     try:
+        try:
+            opts.node = find_node(node, opts.node, opts.timeout)
+        except UsageError as exc:
+            raise UsageError(f'{exc}' + ('' if opts.run else '; a run_scenario.sh run: give --run BAG')) from None
         client = AsyncParameterClient(node, opts.node)
         if not client.wait_for_services(timeout_sec=opts.timeout):
-            raise UsageError(f'{opts.node}: no such node answers on ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} '
-                             f'within {opts.timeout:g} s' + ('' if opts.run else
-                                                              ' (a run_scenario.sh run: give --run BAG)'))
+            raise UsageError(f'{opts.node}: its parameter services did not answer within {opts.timeout:g} s')
         names = _wait(client.list_parameters(), node, opts.timeout, 'list').result.names
         if opts.command == 'list':
             chosen = sorted(n for n in names if n.startswith(opts.prefix))
             values = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values if chosen else []
             for n, v in zip(chosen, values):
                 print(f'{n}: {show_value(parameter_value_to_python(v))}')
+            return 0
+        if opts.command == 'dump':
+            chosen = sorted(n for n in names if n.startswith(opts.prefix))
+            if not chosen:
+                raise UsageError(f'dump: {opts.node} has no parameter under {opts.prefix!r}')
+            values = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values
+            print(params_file(opts.node, {n: parameter_value_to_python(v) for n, v in zip(chosen, values)}), end='')
             return 0
         if opts.command == 'get':
             if opts.name not in names:
@@ -220,7 +265,8 @@ def talk(opts) -> int:
         if unknown:
             raise UsageError(f'{unknown[0]}: {opts.node} has no such parameter')
         order = sorted(wanted)
-        types = _wait(client.get_parameter_types(order), node, opts.timeout, 'types').types
+        # the declared types (a parameter declared with a type and no value has that type, not its value's)
+        types = [d.type for d in _wait(client.describe_parameters(order), node, opts.timeout, 'describe').descriptors]
         params = []
         for n, ptype in zip(order, types):
             params.append(_value(ptype, wanted[n], n) if opts.command == 'set'

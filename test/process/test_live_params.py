@@ -86,7 +86,8 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
     atomic change the controller takes between two steps (its log says when), and the
     observer takes its Table 2 the same way; a start-only gain (K_hat0, k1_init), a parameter
     read at the start, an invalid value and the other Table are refused with the reason, exit
-    1; a value of the wrong type is exit 2; ``load`` sends only what differs. The bag holds the
+    1; a value of the wrong type is exit 2; ``load`` sends only what differs, and ``dump``
+    writes the tuned gains as a params file that the next run takes. The bag holds the
     accepted changes, stamped on the loop's clock inside the run, and uwv-analyze lists them
     with RMSE between them."""
     proc, bag, err = _start_vehicle(ros_env, tmp_path)
@@ -128,6 +129,18 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
             '/uwv/uwv_controller: controller.abs.upsilon = [1, 1, 1.9, 2, 2, 6]'], loaded  # gamma was so already
         listed = _param(ros_env, 'list', 'controller', 'controller.abs.')
         assert listed.returncode == 0 and 'controller.abs.upsilon: [1, 1, 1.9, 2, 2, 6]' in listed.stdout, listed
+        # the tuned gains saved for the next run: a params file rcl reads back with these values
+        dumped = _param(ros_env, 'dump', 'controller', 'controller.abs.')
+        assert dumped.returncode == 0, dumped
+        saved = tmp_path / 'saved.yaml'
+        saved.write_text(dumped.stdout)
+        from uwv_bringup.launch import check_params_files
+        from uwv_dynamics.paramfile import load_params_file
+
+        check_params_files([saved])  # the check run_vehicle.sh --params makes, rcl's parser included
+        assert load_params_file(saved) == {'controller': {'abs': {
+            'gamma': [1.0, 1.0, 4.0, 2.0, 2.0, 16.34], 'upsilon': [1.0, 1.0, 1.9, 2.0, 2.0, 6.0],
+            'lambda': 0.0, 'K_hat0': 0.0}}}, dumped.stdout
         time.sleep(0.5)  # a few steps after the last change
         driver.send_signal(signal.SIGINT)
         driver.wait(timeout=60)
@@ -171,7 +184,8 @@ def test_param_sh_bad_starts_are_one_line_and_exit_2(ros_env, tmp_path):
          f'param: --run: {tmp_path}/nobag.logs/run.json: cannot read the run\'s domain'),
         (ros_env, ('set', 'controller', 'controller.abs.gamma'), 'param: set: expected NAME VALUE pairs'),
         (ros_env, ('--timeout', '1', 'get', 'nosuch', 'x'),
-         f'param: /uwv/uwv_nosuch: no such node answers on ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]} within 1 s'),
+         f'param: nosuch: no such node on ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]} within 1 s (looked for nosuch or '
+         'uwv_nosuch); a run_scenario.sh run: give --run BAG'),
     )
     for e, args, line in cases:
         t0 = time.monotonic()
@@ -201,3 +215,17 @@ def test_param_sh_reaches_a_simulated_run_in_its_partition_by_its_bag(start_run,
     assert (c['node'], c['name'], c['value'][2]) == ('/uwv/uwv_controller', 'controller.anlpd.b_p', 25.0)
     assert 0.0 < c['t_s'] < b.t[-1], c  # on the run's clock, inside it
     assert b.counts['/parameter_events'] == 1  # the change, not the declarations of the start
+
+
+def test_a_bridge_beside_the_drivers_refuses_every_change(ros_env):
+    """uwv-imu-rep103 (a standalone node, not of the loop's graph) takes nothing while it runs:
+    a set is refused with the reason, and the bridge goes on (exit 0 at SIGINT)."""
+    from test.process.conftest import imu_bridge
+
+    with imu_bridge(ros_env) as bridge:
+        r = _param(ros_env, '--timeout', '20', 'set', 'imu_rep103', 'sensors.imu.frame_id', 'imu_link')
+        assert r.returncode == 1, r
+        assert ('param: /uwv_imu_rep103 refused: sensors.imu.frame_id: read at the start of uwv_imu_rep103 only; '
+                'restart it with the new value in a params file (taken while it runs: none)') in r.stderr, r
+        assert bridge.poll() is None
+    assert bridge.returncode == 0, bridge.err
