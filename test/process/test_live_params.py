@@ -77,6 +77,11 @@ def test_the_guard_takes_the_live_group_checked_and_refuses_the_rest_with_the_re
         node.destroy_node()
 
 
+def _param_start(ros_env, *args: str) -> subprocess.Popen:
+    return subprocess.Popen(['bash', str(PARAM), *args], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
 def _param(ros_env, *args: str, timeout: float = 60) -> subprocess.CompletedProcess:
     return subprocess.run(['bash', str(PARAM), *args], env=ros_env, capture_output=True, text=True, timeout=timeout)
 
@@ -104,7 +109,9 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
         assert ok.returncode == 0, ok
         assert ok.stdout.splitlines() == ['/uwv/uwv_controller: controller.abs.gamma = [1, 1, 4, 2, 2, 16.34]',
                                           '/uwv/uwv_controller: controller.abs.upsilon = [1, 1, 2.5, 2, 2, 6]']
-        for args, reason in (
+        # the refusals change nothing, so they go at once (each command spends most of its second
+        # starting rclpy and discovering the node)
+        refusals = (
             (('controller', 'controller.abs.K_hat0', '1'), 'controller.abs.K_hat0: the initial K_hat'),
             (('controller', 'vehicle.mass', '12'), 'vehicle.mass: read at the start of uwv_controller only'),
             (('controller', 'controller.abs.gamma', '[1, 1, -3, 2, 2, 16.34]'),
@@ -113,13 +120,15 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
             (('observer', 'observer.anlpd.Lambda', '[1, 1, 1, 1, 1, 1]'),  # Table 4: not the gains of an ABS run
              'observer.anlpd.Lambda: read at the start of uwv_observer only'),
             (('estimator', 'estimator.tilt_limit', '0.5'), 'estimator.tilt_limit: read at the start of uwv_estimator'),
-        ):
-            r = _param(ros_env, 'set', *args)
-            assert r.returncode == 1 and f'refused: {reason}' in r.stderr, (args, r)
+        )
+        running = [_param_start(ros_env, 'set', *args) for args, _ in refusals]
+        running.append(_param_start(ros_env, 'set', 'controller', 'controller.abs.gamma', 'abc'))
+        done = [p.communicate(timeout=60) + (p.returncode,) for p in running]
+        for (args, reason), (_out, stderr, rc) in zip(refusals, done):
+            assert rc == 1 and f'refused: {reason}' in stderr, (args, rc, stderr)
+        assert done[-1][2] == 2 and 'controller.abs.gamma: the node has a double array, got' in done[-1][1], done[-1]
         eso = _param(ros_env, 'set', 'observer', 'observer.abs.Lambda', '[2, 2, 2.5, 3.5, 3.5, 3.5]')
         assert eso.returncode == 0, eso
-        typed = _param(ros_env, 'set', 'controller', 'controller.abs.gamma', 'abc')
-        assert typed.returncode == 2 and 'controller.abs.gamma: the node has a double array, got' in typed.stderr, typed
         mine = tmp_path / 'tuned.yaml'
         mine.write_text('/**:\n  ros__parameters:\n    controller:\n      abs:\n'
                         '        gamma: [1.0, 1.0, 4.0, 2.0, 2.0, 16.34]\n'

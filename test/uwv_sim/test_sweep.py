@@ -170,8 +170,7 @@ def test_an_external_scheduler_gives_the_local_table(tmp_path):
     address = f'tcp://127.0.0.1:{port}'
     procs = [subprocess.Popen([str(bindir / 'dask'), 'scheduler', '--host', '127.0.0.1', '--port', str(port),
                                '--no-dashboard'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        time.sleep(2.0)
+    try:  # (the worker starts beside the scheduler, and connects once the scheduler listens)
         procs.append(subprocess.Popen([str(bindir / 'dask'), 'worker', address, '--nthreads', '1',
                                        '--no-dashboard'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from distributed import Client
@@ -192,9 +191,8 @@ def test_an_external_scheduler_gives_the_local_table(tmp_path):
             for m in ('rmse_z_m', 'rmse_psi_deg', 'int_z', 'int_psi'):
                 assert np.isclose(a[k][m], b[k][m], rtol=0, atol=0) or (np.isnan(a[k][m]) and np.isnan(b[k][m]))
     finally:
-        for p in procs:
+        for p in procs:  # the scheduler first: a worker that has run cases took 8 s to close after it
             p.terminate()
-        for p in procs:
             try:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
