@@ -35,7 +35,7 @@ from .bagio import BagRun, read_bag
 from .metrics import T1, T2, wrap_error
 from .paper_data import PAPER
 
-__all__ = ['analyze_run', 'segments', 'parameter_segments', 'main']
+__all__ = ['analyze_run', 'segments', 'parameter_segments', 'parameter_lines', 'main']
 
 DOFS = (('z', 2, 1.0, 'm'), ('psi', 5, 180.0 / math.pi, 'deg'))
 
@@ -102,6 +102,17 @@ def parameter_segments(run: BagRun) -> dict:
                      'rmse_psi_deg': math.degrees(float(np.sqrt(np.mean(e_psi ** 2)))) if n else math.nan})
     out['between_changes'] = rows
     return out
+
+
+def parameter_lines(r: dict) -> list[str]:
+    """The parameters set during a run and the RMSE between them (``parameter_segments``'s
+    entries), a line each."""
+    lines = [f'parameter set at t = {c["t_s"]:.2f} s: {c["node"]} {c["name"]} = {show_value(c["value"])}'
+             for c in r.get('parameter_changes') or []]
+    lines += [f'between changes, t in [{seg["from_s"]:.2f}, {seg["to_s"]:.2f}] s: RMSE_z '
+              f'{_fmt(seg["rmse_z_m"], 5)} m, RMSE_psi {_fmt(seg["rmse_psi_deg"])} deg ({seg["steps"]} steps)'
+              for seg in r.get('between_changes') or []]
+    return lines
 
 
 def analyze_run(run: BagRun, t1: float = T1, t2: float = T2, band_z: float = 0.002,
@@ -194,11 +205,8 @@ def _print_table(rows: list[dict]) -> None:
             longest = max(gaps, key=lambda g: g['length_s'])
             print(f'    commands: {len(gaps)} gap(s) without a thruster command, longest {longest["length_s"]:.2f} s '
                   f'(after t = {longest["after_s"]:.2f} s)')
-        for c in r.get('parameter_changes') or []:
-            print(f'    parameter set at t = {c["t_s"]:.2f} s: {c["node"]} {c["name"]} = {show_value(c["value"])}')
-        for seg in r.get('between_changes') or []:
-            print(f'    between changes, t in [{seg["from_s"]:.2f}, {seg["to_s"]:.2f}] s: RMSE_z '
-                  f'{_fmt(seg["rmse_z_m"], 5)} m, RMSE_psi {_fmt(seg["rmse_psi_deg"])} deg ({seg["steps"]} steps)')
+        for line in parameter_lines(r):
+            print(f'    {line}')
         for p in r.get('problems', []):
             print(f'    note: {p}')
 

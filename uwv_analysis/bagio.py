@@ -579,6 +579,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f'  bag      {run.path}  ({sum(run.counts.values())} messages, {run.t.size} steps)')
     if not run.has_truth:
         print('  state    estimated (/uwv/odom; no ground truth in the bag); t = 0 at the first /uwv/reference')
+    if run.parameter_changes:  # gains set while it ran (scripts/param.sh): each judged on what followed it
+        from .analyze import parameter_lines, parameter_segments
+
+        for line in parameter_lines(parameter_segments(run)):
+            print(f'  {line}')
     for p in run.problems:
         if not p.startswith(VEHICLE_RUN):  # said by the line above
             print(f'  note: {p}')

@@ -157,6 +157,9 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
         assert proc.wait(timeout=60) == 0, err.read_text()
     finally:
         _stop(proc, bag, driver)
+    # the script's summary at Ctrl-C: each change, and RMSE between them
+    printed = (tmp_path / 'run_vehicle.out').read_text()
+    assert printed.count('  parameter set at t = ') == 4 and printed.count('  between changes, t in [') == 4, printed
     log = (Path(f'{bag}.logs') / 'uwv_controller.log').read_text()
     changed = [ln.split('gains changed at t = ')[1] for ln in log.splitlines() if 'gains changed at t = ' in ln]
     assert len(changed) == 2, log
