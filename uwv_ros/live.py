@@ -72,10 +72,8 @@ def _plain(value: Any) -> Any:
 
 def group_values(node, prefix: str, new: dict[str, Any] | None = None) -> dict[str, Any]:
     """The set values of the node's parameters ``<prefix>*`` (by key), with ``new`` over them."""
-    out = {}
-    for name, param in node._parameters.items():  # noqa: SLF001 - every declared one, set or not
-        if name.startswith(prefix) and param.value is not None:
-            out[name[len(prefix):]] = _plain(param.value)
+    out = {key: _plain(param.value) for key, param in node.get_parameters_by_prefix(prefix.rstrip('.')).items()
+           if param.value is not None}
     for name, value in (new or {}).items():
         out[name[len(prefix):]] = _plain(value)
     return out
