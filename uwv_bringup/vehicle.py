@@ -60,6 +60,7 @@ from uwv_control.registry import label  # light: no numba, no numpy
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 from uwv_ros import dds, heartbeat  # neither imports rclpy
 from uwv_ros.dds import WRITER_SAMPLES  # the largest writer_depth (that module does not import rclpy)
+from uwv_ros.live import GAINS_CHANGED  # (no rclpy at its top)
 from uwv_thrusters.nodes import pwm_node  # its names (the module imports neither rclpy nor numpy)
 
 from . import diskspace
@@ -421,6 +422,7 @@ class LoopWatch:
 
 LOG_TAIL_BYTES = 65536  # of a node's log, read for its last warnings (a vehicle's log can be long)
 _LOG_LINE = re.compile(r'^\[(WARN|ERROR|FATAL)\] \[([\d.]+)\] \[uwv\.(\w+)\]: (.*)$')
+_INFO_LINE = re.compile(r'^\[INFO\] \[[\d.]+\] \[uwv\.(\w+)\]: (.*)$')
 _SO_FAR = re.compile(r' \(\d+ so far\)$')
 _NUMBER = re.compile(r'[-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?')
 
@@ -463,7 +465,8 @@ class LogEcho:
     ``check()`` reads what each log has gained since the last look and returns a line for each
     warning not said before, ``<node> warns: <its text>`` (a line repeated, or with other numbers
     in it, counts once: 'wrench for 1797559012.940 s missing' of every step), at most ``MAX``
-    for a node, then one saying the rest are in its log.
+    for a node, then one saying the rest are in its log. Every change of gains a node took
+    while it ran (``scripts/param.sh``) is said too, ``<node>: gains changed at t = ...``.
     Errors are not echoed: the supervisor's own lines on a silence or a failed node quote them."""
 
     MAX = 5
@@ -493,7 +496,11 @@ class LogEcho:
             self.offsets[proc] += len(data)
             *lines, self.partial[proc] = (self.partial[proc] + data).split(b'\n')
             for raw in lines:
-                m = _LOG_LINE.match(raw.decode(errors='replace'))
+                line = raw.decode(errors='replace')
+                if (info := _INFO_LINE.match(line)) and info.group(2).startswith(GAINS_CHANGED):
+                    out.append(f'{info.group(1)}: {info.group(2)}')  # every one (scripts/param.sh)
+                    continue
+                m = _LOG_LINE.match(line)
                 if m is None or m.group(1) != 'WARN':
                     continue
                 node, text = m.group(3), _SO_FAR.sub('', m.group(4))

@@ -21,12 +21,14 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import SetParametersResult
-
 from uwv_dynamics.errors import ConfigError
 from uwv_dynamics.paramfile import show_value
 
-__all__ = ['LiveGroup', 'guard', 'group_values', 'gains']
+# how a node's log says it took new gains (``gains``); run_vehicle.sh echoes every such line
+# (this module imports no rclpy at its top, for that supervisor)
+GAINS_CHANGED = 'gains changed at t = '
+
+__all__ = ['GAINS_CHANGED', 'LiveGroup', 'guard', 'group_values', 'gains']
 
 
 @dataclass(frozen=True)
@@ -58,7 +60,7 @@ def gains(node, where: str, read: Callable[[dict[str, Any]], Any], take: Callabl
     def apply(checked, new) -> None:
         take(checked)
         shown = '; '.join(f'{n} = {show_value(v)}' for n, v in sorted(new.items()))
-        node.get_logger().info(f'gains changed at t = {node.get_clock().now().nanoseconds * 1e-9:.2f} s: {shown}')
+        node.get_logger().info(f'{GAINS_CHANGED}{node.get_clock().now().nanoseconds * 1e-9:.2f} s: {shown}')
 
     return LiveGroup(f'{where}.', read, apply, start_only)
 
@@ -84,6 +86,8 @@ def guard(node, groups: Iterable[LiveGroup] = ()) -> None:
     apply the changes of those that are. Call it once the node has declared its parameters (a
     declaration is let through anyway). Nothing raised here ends the node: it is a refusal,
     with the reason."""
+    from rcl_interfaces.msg import SetParametersResult
+
     groups = tuple(groups)
     live = ', '.join(g.describe() for g in groups) or 'none'
 
@@ -97,9 +101,11 @@ def guard(node, groups: Iterable[LiveGroup] = ()) -> None:
     node.add_on_set_parameters_callback(on_set)
 
 
-def _change(node, groups, live, params) -> SetParametersResult:
+def _change(node, groups, live, params):
     """Check every parameter of one call; apply the live ones only when all of them pass. (The
     last of the node's callbacks: rclpy stores the values once it returns successful.)"""
+    from rcl_interfaces.msg import SetParametersResult
+
     changes: dict[int, dict[str, Any]] = {}
     for p in params:
         if not node.has_parameter(p.name):  # a declaration, not a change

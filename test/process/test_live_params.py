@@ -157,6 +157,10 @@ def test_gains_set_in_the_pool_act_at_once_are_recorded_and_the_rest_is_refused(
         assert proc.wait(timeout=60) == 0, err.read_text()
     finally:
         _stop(proc, bag, driver)
+    # on the console as each is taken, every one (not once a kind, as the warnings are)
+    console = err.read_text()
+    assert console.count('run_vehicle: uwv_controller: gains changed at t = ') == 2, console
+    assert console.count('run_vehicle: uwv_observer: gains changed at t = ') == 1, console
     # the script's summary at Ctrl-C: each change, and RMSE between them
     printed = (tmp_path / 'run_vehicle.out').read_text()
     assert printed.count('  parameter set at t = ') == 4 and printed.count('  between changes, t in [') == 4, printed
