@@ -25,9 +25,10 @@ T = np.arange(STEPS) * 0.01
 
 
 def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=None, scenario='nominal',
-              controller='bs', observer=None, dz_ref=None, imu=None):
+              controller='bs', observer=None, dz_ref=None, imu=None, events=None):
     """A bag of STEPS steps; ``imu``: a list of serialised sensor_msgs/Imu written besides,
-    one a step while they last."""
+    one a step while they last; ``events``: serialised rcl_interfaces/ParameterEvent, each
+    written at its own stamp."""
     store = get_typestore(Stores.ROS2_JAZZY)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     w.set_custom_data('uwv.scenario', scenario)
@@ -46,6 +47,10 @@ def write_bag(path, z_true, z_ref, tau_z, psi_true=None, psi_ref=None, topics=No
     conns = {t: w.add_connection(t, types[t], typestore=store) for t in topics}
     if imu is not None:
         conns['/uwv/sensors/imu'] = w.add_connection('/uwv/sensors/imu', 'sensor_msgs/msg/Imu', typestore=store)
+    if events is not None:
+        ev_conn = w.add_connection('/parameter_events', 'rcl_interfaces/msg/ParameterEvent', typestore=store)
+        for raw in events:
+            w.write(ev_conn, cdr.CdrReader(raw).stamp_ns(), raw)
     psi_true = np.zeros(STEPS) if psi_true is None else psi_true
     psi_ref = np.zeros(STEPS) if psi_ref is None else psi_ref
     dz_ref = np.zeros(STEPS) if dz_ref is None else dz_ref
@@ -421,3 +426,51 @@ def test_a_bag_without_imu_readings_has_no_gyro_bias(tmp_path, capsys):
     assert read_bag(bag).gyro_bias is None
     assert analyze_main([str(bag), '--json']) == 0
     assert math.isnan(json.loads(capsys.readouterr().out)[0]['gyro_bias_deg_s'])
+
+
+def _parameter_event(store, ns: int, node: str, changed=(), new=()):
+    """A serialised rcl_interfaces/ParameterEvent: ``changed``/``new`` are (name, [doubles])."""
+    from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
+    from rosbags.typesys.stores.ros2_jazzy import rcl_interfaces__msg__Parameter as Param
+    from rosbags.typesys.stores.ros2_jazzy import rcl_interfaces__msg__ParameterEvent as Event
+    from rosbags.typesys.stores.ros2_jazzy import rcl_interfaces__msg__ParameterValue as Value
+
+    def param(name, values):
+        v = Value(type=8, bool_value=False, integer_value=0, double_value=0.0, string_value='',
+                  byte_array_value=np.zeros(0, np.uint8), bool_array_value=np.zeros(0, bool),
+                  integer_array_value=np.zeros(0, np.int64), double_array_value=np.asarray(values, float),
+                  string_array_value=[])
+        return Param(name=name, value=v)
+
+    ev = Event(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), node=node,
+               new_parameters=[param(*p) for p in new], changed_parameters=[param(*p) for p in changed],
+               deleted_parameters=[])
+    return bytes(store.serialize_cdr(ev, 'rcl_interfaces/msg/ParameterEvent'))
+
+
+def test_parameter_changes_are_listed_and_the_rmse_between_them_is_each_parts_own(tmp_path, capsys):
+    """Two gain changes at 20 s and 40 s, a constant depth error of 1, 3 and 2 cm in the three
+    parts: each change listed with its node, name and value, and RMSE_z between them exactly
+    those errors (the run's RMSE mixes them). A declaration event is not a change. The CDR check
+    the recorder keeps events by agrees."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    err = np.where(T < 20.0, 0.01, np.where(T < 40.0, 0.03, 0.02))
+    gamma, lam = ('controller.bs.gamma', [1, 1, 4, 2, 2, 9]), ('observer.abs.Lambda', [3.0] * 6)
+    events = [_parameter_event(store, 20 * 10**9, '/uwv/uwv_controller', changed=[gamma]),
+              _parameter_event(store, 40 * 10**9, '/uwv/uwv_observer', changed=[lam])]
+    declared = _parameter_event(store, 10 * 10**9, '/uwv/uwv_x', new=[('a.b', [1.0])])
+    assert [cdr.parameter_event_changes(e) for e in (*events, declared)] == [True, True, False]
+    path = write_bag(tmp_path / 'b', 0.3 + err, np.full(STEPS, 0.3), np.zeros(STEPS), events=events)
+    from uwv_analysis.analyze import analyze_run
+
+    row = analyze_run(read_bag(path))
+    assert [(c['t_s'], c['node'], c['name'], c['value'][2]) for c in row['parameter_changes']] == [
+        (20.0, '/uwv/uwv_controller', 'controller.bs.gamma', 4.0),
+        (40.0, '/uwv/uwv_observer', 'observer.abs.Lambda', 3.0)]
+    segs = row['between_changes']
+    assert [s['steps'] for s in segs] == [2000, 2000, 2000]
+    assert [s['rmse_z_m'] for s in segs] == pytest.approx([0.01, 0.03, 0.02], abs=1e-12)
+    assert analyze_main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert 'parameter set at t = 20.00 s: /uwv/uwv_controller controller.bs.gamma = [1, 1, 4, 2, 2, 9]' in out
+    assert 'between changes, t in [20.00, 40.00] s: RMSE_z 0.03000 m' in out
