@@ -7,7 +7,10 @@
 * ``disturbance_<abs|anlpd>.png`` (Figs. 9, 10): the estimates M_eta d_hat for depth and yaw,
   one row per scenario; n x 2 axes.
 
-Each PNG records its axes count in its metadata (``Description: axes=N``).
+Each PNG records its axes count in its metadata (``Description: axes=N``), and the tracking
+figure the times it marks (``marks=M``): a dotted vertical line in the run's colour on every
+axis at each time a parameter was set during the run (``scripts/param.sh``, the gains tuned
+in the pool), so each change is seen beside what followed it.
 """
 
 from __future__ import annotations
@@ -33,10 +36,10 @@ ORDER = tuple(COLORS)
 SCENARIOS = tuple(SCEN_COLORS)
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, marks: int | None = None) -> Path:
     n = len(fig.axes)
     fig.tight_layout()
-    fig.savefig(path, dpi=90, metadata={'Description': f'axes={n}'})
+    fig.savefig(path, dpi=90, metadata={'Description': f'axes={n}' + ('' if marks is None else f' marks={marks}')})
     plt.close(fig)
     return path
 
@@ -44,6 +47,7 @@ def _save(fig, path: Path) -> Path:
 def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
     fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     ref_drawn = False
+    marks = 0
     for run in sorted(runs, key=lambda r: ORDER.index(r.controller) if r.controller in ORDER else 9):
         if not run.has_tracking:
             continue
@@ -64,6 +68,7 @@ def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
         if run.has('tau_eta'):
             ax[2, 0].plot(t, run.tau_eta[sl, 2], color=c, lw=0.8, label=lab)
             ax[2, 1].plot(t, run.tau_eta[sl, 5], color=c, lw=0.8, label=lab)
+        marks += _mark_changes(ax, run, c, lab)
     labels = (('depth z [m]', 'yaw ψ [deg]'), ('depth error [cm]', 'yaw error [deg]'),
               ('τ_z [N]', 'τ_ψ [N m]'))
     for i in range(3):
@@ -75,7 +80,16 @@ def tracking_figure(runs: list[BagRun], scenario: str, path: Path) -> Path:
     for j in range(2):
         ax[2, j].set_xlabel('time [s]')
     fig.suptitle(f'{scenario}: tracking, errors and control inputs')
-    return _save(fig, path)
+    return _save(fig, path, marks)
+
+
+def _mark_changes(ax, run: BagRun, color: str, label: str) -> int:
+    """A dotted line on every axis at each time the run's parameters were set; the count."""
+    times = sorted({c['t_s'] for c in run.parameter_changes if run.t.size and run.t[0] <= c['t_s'] <= run.t[-1]})
+    for k, t in enumerate(times):
+        for a in ax.flat:
+            a.axvline(t, color=color, ls=':', lw=0.9, label=f'{label}: gains set' if k == 0 and a is ax[1, 0] else None)
+    return len(times)
 
 
 def gains_figure(runs: list[BagRun], controller: str, path: Path) -> Path:
@@ -137,12 +151,17 @@ def draw_all(runs: list[BagRun], out_dir: Path) -> list[Path]:
     return made
 
 
-def axes_count(png: Path) -> int:
-    """The axes count a figure recorded in its PNG metadata."""
+def figure_counts(png: Path) -> dict[str, int]:
+    """What a figure recorded in its PNG metadata: ``axes``, and ``marks`` for a tracking one."""
     from PIL import Image
 
     with Image.open(png) as im:
         desc = im.info.get('Description', '')
-    return int(desc.split('=')[1]) if desc.startswith('axes=') else -1
+    return {k: int(v) for k, _, v in (w.partition('=') for w in desc.split()) if v.isdigit()}
+
+
+def axes_count(png: Path) -> int:
+    """The axes count a figure recorded in its PNG metadata."""
+    return figure_counts(png).get('axes', -1)
 
 

@@ -470,7 +470,11 @@ def test_parameter_changes_are_listed_and_the_rmse_between_them_is_each_parts_ow
     segs = row['between_changes']
     assert [s['steps'] for s in segs] == [2000, 2000, 2000]
     assert [s['rmse_z_m'] for s in segs] == pytest.approx([0.01, 0.03, 0.02], abs=1e-12)
-    assert analyze_main([str(path)]) == 0
+    assert analyze_main([str(path), '--figures', str(tmp_path / 'fig')]) == 0
     out = capsys.readouterr().out
     assert 'parameter set at t = 20.00 s: /uwv/uwv_controller controller.bs.gamma = [1, 1, 4, 2, 2, 9]' in out
     assert 'between changes, t in [20.00, 40.00] s: RMSE_z 0.03000 m' in out
+    from uwv_analysis.figures import figure_counts
+
+    # the tracking figure marks both times, on each of its 6 axes
+    assert figure_counts(tmp_path / 'fig' / 'tracking_nominal.png') == {'axes': 6, 'marks': 2}
