@@ -1103,8 +1103,11 @@ def test_drivers_clock_ahead_stops_the_commands_and_the_silence_line_says_why(ro
     # note, on the console
     line = _silence_line_with_no_command(
         ros_env, tmp_path, '/uwv/wrench_cmd', '--clock-offset', '1.0',
-        also="uwv_estimator warns: sensors.imu.delay: 0.01 s stated, the IMU readings arrive -0.9")
+        also="uwv_estimator warns: sensors.imu.delay: 0.01 s stated, the IMU readings arrive -")
     [note] = [ln for ln in (tmp_path / 'run_vehicle.err').read_text().splitlines() if 'sensors.imu.delay' in ln]
+    # (-1 offset plus the link's latency, in 3 digits: -0.994, or -1 when the latency is under 0.5 ms)
+    age = float(re.search(r'the IMU readings arrive (-[\d.]+) s after their sample time', note).group(1))
+    assert -1.05 < age < -0.9, note
     assert "before they were sampled, so the drivers' clock is ahead of this computer's" in note, note
     assert 'uwv_controller stopped publishing it' in line and 'commands stopped: the newest /uwv/reference' in line
     lead = float(re.search(r'the step is stamped ([\d.]+) s ahead of this node\'s clock', line).group(1))
