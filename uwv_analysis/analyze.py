@@ -32,7 +32,7 @@ from uwv_dynamics.paramfile import show_value
 from uwv_observer.registry import DEFAULT as DEFAULT_OBSERVER
 
 from .bagio import BagRun, read_bag
-from .metrics import T1, T2, wrap_error
+from .metrics import T1, T2, rmse, wrap_error
 from .paper_data import PAPER
 
 __all__ = ['analyze_run', 'segments', 'parameter_segments', 'parameter_lines', 'main']
@@ -98,8 +98,7 @@ def parameter_segments(run: BagRun) -> dict:
         e_z = eta[sel, 2] - run.eta_d[sel, 2]
         e_psi = wrap_error(eta[sel, 5] - run.eta_d[sel, 5])
         rows.append({'from_s': a, 'to_s': min(b, float(run.t[-1])), 'steps': n,
-                     'rmse_z_m': float(np.sqrt(np.mean(e_z ** 2))) if n else math.nan,
-                     'rmse_psi_deg': math.degrees(float(np.sqrt(np.mean(e_psi ** 2)))) if n else math.nan})
+                     'rmse_z_m': rmse(e_z), 'rmse_psi_deg': math.degrees(rmse(e_psi))})
     out['between_changes'] = rows
     return out
 

@@ -17,9 +17,9 @@ The uwv nodes take few parameters while they run: the controller the running law
 (``controller.<law>.*``, less ``K_hat0``), the observer the run's gain table
 (``observer.abs.*`` or ``observer.anlpd.*``, less ``k1_init``). A node refuses a change of
 any other one, and a value its start would refuse, with the reason; rclpy alone would answer
-"successful" and change nothing. ``set`` with several pairs is one atomic call: all of them, or none. VALUE is
-YAML, as in a params file (``[1.0, 2, 3]``); an integer where the node has a double is taken
-as that double. ``load`` sends the entries of a params file (its ``/**`` and NODE sections)
+"successful" and change nothing. ``set`` with several pairs is one atomic call: all of them,
+or none. VALUE is YAML, as in a params file (``[1.0, 2, 3]``); an integer where the node has a
+double is taken as that double. ``load`` sends the entries of a params file (its ``/**`` and NODE sections)
 whose values differ from the node's, in one atomic call. ``dump`` writes the values under
 PREFIX as a params file (the gains tuned in the pool, for the next run's ``--params``).
 Every accepted change is on ``/parameter_events``, and in the run's bag (``uwv-analyze``
@@ -134,7 +134,6 @@ def _wait(future, node, timeout: float, what: str):
 def _value(ptype: int, text: str, name: str):
     """A parameter of the node's type ``ptype`` from YAML ``text`` (an integer for a double)."""
     import yaml
-    from rclpy.parameter import Parameter
 
     from uwv_dynamics.paramfile import safe_load
 
@@ -142,11 +141,13 @@ def _value(ptype: int, text: str, name: str):
         value = safe_load(text)  # YAML as rcl reads a params file (1e-3 a number)
     except yaml.YAMLError as exc:
         raise UsageError(f'{name}: {text!r} is not a YAML value ({exc})') from None
-    return _typed(ptype, value, name, Parameter)
+    return _typed(ptype, value, name)
 
 
-def _typed(ptype: int, value: Any, name: str, parameter_cls):
+def _typed(ptype: int, value: Any, name: str):
+    """A parameter of the node's declared type ``ptype`` (NOT_SET: any) holding ``value``."""
     from rcl_interfaces.msg import ParameterType as T
+    from rclpy.parameter import Parameter
 
     def number(v):
         return isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -155,9 +156,9 @@ def _typed(ptype: int, value: Any, name: str, parameter_cls):
         value = float(value)
     elif ptype == T.PARAMETER_DOUBLE_ARRAY and isinstance(value, list) and all(number(v) for v in value):
         value = [float(v) for v in value]
-    want = parameter_cls.Type(ptype).name.lower().replace('_', ' ')
+    want = Parameter.Type(ptype).name.lower().replace('_', ' ')
     try:
-        param = parameter_cls(name, value=value)
+        param = Parameter(name, value=value)
     except TypeError:
         param = None
     if param is None or (ptype != T.PARAMETER_NOT_SET and param.type_.value != ptype):  # NOT_SET: dynamic typing
@@ -169,26 +170,18 @@ def _file_entries(path: Path, node: str) -> dict[str, Any]:
     """The ``/**`` and ``node`` sections of a params file, flat (``a.b.c``: value)."""
     import yaml
 
-    from uwv_dynamics.paramfile import safe_load
+    from uwv_dynamics.paramfile import flatten, safe_load
 
     try:
         doc = safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise UsageError(f'load: {path}: {exc}') from None
     out: dict[str, Any] = {}
-
-    def flat(prefix: str, d) -> None:
-        for k, v in d.items():
-            if isinstance(v, dict):
-                flat(f'{prefix}{k}.', v)
-            else:
-                out[f'{prefix}{k}'] = v
-
     bare = node.rsplit('/', 1)[1]
     for key in ('/**', bare, node, node.lstrip('/')):
         section = doc.get(key) if isinstance(doc, dict) else None
         if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-            flat('', section['ros__parameters'])
+            out.update(flatten(section['ros__parameters']))
     if not out:
         raise UsageError(f'load: {path}: no ros__parameters for /** or {node}')
     return out
@@ -222,7 +215,7 @@ def _same(a, b) -> bool:
 
 def talk(opts) -> int:
     import rclpy
-    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter import parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
 
     from uwv_dynamics.paramfile import show_value
@@ -238,24 +231,25 @@ def talk(opts) -> int:
         if not client.wait_for_services(timeout_sec=opts.timeout):
             raise UsageError(f'{opts.node}: its parameter services did not answer within {opts.timeout:g} s')
         names = _wait(client.list_parameters(), node, opts.timeout, 'list').result.names
-        if opts.command == 'list':
+
+        def values(chosen: list[str]) -> list:
+            got = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values if chosen else []
+            return [parameter_value_to_python(v) for v in got]
+
+        if opts.command in ('list', 'dump'):
             chosen = sorted(n for n in names if n.startswith(opts.prefix))
-            values = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values if chosen else []
-            for n, v in zip(chosen, values):
-                print(f'{n}: {show_value(parameter_value_to_python(v))}')
-            return 0
-        if opts.command == 'dump':
-            chosen = sorted(n for n in names if n.startswith(opts.prefix))
+            if opts.command == 'list':
+                for n, v in zip(chosen, values(chosen)):
+                    print(f'{n}: {show_value(v)}')
+                return 0
             if not chosen:
                 raise UsageError(f'dump: {opts.node} has no parameter under {opts.prefix!r}')
-            values = _wait(client.get_parameters(chosen), node, opts.timeout, 'get').values
-            print(params_file(opts.node, {n: parameter_value_to_python(v) for n, v in zip(chosen, values)}), end='')
+            print(params_file(opts.node, dict(zip(chosen, values(chosen)))), end='')
             return 0
         if opts.command == 'get':
             if opts.name not in names:
                 raise UsageError(f'{opts.name}: {opts.node} has no such parameter')
-            [v] = _wait(client.get_parameters([opts.name]), node, opts.timeout, 'get').values
-            print(show_value(parameter_value_to_python(v)))
+            print(show_value(values([opts.name])[0]))
             return 0
         if opts.command == 'set':
             wanted = dict(zip(opts.pairs[::2], opts.pairs[1::2]))
@@ -269,11 +263,9 @@ def talk(opts) -> int:
         types = [d.type for d in _wait(client.describe_parameters(order), node, opts.timeout, 'describe').descriptors]
         params = []
         for n, ptype in zip(order, types):
-            params.append(_value(ptype, wanted[n], n) if opts.command == 'set'
-                          else _typed(ptype, wanted[n], n, Parameter))
+            params.append(_value(ptype, wanted[n], n) if opts.command == 'set' else _typed(ptype, wanted[n], n))
         if opts.command == 'load':  # only what differs from the node's values
-            now = _wait(client.get_parameters(order), node, opts.timeout, 'get').values
-            params = [p for p, v in zip(params, now) if not _same(parameter_value_to_python(v), p.value)]
+            params = [p for p, v in zip(params, values(order)) if not _same(v, p.value)]
             if not params:
                 print(f'{opts.node}: every value of {opts.file} is the node\'s already: nothing sent')
                 return 0

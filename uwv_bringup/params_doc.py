@@ -18,30 +18,19 @@ FILES = ('vehicle.yaml', 'sensors.yaml', 'realism.yaml', 'gains.yaml', 'nominal.
 WIDTH = 60  # longer values are cut (the file has them whole)
 
 
-def _flat(doc, prefix: str = '') -> dict:
-    out = {}
-    for k, v in doc.items():
-        key = f'{prefix}{k}'
-        if isinstance(v, dict):
-            out.update(_flat(v, key + '.'))
-        else:
-            out[key] = v
-    return out
-
-
 def _value(v) -> str:
     text = str(v).replace('|', '/')
     return text if len(text) <= WIDTH else text[:WIDTH - 1] + '…'
 
 
 def markdown() -> str:
-    from uwv_dynamics.paramfile import load_params_file
+    from uwv_dynamics.paramfile import flatten, load_params_file
     from uwv_ros.params import full_schema
     from uwv_sim.realism import realism_entries
     from uwv_sim.scenarios import PARAMS_DIR
 
     schema = full_schema(extra=realism_entries())
-    shipped = {name: _flat(load_params_file(PARAMS_DIR / name)) for name in FILES}
+    shipped = {name: flatten(load_params_file(PARAMS_DIR / name)) for name in FILES}
     lines = ['# Parameters of the params files', '',
              'Every key a `params/*.yaml` file (or a `--params FILE`) may set, with its type, its description',
              '(what `ros2 param describe` shows on a node) and the value each shipped file gives. Generated',

@@ -17,7 +17,7 @@ import yaml
 
 from .errors import ConfigError
 
-__all__ = ['load_params_file', 'merge', 'nest', 'safe_load', 'show_value']
+__all__ = ['flatten', 'load_params_file', 'merge', 'nest', 'safe_load', 'show_value']
 
 # libyaml's parser when PyYAML has it (the wheels do): the same documents as yaml.safe_load,
 # about 9x faster (the ten params files: 90 ms -> 10 ms; test_params checks they agree). Every
@@ -39,6 +39,17 @@ _LOADER = _Loader
 def safe_load(text: str) -> Any:
     """``yaml.safe_load``, with libyaml's parser when there is one."""
     return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+
+
+def flatten(doc: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested groups as flat ``a.b.c: value`` entries (the inverse of :func:`nest`)."""
+    out: dict[str, Any] = {}
+    for k, v in doc.items():
+        if isinstance(v, Mapping):
+            out.update(flatten(v, f'{prefix}{k}.'))
+        else:
+            out[f'{prefix}{k}'] = v
+    return out
 
 
 def show_value(value: Any) -> str:

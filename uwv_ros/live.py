@@ -9,10 +9,11 @@ set in the pool that changed nothing). :func:`guard` refuses such a call, with t
 A node that does take some parameters while it runs names them with :class:`LiveGroup`
 (the controller: the running law's gains, ``controller.<law>.*``). A call is then checked as
 the start checks the params files (the same schema, the error naming the parameter), refused
-as a whole if a value is wrong, and applied by the group's ``apply`` as rclpy stores the
-values: in a callback of the node's executor, between two others, so never in the middle of
-a control step. rclpy publishes each accepted change on ``/parameter_events`` (stamped on the node's
-clock), and the recorder keeps those in the bag.
+as a whole if a value is wrong, and applied by the group's ``apply`` once every parameter of
+the call has passed, just before rclpy stores the values: in a callback of the node's
+executor, between two others, so never in the middle of a control step. rclpy publishes each
+accepted change on ``/parameter_events`` (stamped on the node's clock), and the recorder keeps
+those in the bag.
 """
 
 from __future__ import annotations
